@@ -1,47 +1,62 @@
 """mrcontrol: design and score controllers of MR semi-active suspensions and engine mounts.
 
-The public API is re-exported here explicitly; see the README for a tour.
+The public API is re-exported here explicitly (:data:`__all__`; each name is imported
+from its module when first used, so that ``import mrcontrol`` and the command line start
+fast); see the README for a tour.
+
+Examples
+--------
+>>> import mrcontrol
+>>> mrcontrol.load_study.__module__
+'mrcontrol.designs'
 """
 
-from .closedloop import ClosedLoop, Response
-from .controllers import REGISTRY as CONTROLLERS
-from .controllers import BuildContext, ControlLaw, Controller
-from .dampers import Damper, inverse_model, load_damper, steady_cycle
-from .designs import Study, load_study
-from .errors import UserError
-from .indices import comfort, index_ratios, signal_indices
-from .params import ParameterError
-from .roads import RoadProfile, read_csv, road_from_section, write_csv
-from .vehicles import FlexibleBody, Mode, Vehicle, VehicleParameters, load_vehicle, modes
+import importlib
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "CONTROLLERS",
-    "BuildContext",
-    "ClosedLoop",
-    "ControlLaw",
-    "Controller",
-    "Damper",
-    "FlexibleBody",
-    "Mode",
-    "ParameterError",
-    "Response",
-    "RoadProfile",
-    "Study",
-    "UserError",
-    "Vehicle",
-    "VehicleParameters",
-    "comfort",
-    "index_ratios",
-    "inverse_model",
-    "load_damper",
-    "load_study",
-    "load_vehicle",
-    "modes",
-    "read_csv",
-    "road_from_section",
-    "signal_indices",
-    "steady_cycle",
-    "write_csv",
-]
+#: public name -> (module, name in that module)
+_PUBLIC = {
+    "CONTROLLERS": ("controllers", "REGISTRY"),
+    "BuildContext": ("controllers", "BuildContext"),
+    "ClosedLoop": ("closedloop", "ClosedLoop"),
+    "ControlLaw": ("controllers", "ControlLaw"),
+    "Controller": ("controllers", "Controller"),
+    "Damper": ("dampers", "Damper"),
+    "FlexibleBody": ("vehicles", "FlexibleBody"),
+    "Mode": ("vehicles", "Mode"),
+    "ParameterError": ("params", "ParameterError"),
+    "Response": ("closedloop", "Response"),
+    "RoadProfile": ("roads", "RoadProfile"),
+    "Study": ("designs", "Study"),
+    "UserError": ("errors", "UserError"),
+    "Vehicle": ("vehicles", "Vehicle"),
+    "VehicleParameters": ("vehicles", "VehicleParameters"),
+    "comfort": ("indices", "comfort"),
+    "index_ratios": ("indices", "index_ratios"),
+    "inverse_model": ("dampers", "inverse_model"),
+    "load_damper": ("dampers", "load_damper"),
+    "load_study": ("designs", "load_study"),
+    "load_vehicle": ("vehicles", "load_vehicle"),
+    "modes": ("vehicles", "modes"),
+    "read_csv": ("roads", "read_csv"),
+    "road_from_section": ("roads", "road_from_section"),
+    "signal_indices": ("indices", "signal_indices"),
+    "steady_cycle": ("dampers", "steady_cycle"),
+    "write_csv": ("roads", "write_csv"),
+}
+
+__all__ = sorted(_PUBLIC)
+
+
+def __getattr__(name: str):
+    if name not in _PUBLIC:
+        raise AttributeError(f"module 'mrcontrol' has no attribute {name!r}")
+    module, attribute = _PUBLIC[name]
+    value = getattr(importlib.import_module(f".{module}", __name__), attribute)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_PUBLIC))

@@ -15,8 +15,10 @@ One step of the closed loop covers one controller sample ``T``:
 
 The step is one CasADi function, mapped over the horizon with ``mapaccum``; the
 vehicle's matrices enter as inputs, so that one built loop serves every road,
-seed, noise and perturbed vehicle of a design. ``compile=True`` generates C for it
-and compiles it with the system compiler (CasADi's ``jit``).
+seed, noise and perturbed vehicle of a design. ``compile=True`` (the default where a C
+compiler is found) generates C for it, compiles it once and keeps it in the on-disk cache
+of :mod:`mrcontrol.compiled`; ``compile=False`` runs the same arithmetic on CasADi's
+virtual machine.
 
 Examples
 --------
@@ -34,14 +36,13 @@ A passive quarter car over a half-sine bump:
 
 from __future__ import annotations
 
-import functools
 import math
-import tempfile
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from . import compiled
 from .controllers.base import BuildContext, ControlLaw, Controller
 from .controllers.skyhook import Passive
 from .errors import UserError
@@ -60,11 +61,17 @@ class Response:
         Every recorded signal by name.
     derivatives : dict of str to str
         For a signal whose time derivative the model gives, the name of that signal.
+    substeps : int or None
+        The RK4 sub-steps per sample the run was integrated with.
+    notes : tuple of str
+        What the run had to do or could not (a rerun with a finer sub-step).
     """
 
     time: np.ndarray
     signals: dict[str, np.ndarray]
     derivatives: dict[str, str] = field(default_factory=dict)
+    substeps: int | None = None
+    notes: tuple[str, ...] = ()
 
     def __getitem__(self, name: str) -> np.ndarray:
         try:
@@ -98,17 +105,30 @@ class Response:
         return axes
 
 
-@functools.cache
-def _jit_folder() -> str:
-    """Where CasADi's compiler writes (it removes its files when a compiled function goes)."""
-    return tempfile.mkdtemp(prefix="mrcontrol-jit-")
-
-
 #: samples per call of the built loop (longer runs chain calls, carrying the state)
 CHUNK = 2000
 
 #: the largest ``rate * h`` the default sub-step allows (RK4 is stable up to 2.78)
 STABLE_RATE_STEP = 2.5
+
+#: the stroke velocity (m/s) a run's first sub-step is chosen for; a run that passes it is
+#: run again with the sub-step for what it reached (rounded up to a power of
+#: :data:`VELOCITY_RATIO` m/s, so that runs share a few loops)
+ASSUMED_STROKE_VELOCITY = 1.0
+VELOCITY_RATIO = 1.5
+#: the runs of one simulation before the sub-step is given up on, and the most a rerun
+#: multiplies the sub-steps by
+SUBSTEP_TRIES = 6
+SUBSTEP_GROWTH = 4
+
+
+def _padded(values: np.ndarray, count: int) -> np.ndarray:
+    """``values`` (samples along the last axis) with the last sample repeated ``count`` times."""
+    values = np.asarray(values, float)
+    if count <= 0:
+        return values
+    last = values[..., -1:] if values.shape[-1] else np.zeros(values.shape[:-1] + (1,))
+    return np.concatenate([values, np.repeat(last, count, axis=-1)], axis=-1)
 
 
 def _sparsity(mask: np.ndarray) -> ca.Sparsity:
@@ -162,8 +182,10 @@ class ClosedLoop:
         fastest mode) to have ``rate * h <= 2.5``, inside RK4's stability limit of 2.78 on
         the negative real axis; the tests check that halving the sub-step changes the
         indices by less than 0.1 % and that a tight solve_ivp agrees within 0.5 %.
-    compile : bool
-        Generate C code for the loop and compile it (faster, slower to build).
+    compile : bool, optional
+        Generate C code for the loop and compile it, kept in the on-disk cache of
+        :mod:`mrcontrol.compiled` (faster; the first build of a loop compiles). Default
+        :func:`mrcontrol.compiled.default_compile`: compiled when a C compiler is found.
     design_vehicle : Vehicle, optional
         The model the controller is designed on (seed 001 designs on the rigid body and
         drives the flexible one); default ``vehicle``.
@@ -175,7 +197,7 @@ class ClosedLoop:
 
     def __init__(self, vehicle: Vehicle, dampers: dict | None = None, actuators: tuple[str, ...] = (),
                  controller: Controller | None = None, force_map: str = "clipped",
-                 sample_time: float = 1e-3, substeps: int | None = None, compile: bool = False,
+                 sample_time: float = 1e-3, substeps: int | None = None, compile: bool | None = None,
                  design_vehicle: Vehicle | None = None, keep_passive: bool = True):
         self.vehicle = vehicle
         self.dampers = dict(dampers or {})
@@ -192,7 +214,7 @@ class ClosedLoop:
         self.sample_time = float(sample_time)
         if not self.sample_time > 0:
             raise UserError(f"sample_time must be positive, got {sample_time}")
-        self.compile = compile
+        self.compile = compiled.default_compile() if compile is None else bool(compile)
 
         inputs = list(self.plant.input_labels)
         self.force_inputs = [inputs.index(force) for force, _, _ in self.sites.values()]
@@ -214,25 +236,47 @@ class ClosedLoop:
         # what the law asked of each damper before its force map (Stutz & Rochinha's Fig. 12)
         self.signal_names += tuple(vehicle.signal(site, "desired_force") for site in self.law.desired_sites)
         self._derivatives = _derivative_names(self.signal_names)
-        self.substeps = substeps or self._default_substeps()
-        self._built: dict[int, ca.Function] = {}
+        #: whether the sub-step was given (else it follows what each run reaches)
+        self.fixed_substeps = substeps is not None
+        if self.fixed_substeps and (isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1):
+            raise UserError(f"substeps must be a whole number >= 1, got {substeps}")
+        self._rates: dict[float, float] = {}
+        self._rate_at_rest: float | None = None
+        self.substeps = int(substeps) if self.fixed_substeps else self.substeps_for(ASSUMED_STROKE_VELOCITY)
+        self._steps: dict[int, ca.Function] = {}
+        self._built: dict[tuple[int, int], ca.Function] = {}
+        outputs = list(self.signal_names)
+        self._stroke_velocity_rows = [outputs.index(velocity) for site, (_, _, velocity) in self.sites.items()
+                                      if self.actuator_models[site] is not None]
 
     # -- sizes ----------------------------------------------------------------
-    def _default_substeps(self) -> int:
-        """Sub-steps for the fastest element: each damper's internal dynamics over its
-        working range, and the vehicle with its dampers linearised at rest at every
-        command (a stateless damper's smoothed sign is a steep viscous slope there)."""
-        rates_function, _ = self.equations()
-        state = ca.SX.sym("state", rates_function.size1_in(0))
-        command = ca.SX.sym("command", rates_function.size1_in(1))
-        jacobian = ca.Function("jacobian", [state, command], [ca.jacobian(rates_function(
-            state, command, np.zeros(rates_function.size1_in(2)), self.parameters()), state)])
-        rates = [model.fastest_rate() for model in self.dampers.values()]
-        low, high = self._limits()
-        for corner in (low, high):
-            at_rest = np.asarray(jacobian(self.initial_state()[: state.numel()], np.nan_to_num(corner, posinf=0.0, neginf=0.0)))
-            rates.append(float(np.abs(np.linalg.eigvals(at_rest)).max()) if at_rest.size else 0.0)
-        return max(1, math.ceil(self.sample_time * max(rates) / STABLE_RATE_STEP))
+    def _fastest_rate(self, stroke_velocity: float) -> float:
+        """The fastest element's rate (1/s) with the dampers' stroke velocities up to
+        ``stroke_velocity``: each damper's internal dynamics over its working range, and
+        the vehicle with its dampers linearised at rest at every command (a stateless
+        damper's smoothed sign is a steep viscous slope there)."""
+        if stroke_velocity in self._rates:
+            return self._rates[stroke_velocity]
+        rates = [model.fastest_rate(max_velocity=stroke_velocity) for model in self.dampers.values()]
+        if self._rate_at_rest is None:
+            rates_function, _ = self.equations()
+            state = ca.SX.sym("state", rates_function.size1_in(0))
+            command = ca.SX.sym("command", rates_function.size1_in(1))
+            jacobian = ca.Function("jacobian", [state, command], [ca.jacobian(rates_function(
+                state, command, np.zeros(rates_function.size1_in(2)), self.parameters()), state)])
+            at_rest = []
+            for corner in self._limits():
+                matrix = np.asarray(jacobian(self.initial_state()[: state.numel()],
+                                             np.nan_to_num(corner, posinf=0.0, neginf=0.0)))
+                at_rest.append(float(np.abs(np.linalg.eigvals(matrix)).max()) if matrix.size else 0.0)
+            self._rate_at_rest = max(at_rest)
+        self._rates[stroke_velocity] = max(rates + [self._rate_at_rest])
+        return self._rates[stroke_velocity]
+
+    def substeps_for(self, stroke_velocity: float) -> int:
+        """RK4 sub-steps per sample that keep ``rate * h <= 2.5`` (:data:`STABLE_RATE_STEP`)
+        with stroke velocities up to ``stroke_velocity`` (m/s)."""
+        return max(1, math.ceil(self.sample_time * self._fastest_rate(stroke_velocity) / STABLE_RATE_STEP))
 
     def time_grid(self, duration: float) -> np.ndarray:
         """The sample times of a run of ``duration`` seconds."""
@@ -336,19 +380,27 @@ class ClosedLoop:
         high = np.array([m.command_range[1] if m is not None else np.inf for m in models])
         return low, high
 
-    def _step(self) -> ca.Function:
-        """One controller sample: measure, update the command, record, integrate (RK4)."""
+    def _step(self, substeps: int) -> ca.Function:
+        """One controller sample: measure, update the command, record, integrate (RK4).
+
+        Two CasADi functions of SX operations, each with common subexpressions evaluated
+        once ("cse": the law and its recorded desired forces, the signals before and
+        after the command, the stages of RK4): the sample (measure, command, record) and
+        one RK4 sub-step, looped ``substeps`` times by ``mapaccum``, so that the code (and
+        the compile time) does not grow with the number of sub-steps.
+        """
         rates, signals = self.equations()
         law = self.law
         n_state = rates.size1_in(0)
         n_law, n_act = len(law.initial_state), rates.size1_in(1)
+        n_disturbance, n_parameters = rates.size1_in(2), rates.size1_in(3)
         loop_state = ca.SX.sym("loop_state", n_state + n_law + n_act)
         state, law_state, held = ca.vertsplit(loop_state, [0, n_state, n_state + n_law, n_state + n_law + n_act])
-        disturbance_now = ca.SX.sym("disturbance_now", rates.size1_in(2))
-        disturbance_next = ca.SX.sym("disturbance_next", rates.size1_in(2))
+        disturbance_now = ca.SX.sym("disturbance_now", n_disturbance)
+        disturbance_next = ca.SX.sym("disturbance_next", n_disturbance)
         time = ca.SX.sym("time")
         noise = ca.SX.sym("noise", len(law.measurements))
-        parameters = ca.SX.sym("parameters", rates.size1_in(3))
+        parameters = ca.SX.sym("parameters", n_parameters)
 
         before = signals(state, held, disturbance_now, parameters)
         measured = ca.vertcat(*[before[self.signal_names.index(name)] for name in law.measurements]) + noise
@@ -358,60 +410,84 @@ class ClosedLoop:
         recorded = signals(state, command, disturbance_now, parameters)
         if law.desired is not None:
             recorded = ca.vertcat(recorded, law.desired(law_state, measured, time))
+        sample = ca.Function("sample", [loop_state, disturbance_now, time, noise, parameters],
+                             [next_law_state, command, recorded], {"cse": True})
 
-        h = self.sample_time / self.substeps
-        for k in range(self.substeps):
-            def at(fraction):
-                return disturbance_now + (disturbance_next - disturbance_now) * ((k + fraction) / self.substeps)
-            k1 = rates(state, command, at(0.0), parameters)
-            k2 = rates(state + h / 2 * k1, command, at(0.5), parameters)
-            k3 = rates(state + h / 2 * k2, command, at(0.5), parameters)
-            k4 = rates(state + h * k3, command, at(1.0), parameters)
-            state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        # one sub-step from the fraction ``start`` of the sample, the disturbance linear in time
+        start = ca.SX.sym("start")
+        held = ca.SX.sym("command", n_act)
+        h = self.sample_time / substeps
 
-        # the law and its desired forces, the signals before and after the command, the
-        # stages of RK4: each call copies its body into the step; "cse" evaluates what they
-        # share once (half the operations of an MPC step, bit-identical results)
-        return ca.Function("closed_loop_step",
-                           [loop_state, disturbance_now, disturbance_next, time, noise, parameters],
-                           [ca.vertcat(state, next_law_state, command), recorded],
+        def at(fraction):
+            return disturbance_now + (disturbance_next - disturbance_now) * (start + fraction / substeps)
+
+        k1 = rates(state, held, at(0.0), parameters)
+        k2 = rates(state + h / 2 * k1, held, at(0.5), parameters)
+        k3 = rates(state + h / 2 * k2, held, at(0.5), parameters)
+        k4 = rates(state + h * k3, held, at(1.0), parameters)
+        substep = ca.Function("rk4_substep", [state, held, disturbance_now, disturbance_next, start, parameters],
+                              [state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)], {"cse": True})
+        integrate = substep.mapaccum("rk4", substeps)
+
+        arguments = [ca.MX.sym("state", n_state + n_law + n_act), ca.MX.sym("disturbance_now", n_disturbance),
+                     ca.MX.sym("disturbance_next", n_disturbance), ca.MX.sym("time"),
+                     ca.MX.sym("noise", len(law.measurements)), ca.MX.sym("parameters", n_parameters)]
+        loop, now, following, _, _, values = arguments
+        next_law, command, recorded = sample(*[arguments[i] for i in (0, 1, 3, 4, 5)])
+        states = integrate(loop[:n_state], ca.repmat(command, 1, substeps), ca.repmat(now, 1, substeps),
+                           ca.repmat(following, 1, substeps), ca.DM(np.arange(substeps) / substeps).T,
+                           ca.repmat(values, 1, substeps))
+        return ca.Function("closed_loop_step", arguments, [ca.vertcat(states[:, -1], next_law, command), recorded],
                            ["state", "disturbance_now", "disturbance_next", "time", "noise", "parameters"],
-                           ["next_state", "signals"], {"cse": True})
+                           ["next_state", "signals"])
 
-    def function(self, steps: int) -> ca.Function:
-        """The loop over ``steps`` samples (built once per length, then reused)."""
-        if steps not in self._built:
-            if not hasattr(self, "_step_function"):
-                self._step_function = self._step()
-            options = {}
-            if self.compile:
-                options = {"jit": True, "compiler": "shell",
-                           "jit_options": {"flags": ["-O2"], "verbose": False, "directory": _jit_folder()}}
-            self._built[steps] = self._step_function.mapaccum("closed_loop", steps, options)
-        return self._built[steps]
+    def function(self, steps: int, substeps: int | None = None) -> ca.Function:
+        """The loop over ``steps`` samples with ``substeps`` (default :attr:`substeps`) RK4
+        sub-steps each, built once per length, then reused.
 
-    def _run(self, table: np.ndarray, time: np.ndarray, noise: np.ndarray, parameters: np.ndarray) -> np.ndarray:
+        A compiled loop is built for :data:`CHUNK` samples only (and compiled once, or
+        loaded from the cache); :meth:`simulate` runs a shorter final chunk through it
+        and keeps the samples it asked for.
+        """
+        substeps = substeps or self.substeps
+        if self.compile:
+            steps = CHUNK
+        if (substeps, steps) not in self._built:
+            if substeps not in self._steps:
+                self._steps[substeps] = self._step(substeps)
+            loop = self._steps[substeps].mapaccum("closed_loop", steps)
+            self._built[(substeps, steps)] = compiled.compiled(loop) if self.compile else loop
+        return self._built[(substeps, steps)]
+
+    def _run(self, table: np.ndarray, time: np.ndarray, noise: np.ndarray, parameters: np.ndarray,
+             substeps: int) -> np.ndarray:
         """The recorded signals of a run, in chunks of :data:`CHUNK` samples (one built loop
         serves every duration: building a ``mapaccum`` costs in proportion to its length)."""
         steps = len(time) - 1
         state, pieces = self.initial_state(), []
         for start in range(0, steps, CHUNK):
             stop = min(start + CHUNK, steps)
-            inputs = [state, table[:, start:stop], table[:, start + 1: stop + 1], time[start:stop],
-                      noise[:, start:stop], np.tile(np.reshape(parameters, (-1, 1)), stop - start)]
+            function = self.function(stop - start, substeps)
+            length = function.size2_in(3)  # a compiled loop's fixed length: the rest is padding
+            pad = length - (stop - start)
+            # the padding repeats the last inputs; its samples are computed and dropped
+            inputs = [state, _padded(table[:, start:stop], pad), _padded(table[:, start + 1: stop + 1], pad),
+                      _padded(time[start:stop], pad), _padded(noise[:, start:stop], pad),
+                      np.tile(np.reshape(parameters, (-1, 1)), length)]
             # CasADi's function buffer reads and writes numpy memory in place (column-major):
             # no conversion through DM, which would cost more than the simulation itself
             inputs = [np.ravel(np.asarray(part, float), order="F").copy() for part in inputs]
-            states = np.empty(len(state) * (stop - start))
-            recorded = np.empty(len(self.signal_names) * (stop - start))
-            buffer, evaluate = self.function(stop - start).buffer()
+            states = np.empty(len(state) * length)
+            recorded = np.empty(len(self.signal_names) * length)
+            buffer, evaluate = function.buffer()
             for index, part in enumerate(inputs):
                 buffer.set_arg(index, memoryview(part))
             buffer.set_res(0, memoryview(states))
             buffer.set_res(1, memoryview(recorded))
             evaluate()
-            state = states[-len(state):]  # mapaccum returns the state after every step
-            pieces.append(recorded.reshape((len(self.signal_names), stop - start), order="F"))
+            # mapaccum returns the state after every step: keep the last one asked for
+            state = states[len(state) * (stop - start - 1): len(state) * (stop - start)]
+            pieces.append(recorded.reshape((len(self.signal_names), length), order="F")[:, : stop - start])
         return np.hstack(pieces)
 
     def initial_state(self) -> np.ndarray:
@@ -445,17 +521,54 @@ class ClosedLoop:
                      if level else np.zeros((measurements, steps)))
         return time, table, np.asarray(noise, float)[:, :steps]
 
-    def _response(self, time, recorded) -> Response:
+    def _response(self, time, recorded, substeps: int | None = None, notes: tuple[str, ...] = ()) -> Response:
+        substeps = substeps or self.substeps
         recorded = np.asarray(recorded)
         bad = ~np.isfinite(recorded)
         if bad.any():
-            row, column = np.argwhere(bad)[0]
+            column = int(np.argmax(bad.any(axis=0)))  # the first sample with a non-finite signal
+            row = int(np.argmax(bad[:, column]))
             raise UserError(
                 f"the simulation diverged at t = {time[column]:.4f} s ({self.signal_names[row]} is not finite) "
-                f"with {self.substeps} RK4 sub-step(s) of {self.sample_time / self.substeps:.3g} s: "
+                f"with {substeps} RK4 sub-step(s) of {self.sample_time / substeps:.3g} s: "
                 "the parameters, the gains or the sub-step are out of the range this loop can integrate")
         signals = {name: recorded[i] for i, name in enumerate(self.signal_names)}
-        return Response(time[:-1].copy(), signals, self._derivatives)
+        return Response(time[:-1].copy(), signals, self._derivatives, substeps, tuple(notes))
+
+    def _reached(self, recorded: np.ndarray) -> tuple[float, bool]:
+        """The largest stroke velocity of the dampers with internal dynamics up to the first
+        non-finite sample, and whether there is one."""
+        finite = np.isfinite(recorded).all(axis=0)
+        end = len(finite) if finite.all() else int(np.argmin(finite))
+        velocities = recorded[self._stroke_velocity_rows, :end]
+        return (float(np.abs(velocities).max()) if velocities.size else 0.0), end < len(finite)
+
+    def _run_checked(self, table, time, noise, parameters) -> Response:
+        """Run; where the sub-step is the default and the run passed what it holds (or
+        diverged), run again with the sub-step for the stroke velocity reached."""
+        substeps, notes = self.substeps, []
+        for _ in range(SUBSTEP_TRIES):
+            recorded = self._run(table, time, noise, parameters, substeps)
+            reached, diverged = self._reached(recorded)
+            holds = max(ASSUMED_STROKE_VELOCITY,
+                        VELOCITY_RATIO ** math.ceil(math.log(max(reached, 1e-300), VELOCITY_RATIO)))
+            needed = self.substeps_for(holds) if self._stroke_velocity_rows else substeps
+            if diverged:  # what a run reached before it diverged is no guide: halve the sub-step
+                needed = 2 * substeps
+            needed = min(needed, SUBSTEP_GROWTH * substeps)
+            if needed <= substeps:
+                break
+            if self.fixed_substeps:
+                if not diverged:
+                    notes.append(f"the stroke velocity reached {reached:.3g} m/s, where the {substeps} RK4 "
+                                 f"sub-step(s) set for this design pass the stability bound (rate * h <= "
+                                 f"{STABLE_RATE_STEP}); {needed} would hold it")
+                break
+            notes.append(f"the run diverged at {substeps} RK4 sub-steps: run again with {needed}" if diverged else
+                         f"the stroke velocity reached {reached:.3g} m/s: run again with {needed} RK4 sub-steps "
+                         f"instead of {substeps}")
+            substeps = needed
+        return self._response(time, recorded, substeps, tuple(notes))
 
     def simulate(self, time: np.ndarray, disturbances: dict[str, np.ndarray] | None = None,
                  noise: np.ndarray | float | None = None, seed: int = 0,
@@ -484,7 +597,7 @@ class ClosedLoop:
         """
         time, table, noise = self._inputs(time, disturbances, noise, seed)
         parameters = self.parameters() if parameters is None else parameters
-        return self._response(time, self._run(table, time, noise, parameters))
+        return self._run_checked(table, time, noise, parameters)
 
     def simulate_reference(self, time: np.ndarray, disturbances: dict[str, np.ndarray] | None = None,
                            noise: np.ndarray | float | None = None, seed: int = 0,

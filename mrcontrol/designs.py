@@ -5,7 +5,9 @@ A design file (``designs/*.toml``) reads::
     model = "../models/sosthene2018_quarter.toml"   # relative to the design file
     sample_rate = 1000.0                            # Hz, every design's default
     # substeps = 20                                 # RK4 sub-steps per sample (default: from the
-    #                                               # fastest element, ClosedLoop)
+    #                                               # fastest element, ClosedLoop; a design may set its own)
+    # compile = false                               # run on CasADi's virtual machine (default: compiled
+    #                                               # where a C compiler is found, mrcontrol.compiled)
 
     [dampers]                                       # site (corner or mount) -> damper file
     wheel = "../models/dampers/shen2005.toml"       # or: corners = "..." for every corner of
@@ -87,7 +89,8 @@ class Design:
     design_model: Path | None = None
     #: "active" only: False when the ideal actuators replace the passive dampers
     keep_passive: bool = True
-    #: RK4 sub-steps per sample (None: ClosedLoop's default from the fastest element)
+    #: RK4 sub-steps per sample (None: ClosedLoop's default from the fastest element); the
+    #: design's own ``substeps`` key, else the file's
     substeps: int | None = None
 
 
@@ -128,6 +131,8 @@ class Study:
     #: the optional ``[published]`` and ``[report]`` tables, validated by mrcontrol.report
     published: dict = field(default_factory=dict)
     report: dict = field(default_factory=dict)
+    #: compile the closed loops (None: :func:`mrcontrol.compiled.default_compile`)
+    compile: bool | None = None
 
     def _damper_keys(self, vehicle: Vehicle) -> dict[str, str]:
         """Site -> the key of ``[dampers]`` that names its file (``corners``: every corner)."""
@@ -160,7 +165,7 @@ class Study:
             actuators = tuple(self._damper_keys(vehicle)) or vehicle.corner_names
         loop = ClosedLoop(vehicle, dampers=dampers, actuators=actuators, controller=spec.controller,
                           force_map=spec.force_map, sample_time=spec.sample_time,
-                          substeps=spec.substeps, design_vehicle=design_vehicle,
+                          substeps=spec.substeps, compile=self.compile, design_vehicle=design_vehicle,
                           keep_passive=spec.keep_passive)
         missing = [s for s in self.signals + self.comfort if s not in loop.signal_names]
         if missing:
@@ -170,11 +175,15 @@ class Study:
             cache[key] = loop
         return loop
 
-    def run(self, scenario: Scenario, design: str, cache: dict | None = None) -> Response:
-        """Simulate ``design`` over ``scenario``."""
+    def run(self, scenario: Scenario, design: str, cache: dict | None = None, roads: dict | None = None) -> Response:
+        """Simulate ``design`` over ``scenario``; ``roads`` keeps realised roads by sample time."""
         loop = self.closed_loop(design, scenario.model, cache)
         time = loop.time_grid(scenario.duration)
-        disturbances = road_inputs(loop.vehicle, scenario.road, time, scenario.speed, scenario.seed)
+        roads = {} if roads is None else roads
+        key = (scenario.name, scenario.model, loop.sample_time, len(time))
+        if key not in roads:
+            roads[key] = road_inputs(loop.vehicle, scenario.road, time, scenario.speed, scenario.seed)
+        disturbances = dict(roads[key])
         for mass, force in scenario.forces.items():
             name = f"{mass}_force"
             if name not in loop.disturbances:
@@ -185,22 +194,29 @@ class Study:
         if scenario.perturb:
             parameters = loop.parameters(self.vehicle(scenario.model, scenario.perturb))
         # the disturbances (road displacement and velocity at each wheel) are recorded signals too
-        return loop.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed, parameters=parameters)
+        try:
+            return loop.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed, parameters=parameters)
+        except UserError as error:
+            raise UserError(f"{self.file}: design '{design}', scenario '{scenario.name}': {error}") from None
 
     def evaluate(self, scenarios: list[str] | None = None, cache: dict | None = None,
                  responses: dict | None = None) -> dict:
         """Score every design on each scenario: ``{"scenarios": [{"name", "designs": [...]}]}``.
 
-        ``cache`` keeps the built closed loops between calls; ``responses``, if given, is
-        filled with ``(scenario, design) -> Response``.
+        A scenario's entry also has ``"warnings"`` where a run had to do something it says
+        (a rerun with a finer sub-step, :meth:`ClosedLoop.simulate`). ``cache`` keeps the
+        built closed loops between calls; ``responses``, if given, is filled with
+        ``(scenario, design) -> Response``. The road is realised once per scenario and
+        sample rate, for every design.
         """
         cache = {} if cache is None else cache
         results = []
         for name in scenarios or list(self.scenarios):
             scenario = self.scenarios[name]
-            scored, comforts = {}, {}
+            scored, comforts, warnings, roads = {}, {}, [], {}
             for design in self.designs:
-                response = self.run(scenario, design, cache)
+                response = self.run(scenario, design, cache, roads)
+                warnings += [f"design '{design}', scenario '{name}': {note}" for note in response.notes]
                 if responses is not None:
                     responses[(name, design)] = response
                 dt = response.time[1] - response.time[0]
@@ -221,13 +237,14 @@ class Study:
                 if self.comfort:
                     entry["comfort"] = comforts[design]
                 entries.append(entry)
-            results.append({"name": name, "designs": entries})
+            results.append({"name": name, "designs": entries, **({"warnings": warnings} if warnings else {})})
         return {"file": str(self.file), "baseline": self.baseline, "scenarios": results}
 
     # -- overrides from the command line ----------------------------------------
     def with_overrides(self, duration: float | None = None, seed: int | None = None,
-                       road_file: str | None = None) -> Study:
-        """The study with every scenario's duration, seed or road replaced."""
+                       road_file: str | None = None, compile: bool | None = None) -> Study:
+        """The study with every scenario's duration, seed or road replaced, or its loops
+        compiled (``compile=True``) or not (``False``; ``None`` keeps the file's choice)."""
         if duration is not None and not duration > 0:
             raise UserError(f"--duration must be positive, got {duration} s")
         scenarios = {}
@@ -240,7 +257,7 @@ class Study:
             if road_file is not None:
                 changes["road"] = CsvRoad(road_file)
             scenarios[name] = replace(scenario, **changes)
-        return replace(self, scenarios=scenarios)
+        return replace(self, scenarios=scenarios, compile=self.compile if compile is None else compile)
 
 
 def road_inputs(vehicle: Vehicle, road, time, speed: float, seed: int) -> dict:
@@ -314,6 +331,7 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
     vehicle_from(model, model_overrides)
     sample_rate = top.positive("sample_rate", "Hz", 1000.0)
     substeps = top.integer("substeps") if "substeps" in top else None
+    compile_loops = top.boolean("compile") if "compile" in top else None
     dampers_table = top.section("dampers", None)
     dampers = {}
     if dampers_table is not None:
@@ -349,8 +367,9 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
         if not keep_passive and actuation != "active":
             raise table.error("keep_passive", "true unless actuation = 'active' (MR dampers always replace "
                                               "the passive ones)", keep_passive)
+        own_substeps = table.integer("substeps") if "substeps" in table else substeps
         designs[name] = Design(name, REGISTRY[controller].from_section(table), actuation, force_map,
-                               1.0 / rate, design_model, keep_passive, substeps)
+                               1.0 / rate, design_model, keep_passive, own_substeps)
         table.done()
 
     scenarios = {}
@@ -394,7 +413,7 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
         raise ParameterError(f"{path}: key 'scoring.signals': expected at least one signal")
     return Study(path, meta, model, dampers, designs, scenarios, signals, baseline,
                  comfort_signals, weighting, model_overrides, damper_overrides, damper_models,
-                 published.data if published else {}, report.data if report else {})
+                 published.data if published else {}, report.data if report else {}, compile_loops)
 
 
 def pick_scenarios(study: Study, names: list[str] | None) -> list[str]:

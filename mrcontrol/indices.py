@@ -41,8 +41,6 @@ import math
 from typing import Mapping
 
 import numpy as np
-import scipy.fft
-import scipy.signal
 
 __all__ = [
     "rms", "peak", "d_rms", "signal_indices", "index_ratios",
@@ -152,6 +150,8 @@ def _positive(value: float, name: str) -> float:
 
 #: The keys of the indices of one signal, in the order of seed 001's tables.
 INDEX_NAMES = ("rms", "max", "d_rms")
+#: The ISO 2631-1 figures :func:`comfort` gives of a comfort signal, in column order.
+COMFORT_INDEX_NAMES = ("a_w", "vdv", "mtvv", "crest_factor", "band")
 
 
 def signal_indices(signals: Mapping[str, object], dt: float,
@@ -436,7 +436,7 @@ def _weighting_sections(weighting: str) -> list[tuple[np.ndarray, np.ndarray]]:
     return sections
 
 
-def weighting_filter(weighting: str = "Wk") -> scipy.signal.TransferFunction:
+def weighting_filter(weighting: str = "Wk"):
     """An ISO 2631-1 frequency weighting as a continuous-time transfer function.
 
     Parameters
@@ -459,6 +459,8 @@ def weighting_filter(weighting: str = "Wk") -> scipy.signal.TransferFunction:
     num, den = np.array([1.0]), np.array([1.0])
     for section_num, section_den in _weighting_sections(weighting):
         num, den = np.polymul(num, section_num), np.polymul(den, section_den)
+    import scipy.signal  # here, not at import: the command line starts fast
+
     return scipy.signal.TransferFunction(num, den)
 
 
@@ -527,6 +529,8 @@ def frequency_weighted(acceleration, dt: float, weighting: str = "Wk") -> np.nda
     dt = _positive(dt, "dt")
     slowest = min(-pole.real for pole in weighting_filter(weighting).poles)
     padding = math.ceil(-math.log(_SETTLING) / slowest / dt)
+    import scipy.fft
+
     length = scipy.fft.next_fast_len(values.size + padding, real=True)
     spectrum = scipy.fft.rfft(values, length)
     spectrum *= _weighting_response(weighting, scipy.fft.rfftfreq(length, dt))

@@ -49,11 +49,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-import scipy.signal
 
 from . import params
 from .designs import Study, pick_scenarios
 from .errors import UserError
+from .execution import SerialExecutor, local_executor, loop_cache, run_tasks  # noqa: F401 - public here too
 from .fileio import atomic_directory
 from .indices import INDEX_NAMES
 from .params import Section
@@ -452,31 +452,6 @@ class Trace:
         return self.time[keep], self.signals[signal][keep]
 
 
-class SerialExecutor(concurrent.futures.Executor):
-    """An executor that runs each call at once, in this process (``--workers 1``)."""
-
-    def submit(self, fn, /, *args, **kwargs):
-        future = concurrent.futures.Future()
-        try:
-            future.set_result(fn(*args, **kwargs))
-        except BaseException as error:  # handed to the caller through the future
-            future.set_exception(error)
-        return future
-
-
-def local_executor(workers: int | None = None) -> concurrent.futures.Executor:
-    """A process pool of ``workers`` (default ``os.cpu_count()``), or a :class:`SerialExecutor` for 1."""
-    workers = workers or os.cpu_count() or 1
-    if workers < 1:
-        raise UserError(f"--workers: expected a whole number >= 1, got {workers}")
-    return SerialExecutor() if workers == 1 else concurrent.futures.ProcessPoolExecutor(max_workers=workers)
-
-
-#: closed loops built in this process, per study (see :func:`_loop_cache`)
-_LOOPS: dict[tuple, dict] = {}
-_LOOP_STUDIES = 4
-
-
 def study_digest(study: Study) -> str:
     """A digest of what ``study``'s loops are built from (overrides change it).
 
@@ -490,17 +465,12 @@ def study_digest(study: Study) -> str:
         return str(id(study.designs))
 
 
-def _loop_cache(study: Study, digest: str | None = None) -> dict:
+def _loop_cache(study: Study, digest: str | None = None):
     """This process's cache of closed loops for ``study``: built once, reused across seeds.
 
     Keyed by the design file and :func:`study_digest` (``digest``, if the caller took it).
     """
-    key = (str(Path(study.file).resolve()), digest or study_digest(study))
-    if key not in _LOOPS:
-        while len(_LOOPS) >= _LOOP_STUDIES:
-            _LOOPS.pop(next(iter(_LOOPS)))
-        _LOOPS[key] = {}
-    return _LOOPS[key]
+    return loop_cache((str(Path(study.file).resolve()), digest or study_digest(study)))
 
 
 def run_realisation(study: Study, scenario: str, offset: int,
@@ -861,7 +831,8 @@ def is_random(scenario) -> bool:
 
 
 def build_report(study: Study, realisations: int | None = None, scenarios: list[str] | None = None,
-                 executor: concurrent.futures.Executor | None = None, command: str = "") -> Report:
+                 executor: concurrent.futures.Executor | None = None, command: str = "",
+                 progress=None) -> Report:
     """Run ``study`` and gather its report.
 
     Parameters
@@ -879,6 +850,8 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
         do not depend on it.
     command : str
         The command line shown in the report.
+    progress : callable, optional
+        ``progress(done, total)`` as the runs (scenario and realisation) finish.
 
     Returns
     -------
@@ -912,18 +885,11 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
             wanted = traced[plan.scenario].get(design, ())
             traced[plan.scenario][design] = tuple(dict.fromkeys(wanted + plan.signals))
 
-    executor = executor or SerialExecutor()
     counts = {name: count if is_random(study.scenarios[name]) else 1 for name in names}
     tasks = [(name, k) for name in names for k in range(counts[name])]
     digest = study_digest(study)
-    futures = [executor.submit(run_realisation, study, name, k, traced[name] if k == 0 else None, digest)
-               for name, k in tasks]
-    try:
-        results = [future.result() for future in futures]
-    except BaseException:
-        for future in futures:
-            future.cancel()
-        raise
+    results = run_tasks(run_realisation, [(study, name, k, traced[name] if k == 0 else None, digest)
+                                          for name, k in tasks], executor, progress)
     runs: dict[str, list[dict]] = {name: [] for name in names}
     traces = {}
     for (name, k), (entry, trace) in zip(tasks, results):
@@ -962,6 +928,8 @@ def psd(values: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     >>> float(frequency[density.argmax()])
     5.0
     """
+    import scipy.signal  # not at start-up: the command line's --help stays fast
+
     values = np.asarray(values, dtype=float)
     segment = min(values.size, int(round(PSD_SEGMENT / dt)))
     return scipy.signal.welch(values, fs=1.0 / dt, nperseg=segment)

@@ -39,30 +39,28 @@ import itertools
 import math
 import re
 import uuid
-from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Executor, Future, as_completed
+from concurrent.futures import Executor
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from . import params
+from . import execution, params
 from .designs import load_study, pick_scenarios
 from .errors import UserError
+from .execution import loop_cache
 from .fileio import atomic_write
-from .indices import INDEX_NAMES
+from .indices import COMFORT_INDEX_NAMES, INDEX_NAMES
 
 #: The indices of every scored signal, in column order.
 SIGNAL_INDICES = INDEX_NAMES
 #: ...and their ratios to the baseline design.
 RATIO_INDICES = tuple(f"{index}_ratio" for index in SIGNAL_INDICES)
 #: The ISO 2631-1 figures of every comfort signal, in column order.
-COMFORT_INDICES = ("a_w", "vdv", "mtvv", "crest_factor", "band")
+COMFORT_INDICES = COMFORT_INDEX_NAMES
 #: Where a swept name may start: the keys of a design file that the study reads and checks.
 SWEPT_TABLES = ("model", "dampers", "designs", "scenarios", "sample_rate")
-#: Closed loops a worker keeps (most recently used first out when full).
-LOOPS_KEPT = 32
 
 _SYNTAX = re.compile(r"^\s*(?P<name>[^=\s]+)\s*=\s*(?P<start>[^:\s]+):(?P<stop>[^:\s]+):(?P<count>[^:\s]+)"
                      r"(?:\s+(?P<unit>\S.*?))?\s*$")
@@ -197,49 +195,12 @@ class Task:
     designs: tuple[str, ...] | None
     duration: float | None
     sweep_id: str
-
-
-class LoopCache:
-    """The ``cache`` of :meth:`Study.evaluate` for one grid point, over a worker's shared store.
-
-    The study keys its loops by ``(design, model)``; this view adds the overrides that
-    can change that design's loop: every override but the scenarios' and the other
-    designs'. So a loop is reused across grid points that differ only in scenario keys.
-    """
-
-    def __init__(self, store: OrderedDict, path: str, overrides: Mapping):
-        self.store, self.path, self.overrides = store, path, dict(overrides)
-
-    def _key(self, key):
-        design, model = key
-        own = tuple(sorted((name, repr(value)) for name, value in self.overrides.items()
-                           if not name.startswith("scenarios.")
-                           and not (name.startswith("designs.") and name.split(".")[1] != design)))
-        return (self.path, design, model, own)
-
-    def __contains__(self, key) -> bool:
-        return self._key(key) in self.store
-
-    def __getitem__(self, key):
-        full = self._key(key)
-        self.store.move_to_end(full)
-        return self.store[full]
-
-    def __setitem__(self, key, loop) -> None:
-        self.store[self._key(key)] = loop
-        while len(self.store) > LOOPS_KEPT:
-            self.store.popitem(last=False)
-
-
-#: The loops of this process, for the sweep of id ``_STORE_OWNER``.
-_STORE: OrderedDict = OrderedDict()
-_STORE_OWNER = [""]
+    #: compile the loops (None: the design file's choice, else the default)
+    compile: bool | None = None
 
 
 def _load(task: Task):
-    study = load_study(task.path, task.overrides)
-    if task.duration is not None:
-        study = study.with_overrides(duration=task.duration)
+    study = load_study(task.path, task.overrides).with_overrides(duration=task.duration, compile=task.compile)
     if task.designs is not None:
         kept = set(task.designs) | {study.baseline}
         study = replace(study, designs={name: d for name, d in study.designs.items() if name in kept})
@@ -247,12 +208,13 @@ def _load(task: Task):
 
 
 def run_point(task: Task) -> list[dict]:
-    """Score one grid point: its rows (scenario by scenario, design by design)."""
-    if _STORE_OWNER[0] != task.sweep_id:  # a new sweep: the loops of the last one are stale
-        _STORE.clear()
-        _STORE_OWNER[0] = task.sweep_id
+    """Score one grid point: its rows (scenario by scenario, design by design).
+
+    The closed loops are kept in this process for the grid points of the same sweep
+    (:func:`mrcontrol.execution.loop_cache`, scoped by the sweep's id).
+    """
     study = _load(task)
-    results = study.evaluate(list(task.scenarios), cache=LoopCache(_STORE, task.path, task.overrides))
+    results = study.evaluate(list(task.scenarios), cache=loop_cache((task.path, task.sweep_id), task.overrides))
     return rows_of(results, task.point)
 
 
@@ -276,7 +238,8 @@ def rows_of(results: dict, point: Mapping) -> list[dict]:
 
 # -- the sweep -------------------------------------------------------------------
 def prepare(path: str | Path, grid, scenarios: Sequence[str] | None = None,
-            designs: Sequence[str] | None = None, duration: float | None = None) -> list[Task]:
+            designs: Sequence[str] | None = None, duration: float | None = None,
+            compile: bool | None = None) -> list[Task]:
     """The tasks of a sweep, every grid point checked by loading it (nothing runs yet).
 
     Raises
@@ -318,13 +281,13 @@ def prepare(path: str | Path, grid, scenarios: Sequence[str] | None = None,
             raise UserError(f"--param {', '.join(p.column + '=' + repr(point[p.column]) for p in parameters)}: "
                             f"{error}") from None
         tasks.append(Task(str(path.resolve()), point, overrides, chosen, tuple(designs) if designs else None,
-                          duration, sweep_id))
+                          duration, sweep_id, compile))
     return tasks
 
 
 def sweep(path: str | Path, grid, scenarios: Sequence[str] | None = None, executor: Executor | None = None,
           *, designs: Sequence[str] | None = None, duration: float | None = None,
-          progress: Callable[[int, int], None] | None = None) -> list[dict]:
+          progress: Callable[[int, int], None] | None = None, compile: bool | None = None) -> list[dict]:
     """Run a design file over a grid of parameter values.
 
     Parameters
@@ -344,6 +307,9 @@ def sweep(path: str | Path, grid, scenarios: Sequence[str] | None = None, execut
         Every scenario's duration, s (as ``mrcontrol simulate --duration``).
     progress : callable, optional
         ``progress(done, total)`` after each grid point.
+    compile : bool, optional
+        Compile the closed loops (default: the design file's ``compile``, else
+        :func:`mrcontrol.compiled.default_compile`).
 
     Returns
     -------
@@ -357,30 +323,13 @@ def sweep(path: str | Path, grid, scenarios: Sequence[str] | None = None, execut
     >>> [(row["scenarios.iso_c_20.speed"], row["design"]) for row in rows]
     [(10.0, 'passive'), (10.0, 'skyhook'), (20.0, 'passive'), (20.0, 'skyhook')]
     """
-    return run_tasks(prepare(path, grid, scenarios, designs, duration), executor, progress)
+    return run_tasks(prepare(path, grid, scenarios, designs, duration, compile), executor, progress)
 
 
 def run_tasks(tasks: Sequence[Task], executor: Executor | None = None,
               progress: Callable[[int, int], None] | None = None) -> list[dict]:
     """Run the tasks of :func:`prepare` (see :func:`sweep`); the rows in grid order."""
-    total = len(tasks)
-    results: list[list[dict] | None] = [None] * total
-    if executor is None:
-        for i, task in enumerate(tasks):
-            results[i] = run_point(task)
-            if progress:
-                progress(i + 1, total)
-    else:
-        futures: dict[Future, int] = {executor.submit(run_point, task): i for i, task in enumerate(tasks)}
-        try:
-            for done, future in enumerate(as_completed(futures), start=1):
-                results[futures[future]] = future.result()
-                if progress:
-                    progress(done, total)
-        except BaseException:
-            for future in futures:
-                future.cancel()
-            raise
+    results = execution.run_tasks(run_point, [(task,) for task in tasks], executor, progress)
     return [row for rows in results for row in rows]
 
 

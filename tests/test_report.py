@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from mrcontrol import designs, report
+from mrcontrol import designs, execution, report
 from mrcontrol.cli import main
 from mrcontrol.designs import load_study
 from mrcontrol.errors import UserError
@@ -258,7 +258,7 @@ def test_missing_design_file_and_foreign_folder_exit_2(tmp_path, capsys):
 # -- spread: serial and parallel agree; loops built once per worker -------------------------------
 def test_spread_identical_serially_and_in_parallel(monkeypatch):
     study = load_study(BENCHMARK).with_overrides(duration=1.0)
-    monkeypatch.setattr(report, "_LOOPS", {})               # the workers build their own loops
+    execution.clear_loops()                                 # the workers build their own loops
     with concurrent.futures.ProcessPoolExecutor(max_workers=2) as pool:
         parallel = build_report(study, realisations=2, executor=pool)
     serial = build_report(study, realisations=2, executor=SerialExecutor())
@@ -277,7 +277,7 @@ def test_each_closed_loop_built_once_across_seeds(monkeypatch):
         return original(*args, **kwargs)
 
     monkeypatch.setattr(designs, "ClosedLoop", counting)
-    monkeypatch.setattr(report, "_LOOPS", {})
+    execution.clear_loops()
     build_report(load_study(BENCHMARK).with_overrides(duration=0.2), realisations=3)
     assert len(built) == 2                                  # passive and skyhook, once each
 

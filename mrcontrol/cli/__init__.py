@@ -16,7 +16,7 @@ import sys
 from ..errors import UserError
 
 #: The command modules, in the order ``mrcontrol --help`` lists them.
-COMMANDS = ("modes", "simulate", "bench", "comfort", "road", "damper", "report", "sweep")
+COMMANDS = ("modes", "simulate", "bench", "comfort", "road", "damper", "report", "sweep", "cache")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -33,6 +33,25 @@ def build_parser() -> argparse.ArgumentParser:
     for name in COMMANDS:
         importlib.import_module(f"{__name__}.{name}").add_parser(subparsers)
     return parser
+
+
+def add_compile_option(parser: argparse.ArgumentParser) -> None:
+    """``--no-compile``: the commands that run closed loops."""
+    parser.add_argument("--no-compile", action="store_true",
+                        help="run the closed loops on CasADi's virtual machine instead of compiling them "
+                             "(default: compiled where a C compiler is found, kept in `mrcontrol cache`)")
+
+
+def compile_choice(args) -> bool | None:
+    """``False`` where ``--no-compile`` was given, else ``None`` (the design file's choice or the default)."""
+    return False if getattr(args, "no_compile", False) else None
+
+
+def print_warnings(results: dict) -> None:
+    """The warnings of a :meth:`~mrcontrol.designs.Study.evaluate` result, one line each on standard error."""
+    for scenario in results.get("scenarios", []):
+        for warning in scenario.get("warnings", []):
+            print(f"mrcontrol: warning: {warning}", file=sys.stderr)
 
 
 def print_json(data) -> None:

@@ -11,7 +11,6 @@ import math
 from pathlib import Path
 
 from . import print_json
-from ..dampers import load_damper_with_meta, steady_cycle
 from ..errors import UserError
 from ..fileio import atomic_write
 
@@ -38,6 +37,8 @@ def _check_positive(name: str, value: float, unit: str) -> None:
 
 
 def run(args) -> int:
+    from ..dampers import load_damper_with_meta, steady_cycle
+
     _check_positive("amplitude", args.amplitude, "m")
     _check_positive("frequency", args.frequency, "Hz")
     if args.plot and not Path(args.plot).resolve().parent.is_dir():

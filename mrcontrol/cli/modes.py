@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from . import print_json
-from ..vehicles import load_vehicle, modes
 
 
 def add_parser(subparsers) -> None:
@@ -19,6 +18,8 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    from ..vehicles import load_vehicle, modes
+
     vehicle = load_vehicle(args.model)
     removed = vehicle.corner_names if args.without_dampers else ()
     found = modes(vehicle, removed)

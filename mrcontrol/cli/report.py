@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import shlex
+import time
 
-from ..designs import load_study
+from . import add_compile_option, compile_choice, print_warnings
 from ..errors import UserError
-from ..report import build_report, local_executor, write_report
+from .progress import Progress
 
 
 def add_parser(subparsers) -> None:
@@ -26,6 +27,7 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--duration", type=float, metavar="S", help="override every scenario's duration, s")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="processes running the realisations (default: the number of CPUs; 1: in this process)")
+    add_compile_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -40,18 +42,28 @@ def command_line(args) -> str:
         words += ["--duration", f"{args.duration:g}"]
     if args.workers is not None:
         words += ["--workers", str(args.workers)]
+    if args.no_compile:
+        words.append("--no-compile")
     return shlex.join(words)
 
 
 def run(args) -> int:
+    from ..designs import load_study
+    from ..execution import local_executor
+    from ..report import build_report, write_report
+
+    start = time.monotonic()
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers: expected a whole number >= 1, got {args.workers}")
-    study = load_study(args.design).with_overrides(args.duration)
+    study = load_study(args.design).with_overrides(args.duration, compile=compile_choice(args))
+    progress = Progress(0, label="report", unit="runs")
     with local_executor(args.workers) as executor:
-        report = build_report(study, args.realisations, args.scenario, executor, command_line(args))
+        report = build_report(study, args.realisations, args.scenario, executor, command_line(args), progress)
+    print_warnings(report.evaluation)
     out = write_report(report, args.out)
     summary = report.summary()
     agreement = (f"published figures agreeing: {summary['agree']} of {summary['compared']}" if summary["compared"]
                  else "no published figures to compare")
-    print(f"wrote {out}: report.md, report.html, results.json, {len(report.figures)} figures; {agreement}")
+    print(f"wrote {out}: report.md, report.html, results.json, {len(report.figures)} figures; {agreement}; "
+          f"{time.monotonic() - start:.0f} s")
     return 0

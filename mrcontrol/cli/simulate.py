@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from . import print_json
-from ..designs import format_table, load_study, pick_scenarios
+from . import add_compile_option, compile_choice, print_json, print_warnings
 
 
 def add_parser(subparsers) -> None:
@@ -18,12 +17,16 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--road-file", metavar="FILE.csv",
                         help="replace each scenario's road by a measured profile (time, one column per wheel)")
     parser.add_argument("--json", action="store_true", help="print JSON")
+    add_compile_option(parser)
     parser.set_defaults(run=run)
 
 
 def run(args) -> int:
-    study = load_study(args.design).with_overrides(args.duration, args.seed, args.road_file)
+    from ..designs import format_table, load_study, pick_scenarios
+
+    study = load_study(args.design).with_overrides(args.duration, args.seed, args.road_file, compile_choice(args))
     results = study.evaluate(pick_scenarios(study, args.scenario))
+    print_warnings(results)
     if args.json:
         print_json(results)
     else:

@@ -4,18 +4,16 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
-import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from ..designs import load_study
+from . import add_compile_option, compile_choice
 from ..errors import UserError
-from ..sweep import (COMFORT_INDICES, RATIO_INDICES, SIGNAL_INDICES, parse_parameter, plot, prepare, quantity_names,
-                     run_tasks, write_csv)
+from ..indices import COMFORT_INDEX_NAMES, INDEX_NAMES
+from .progress import Progress  # noqa: F401 - where it was before
 
 #: the quantities --plot-index may name
-PLOT_INDICES = SIGNAL_INDICES + RATIO_INDICES + COMFORT_INDICES[:-1]  # not the band: it is a word
+PLOT_INDICES = (INDEX_NAMES + tuple(f"{index}_ratio" for index in INDEX_NAMES)
+                + COMFORT_INDEX_NAMES[:-1])  # not the band: it is a word
 
 
 def _workers(text: str) -> int:
@@ -60,34 +58,8 @@ def add_parser(subparsers) -> None:
                         help="plot only this scored signal (repeatable; default: all)")
     parser.add_argument("--workers", type=_workers, default=os.cpu_count() or 1, metavar="N",
                         help="processes (default: the CPU count; 1 runs here, one point after another)")
+    add_compile_option(parser)
     parser.set_defaults(run=run)
-
-
-class Progress:
-    """A progress bar on a terminal (standard error); elsewhere a plain line every tenth of the way."""
-
-    WIDTH = 30
-
-    def __init__(self, total: int, stream=None, label: str = "sweep"):
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.total, self.label, self.start, self.tenths = total, label, time.monotonic(), 0
-        if self.tty:
-            self(0, total)
-
-    def __call__(self, done: int, total: int) -> None:
-        elapsed = time.monotonic() - self.start
-        if self.tty:
-            filled = self.WIDTH * done // max(total, 1)
-            left = f", ~{elapsed / done * (total - done):.0f} s left" if 0 < done < total else ""
-            self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (self.WIDTH - filled)}] "
-                              f"{done}/{total} points, {elapsed:.0f} s{left}\033[K")
-            if done == total:
-                self.stream.write("\n")
-        elif done * 10 // max(total, 1) > self.tenths or done == total:
-            self.tenths = done * 10 // max(total, 1)
-            self.stream.write(f"{self.label}: {done}/{total} points, {elapsed:.0f} s\n")
-        self.stream.flush()
 
 
 def _folder_of(option: str, path: str) -> None:
@@ -96,11 +68,15 @@ def _folder_of(option: str, path: str) -> None:
 
 
 def run(args) -> int:
+    from ..designs import load_study
+    from ..execution import local_executor
+    from ..sweep import parse_parameter, plot, prepare, quantity_names, run_tasks, write_csv
+
     _folder_of("--out", args.out)
     if args.plot:
         _folder_of("--plot", args.plot)
     parameters = [parse_parameter(spec) for spec in args.param]
-    tasks = prepare(args.design, parameters, args.scenario, args.designs, args.duration)
+    tasks = prepare(args.design, parameters, args.scenario, args.designs, args.duration, compile_choice(args))
     indices = tuple(args.plot_index or ("rms", "a_w"))
     if args.plot:
         study = load_study(args.design)
@@ -110,12 +86,8 @@ def run(args) -> int:
             raise UserError(f"--plot: {study.file} scores no {'/'.join(indices)} of "
                             f"{', '.join(args.plot_signal or study.signals + study.comfort)}")
     progress = Progress(len(tasks))
-    workers = min(args.workers, len(tasks))
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as executor:
-            rows = run_tasks(tasks, executor, progress)
-    else:
-        rows = run_tasks(tasks, None, progress)
+    with local_executor(min(args.workers, len(tasks))) as executor:
+        rows = run_tasks(tasks, executor, progress)
     write_csv(rows, args.out)
     if args.plot:
         plot(rows, parameters, args.plot, indices, title=study.meta.name, signals=args.plot_signal)

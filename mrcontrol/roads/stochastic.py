@@ -39,10 +39,7 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-import control
 import numpy as np
-import scipy.fft
-import scipy.integrate
 
 from .profile import ROAD_STREAM, RoadProfile, default_wheel_names, generator
 
@@ -83,6 +80,8 @@ def spectral_profile(psd, band_hz: tuple[float, float], lowest_hz: float, time,
     wheel_names : sequence of str, optional
         Default :func:`~mrcontrol.roads.profile.default_wheel_names`.
     """
+    import scipy.fft  # here, not at import: the command line starts fast
+
     time = np.asarray(time, dtype=float)
     step = uniform_step(time)
     delays = np.asarray(wheel_delays, dtype=float)
@@ -135,6 +134,8 @@ class SpectralRoad:
     def band_variance(self, band: tuple[float, float] | None = None) -> float:
         """Integral of the PSD over ``band`` (default the road's band), in m^2."""
         low, high = self.band if band is None else band
+        import scipy.integrate
+
         value, _ = scipy.integrate.quad(self.spatial_psd, low, high, limit=200)
         return value
 
@@ -222,7 +223,7 @@ class ShapingFilterRoad(SpectralRoad):
         """Intensity of the white noise ``xi`` at ``speed``: ``2 sigma^2 a v`` in m^2/s."""
         return 2.0 * self.variance * self.coefficient * speed
 
-    def shaping_filter(self, speed: float, name: str = "road") -> control.StateSpace:
+    def shaping_filter(self, speed: float, name: str = "road"):
         """The filter ``zdot = -a v z + xi`` as a StateSpace, for designs that augment the plant.
 
         Driven by white noise of intensity :meth:`noise_intensity` it gives a stationary
@@ -247,6 +248,8 @@ class ShapingFilterRoad(SpectralRoad):
         >>> sys.input_labels, sys.output_labels, sys.A
         (['front_road_noise'], ['front_road', 'front_road_velocity'], array([[-9.]]))
         """
+        import control  # here, not at import: the command line starts fast
+
         rate = self.coefficient * speed
         return control.ss([[-rate]], [[1.0]], [[1.0], [-rate]], [[0.0], [1.0]],
                           inputs=[f"{name}_noise"], outputs=[name, f"{name}_velocity"], states=[name],

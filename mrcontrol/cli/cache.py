@@ -1,0 +1,33 @@
+"""``mrcontrol cache info|clear``: the on-disk cache of compiled closed loops (mrcontrol.compiled)."""
+
+from __future__ import annotations
+
+from . import print_json
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "cache", help="show or empty the cache of compiled closed loops",
+        description="Compiled closed loops are kept in a cache folder ($MRCONTROL_CACHE_DIR, else the user's "
+                    "cache folder), keyed by their generated code, the CasADi version and the compiler: a second "
+                    "run of the same design compiles nothing. 'info' shows the folder, its entries and their "
+                    "size; 'clear' empties it.")
+    parser.add_argument("action", choices=("info", "clear"), help="info: show the cache; clear: empty it")
+    parser.add_argument("--json", action="store_true", help="print JSON (info)")
+    parser.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..compiled import cache_info, clear_cache, compiler_command
+
+    if args.action == "clear":
+        count = clear_cache()
+        print(f"removed {count} compiled loop(s) from {cache_info()['folder']}")
+        return 0
+    info = {**cache_info(), "compiler": " ".join(compiler_command() or []) or None}
+    if args.json:
+        print_json(info)
+    else:
+        print(f"cache folder  {info['folder']}\nentries       {info['entries']} compiled loop(s), "
+              f"{info['bytes'] / 1e6:.1f} MB\ncompiler      {info['compiler'] or 'none found (loops run on the VM)'}")
+    return 0

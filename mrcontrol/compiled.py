@@ -1,0 +1,215 @@
+"""Compiled CasADi functions, kept in an on-disk cache: a second run compiles nothing.
+
+:func:`compiled` generates the C code of a CasADi function, compiles it with the
+system's C compiler into a shared library and loads it back (``casadi.external``).
+The library is kept in the cache folder under a digest of the generated code, the
+CasADi version and the compiler command with its flags, so the same loop built again,
+in this process or another, in this run or the next, loads in milliseconds.
+
+The cache folder is ``$MRCONTROL_CACHE_DIR`` where that is set, else the user's cache
+folder (``platformdirs.user_cache_dir("mrcontrol")``: ``~/.cache/mrcontrol`` on
+Linux). Filling it is safe from several processes at once: each entry is compiled
+under a lock, to a temporary name, then renamed into place with a sidecar holding its
+SHA-256; an entry whose library does not match its sidecar (truncated, corrupt) is
+rebuilt, and that is said on standard error. ``mrcontrol cache info|clear`` shows and
+empties the folder.
+
+Whether loops are compiled by default (:func:`default_compile`): ``$MRCONTROL_COMPILE``
+(``1`` or ``0``) where that is set, else whenever a C compiler is found (``$CC``, else
+``cc``, ``gcc`` or ``clang`` on the path); without one, the CasADi virtual machine
+runs the same arithmetic, and one line on standard error says so.
+
+The flags (:data:`FLAGS`) were chosen by measurement: compile time against run time
+(the table in docs/closedloop.md).
+
+Examples
+--------
+>>> import casadi
+>>> x = casadi.SX.sym("x", 2)
+>>> doubled = casadi.Function("doubled", [x], [2 * x])
+>>> fast = compiled(doubled) if default_compile() else doubled
+>>> [float(v) for v in fast([1.0, 2.0]).full().ravel()]
+[2.0, 4.0]
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+#: Environment variable naming the cache folder.
+CACHE_ENV = "MRCONTROL_CACHE_DIR"
+#: Environment variable setting the default of ``compile`` ("1": compile, "0": virtual machine).
+COMPILE_ENV = "MRCONTROL_COMPILE"
+#: Compiler flags (docs/closedloop.md: compile time against run time).
+FLAGS = ("-O1",)
+#: The compilers looked for on the path, in order, where ``$CC`` is not set.
+COMPILERS = ("cc", "gcc", "clang")
+
+_SAID: set[str] = set()
+
+
+def say(message: str) -> None:
+    """Print ``message`` on standard error, once per process."""
+    if message not in _SAID:
+        _SAID.add(message)
+        print(f"mrcontrol: {message}", file=sys.stderr, flush=True)
+
+
+def cache_folder() -> Path:
+    """The cache folder: ``$MRCONTROL_CACHE_DIR``, else the user's cache folder for mrcontrol."""
+    chosen = os.environ.get(CACHE_ENV)
+    if chosen:
+        return Path(chosen).expanduser()
+    import platformdirs
+
+    return Path(platformdirs.user_cache_dir("mrcontrol", appauthor=False))
+
+
+def compiler_command() -> list[str] | None:
+    """The C compiler as a command (``$CC``, else the first of :data:`COMPILERS` found), or None."""
+    chosen = os.environ.get("CC")
+    if chosen:
+        words = shlex.split(chosen)
+        return words if words and shutil.which(words[0]) else None
+    for name in COMPILERS:
+        found = shutil.which(name)
+        if found:
+            return [found]
+    return None
+
+
+def default_compile() -> bool:
+    """Whether loops are compiled when nothing asks otherwise (see the module's notes)."""
+    chosen = os.environ.get(COMPILE_ENV, "").strip()
+    if chosen in ("0", "1"):
+        return chosen == "1"
+    if compiler_command() is None:
+        say("no C compiler found ($CC, cc, gcc, clang): closed loops run on the CasADi virtual machine "
+            "(slower; install a C compiler or set CC to compile them)")
+        return False
+    return True
+
+
+def _digest(code: str, command: list[str]) -> str:
+    identity = json.dumps({"casadi": ca.__version__, "compiler": command, "flags": FLAGS,
+                           "python": sys.implementation.cache_tag})
+    return hashlib.sha256((identity + "\n" + code).encode()).hexdigest()[:32]
+
+
+def _file_digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    """An exclusive lock on ``path`` (POSIX ``flock``; elsewhere no lock: the rename keeps entries whole)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    with open(path, "a") as stream:
+        fcntl.flock(stream, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(stream, fcntl.LOCK_UN)
+
+
+def _valid(library: Path, sidecar: Path) -> bool:
+    try:
+        return json.loads(sidecar.read_text())["sha256"] == _file_digest(library)
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+
+
+def _build(code: str, command: list[str], library: Path, sidecar: Path, name: str) -> None:
+    """Compile ``code`` into ``library`` (via a temporary name) and write its sidecar."""
+    folder = library.parent
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as build:
+        source = Path(build) / f"{name}.c"
+        source.write_text(code)
+        target = Path(build) / f"{name}.so"
+        subprocess.run([*command, *FLAGS, "-shared", "-fPIC", "-o", str(target), str(source), "-lm"],
+                       check=True, capture_output=True, text=True)
+        os.replace(target, library)
+    digest = _file_digest(library)
+    handle, temporary = tempfile.mkstemp(dir=folder, prefix=".sidecar-", suffix=".part")
+    with os.fdopen(handle, "w") as stream:
+        json.dump({"sha256": digest, "casadi": ca.__version__, "compiler": command, "flags": FLAGS,
+                   "function": name}, stream)
+    os.replace(temporary, sidecar)
+
+
+def compiled(function: ca.Function) -> ca.Function:
+    """``function`` compiled to C and loaded from the cache (compiled first where it is not there).
+
+    Falls back to ``function`` itself (the virtual machine), with one line on standard
+    error, where no compiler is found, the cache folder cannot be written or the
+    compiler fails.
+    """
+    command = compiler_command()
+    if command is None:
+        say("no C compiler found: running on the CasADi virtual machine")
+        return function
+    name = function.name()
+    generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+    generator.add(function)
+    code = generator.dump()
+    key = _digest(code, command)
+    folder = cache_folder()
+    library, sidecar = folder / f"{name}-{key}.so", folder / f"{name}-{key}.json"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not _valid(library, sidecar):
+            with _locked(folder / f"{name}-{key}.lock"):
+                if not _valid(library, sidecar):  # another process may have built it meanwhile
+                    if library.exists() or sidecar.exists():
+                        say(f"cache entry {library.name} is corrupt or incomplete: rebuilding it")
+                    _build(code, command, library, sidecar, name)
+        return ca.external(name, str(library))
+    except subprocess.CalledProcessError as error:
+        detail = (error.stderr or "").strip().splitlines()
+        say(f"compiling {name} failed ({detail[-1] if detail else error}): running on the CasADi virtual machine")
+    except OSError as error:
+        say(f"cannot use the cache folder {folder} ({error}): running on the CasADi virtual machine")
+    except RuntimeError as error:  # casadi.external could not load the library
+        say(f"cannot load {library} ({str(error).strip().splitlines()[-1]}): running on the CasADi virtual machine")
+    return function
+
+
+def cache_entries() -> list[Path]:
+    """The compiled libraries in the cache folder."""
+    folder = cache_folder()
+    return sorted(folder.glob("*.so")) if folder.is_dir() else []
+
+
+def cache_info() -> dict:
+    """The cache folder, its entries and their size in bytes."""
+    entries = cache_entries()
+    return {"folder": str(cache_folder()), "entries": len(entries),
+            "bytes": sum(path.stat().st_size for path in entries)}
+
+
+def clear_cache() -> int:
+    """Empty the cache folder; returns how many compiled entries it held."""
+    folder = cache_folder()
+    count = len(cache_entries())
+    if folder.is_dir():
+        for path in folder.iterdir():
+            if path.is_dir():
+                shutil.rmtree(path, ignore_errors=True)
+            elif path.suffix in (".so", ".json", ".lock", ".part"):
+                path.unlink(missing_ok=True)
+    return count

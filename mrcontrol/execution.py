@@ -1,0 +1,124 @@
+"""Where batches of closed-loop runs execute: here, or on worker processes started once.
+
+Reports (a task per scenario and road realisation) and sweeps (a task per grid point)
+hand their tasks to :func:`run_tasks`, which runs them on any
+:class:`concurrent.futures.Executor` (:class:`SerialExecutor` here, :func:`local_executor`
+for a pool of processes started once for the whole batch, a Dask client's executor),
+gives the results in the order of the tasks, reports progress, and cancels what has
+not started when one task fails.
+
+Each process keeps the closed loops it has built in one store, :func:`loop_cache`: a
+worker builds (and compiles, or loads from the on-disk cache of
+:mod:`mrcontrol.compiled`) each loop once and reuses it for every task that needs it.
+
+Examples
+--------
+>>> run_tasks(pow, [(2, 3), (3, 2)], SerialExecutor())
+[8, 9]
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import os
+from collections import OrderedDict
+from collections.abc import Callable, Hashable, Mapping, Sequence
+
+from .errors import UserError
+
+#: Closed loops a process keeps (the least recently used goes first when full).
+LOOPS_KEPT = 32
+
+
+class SerialExecutor(concurrent.futures.Executor):
+    """An executor that runs each call at once, in this process."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        future = concurrent.futures.Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as error:  # handed to the caller through the future
+            future.set_exception(error)
+        return future
+
+
+def local_executor(workers: int | None = None) -> concurrent.futures.Executor:
+    """A pool of ``workers`` processes (default ``os.cpu_count()``), or a :class:`SerialExecutor` for 1."""
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise UserError(f"workers: expected a whole number >= 1, got {workers}")
+    return SerialExecutor() if workers == 1 else concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+
+
+def run_tasks(function: Callable, arguments: Sequence[tuple], executor: concurrent.futures.Executor | None = None,
+              progress: Callable[[int, int], None] | None = None) -> list:
+    """``[function(*a) for a in arguments]`` on ``executor`` (default: here, one after another).
+
+    ``progress(done, total)`` is called as tasks finish. When a task raises, the tasks
+    not yet started are cancelled and its exception is raised here.
+    """
+    total = len(arguments)
+    results: list = [None] * total
+    if executor is None:
+        executor = SerialExecutor()
+    futures = {executor.submit(function, *args): i for i, args in enumerate(arguments)}
+    try:
+        for done, future in enumerate(concurrent.futures.as_completed(futures), start=1):
+            results[futures[future]] = future.result()
+            if progress:
+                progress(done, total)
+    except BaseException:
+        for future in futures:
+            future.cancel()
+        raise
+    return results
+
+
+class LoopCache:
+    """The ``cache`` of :meth:`mrcontrol.designs.Study.evaluate`, over this process's store.
+
+    The study keys its loops by ``(design, model)``; this view adds ``scope`` (what
+    identifies the study: its file and a digest, or a sweep) and the ``overrides`` that
+    can change that design's loop (every override but the scenarios' and the other
+    designs'), so a loop is reused across tasks that differ only in scenario keys.
+    """
+
+    def __init__(self, store: OrderedDict, scope: Hashable, overrides: Mapping | None = None):
+        self.store, self.scope, self.overrides = store, scope, dict(overrides or {})
+
+    def _key(self, key):
+        design, model = key
+        own = tuple(sorted((name, repr(value)) for name, value in self.overrides.items()
+                           if not name.startswith("scenarios.")
+                           and not (name.startswith("designs.") and name.split(".")[1] != design)))
+        return (self.scope, design, model, own)
+
+    def __contains__(self, key) -> bool:
+        return self._key(key) in self.store
+
+    def __getitem__(self, key):
+        full = self._key(key)
+        self.store.move_to_end(full)
+        return self.store[full]
+
+    def __setitem__(self, key, loop) -> None:
+        self.store[self._key(key)] = loop
+        while len(self.store) > LOOPS_KEPT:
+            self.store.popitem(last=False)
+
+    def __len__(self) -> int:
+        return sum(1 for key in self.store if key[0] == self.scope)
+
+
+#: the closed loops built in this process
+_STORE: OrderedDict = OrderedDict()
+
+
+def loop_cache(scope: Hashable, overrides: Mapping | None = None) -> LoopCache:
+    """This process's closed loops for ``scope`` (see :class:`LoopCache`)."""
+    return LoopCache(_STORE, scope, overrides)
+
+
+def clear_loops() -> None:
+    """Forget every closed loop this process has built."""
+    _STORE.clear()
