@@ -2,10 +2,13 @@
 
 The benchmark design (``designs/benchmark_quarter_skyhook.toml``: seed 002's quarter
 car, the Shen MR damper, on/off skyhook at 1 kHz, ISO 8608 class C at 20 m/s, 10 s)
-is run four ways in one process, on the same road realisation:
+is run five ways in one process, on the same road realisation:
 
-- mrcontrol's loop, built once and run many times (CasADi virtual machine), and the
-  same loop compiled to C (``compile=True``; the batch below uses it too);
+- mrcontrol's loop, built once and run many times, on the CasADi virtual machine and
+  compiled to C (the path ``simulate`` takes by default where a C compiler is found,
+  ``default_path``; its time is ``ms_per_run``; the batch below uses it too);
+- the same loop written by hand in C (``benchmarks/quarter_car_reference.c``, compiled
+  with ``-O2`` and the parameters as constants), the reference of ``default_over_c``;
 - the same closed loop written as a python-control user would: the quarter car and
   the damper as a ``control.NonlinearIOSystem`` in numpy, integrated by
   ``control.input_output_response`` over each controller sample with the command held;
@@ -16,7 +19,10 @@ which the benchmark checks and reports. Then a batch of runs on different road s
 is spread over a process pool, with one worker and with every core, to measure the
 throughput and how it scales; and the same batch on one road realisation per worker,
 the simulation alone (a road realisation is a large FFT, bound by memory bandwidth,
-and scales worse than the simulation). Run it with ``mrcontrol bench`` (``--json`` for scripts).
+and scales worse than the simulation). It also measures the cost of 1, 10 and 100 s of
+road (realisation and simulation, on the default path) and the flexible half car of
+seed 001 (MR-VSC, 5 kHz, 10 sub-steps) against the quarter car per simulated second.
+Run it with ``mrcontrol bench`` (``--json`` for scripts).
 """
 
 from __future__ import annotations
@@ -25,6 +31,9 @@ import concurrent.futures
 import multiprocessing
 import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -32,6 +41,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "designs/benchmark_quarter_skyhook.toml"
+FLEXIBLE = ROOT / "designs/stutz2011.toml"
+C_SOURCE = Path(__file__).resolve().parent / "quarter_car_reference.c"
 SIGNALS = ("body_displacement", "body_acceleration", "suspension_deflection", "tyre_deflection")
 
 
@@ -152,6 +163,32 @@ def scipy_run(vehicle, damper, time_grid, inputs, rtol=1e-8, atol=1e-10):
     return _sampled_run(step, rates, signals, time_grid, inputs, damper.command_range[1])
 
 
+# -- the closed loop written by hand in C ------------------------------------------------------------
+def c_reference(vehicle, damper, time_grid, inputs, substeps: int, repeats: int) -> tuple[float, float] | None:
+    """Compile and run ``quarter_car_reference.c``; ``(median ms per run, rms body acceleration)``,
+    or None without a C compiler."""
+    from mrcontrol.compiled import compiler_command
+
+    command = compiler_command()
+    if command is None:
+        return None
+    body, corner = vehicle.parameters.body, vehicle.parameters.corners[0]
+    d = damper
+    constants = {"MS": body.mass, "MU": corner.wheel_mass, "KS": corner.suspension_stiffness,
+                 "KT": corner.tyre_stiffness, "CT": corner.tyre_damping, "C1A": d.c1a, "C1B": d.c1b,
+                 "C0A": d.c0a, "C0B": d.c0b, "ALPHA_A": d.alpha_a, "ALPHA_B": d.alpha_b, "K0": d.k0, "K1": d.k1,
+                 "GAMMA": d.gamma, "BETA": d.beta, "A_BW": d.A, "N_EXP": d.n, "CURRENT_MAX": d.command_range[1],
+                 "DT": time_grid[1] - time_grid[0], "SUBSTEPS": substeps}
+    with tempfile.TemporaryDirectory() as folder:
+        binary, road = Path(folder) / "reference", Path(folder) / "road.bin"
+        np.concatenate([inputs["road"], inputs["road_velocity"]]).astype(float).tofile(road)
+        subprocess.run([*command, "-O2", "-o", str(binary), str(C_SOURCE), "-lm",
+                        *[f"-D{name}={float(value)!r}" for name, value in constants.items()]], check=True)
+        found = subprocess.run([str(binary), str(road), str(len(time_grid)), str(repeats)], check=True,
+                               capture_output=True, text=True).stdout.split()
+    return float(found[0]), float(found[1])
+
+
 # -- the batch ----------------------------------------------------------------------------------------
 _WORKER = {}
 
@@ -165,7 +202,7 @@ def _worker_run(seed: int, fixed_road: bool = False) -> float:
         _WORKER["study"] = study
         _WORKER["loop"] = ClosedLoop(nominal.vehicle, dampers=nominal.dampers,
                                      controller=study.designs["skyhook"].controller,
-                                     sample_time=nominal.sample_time, compile=True)
+                                     sample_time=nominal.sample_time, compile=_WORKER.get("compile"))
     study, loop = _WORKER["study"], _WORKER["loop"]
     if fixed_road:  # the simulation alone, on one road realised once per worker
         if "road" not in _WORKER:
@@ -182,12 +219,17 @@ def _warm_up(fixed_road: bool) -> None:
     time.sleep(1.0)
 
 
-def batch(runs: int, workers: int, fixed_road: bool = False) -> tuple[float, list[float]]:
+def _set_compile(compile: bool) -> None:
+    _WORKER["compile"] = compile
+
+
+def batch(runs: int, workers: int, fixed_road: bool = False, compile: bool = True) -> tuple[float, list[float]]:
     """Wall time of ``runs`` runs over ``workers`` processes, each realising its road (or,
     with ``fixed_road``, reusing one)."""
     # fresh processes ("spawn"): forked ones inherit this process's state and scale worse
     context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                                initializer=_set_compile, initargs=(compile,)) as pool:
         list(pool.map(_warm_up, [fixed_road] * workers))  # every worker builds its loop before the clock
         start = time.perf_counter()
         values = list(pool.map(_worker_run, range(1000, 1000 + runs), [fixed_road] * runs,
@@ -204,37 +246,95 @@ def _median_ms(function, repeats: int) -> float:
     return 1e3 * statistics.median(times)
 
 
-def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compiled: bool = True) -> dict:
-    """Measure everything; returns the figures (milliseconds, runs per second, ratios)."""
+def _say(text: str) -> None:
+    print(f"bench: {text}", file=sys.stderr, flush=True)
+
+
+def _per_horizon(loop, study, compile: bool, repeats: int) -> dict:
+    """Road realisation and simulation of 1, 10 and 100 s of the benchmark's road (ms)."""
+    found = {}
+    for seconds in (1, 10, 100):
+        time_grid = loop.time_grid(float(seconds))
+        from mrcontrol.designs import road_inputs
+
+        scenario = study.scenarios["iso_c_20"]
+        inputs = road_inputs(loop.vehicle, scenario.road, time_grid, scenario.speed, 1)
+        count = max(3, repeats // (4 if seconds == 100 else 1))
+        road_ms = _median_ms(lambda: road_inputs(loop.vehicle, scenario.road, time_grid, scenario.speed, 1), count)
+        simulation_ms = _median_ms(lambda: loop.simulate(time_grid, inputs), count)
+        found[str(seconds)] = {"road_ms": road_ms, "simulation_ms": simulation_ms, "total_ms": road_ms + simulation_ms}
+    return found
+
+
+def _flexible_ms_per_second(compile: bool) -> float:
+    """The flexible half car of seed 001 (MR-VSC on the paved road, 5 kHz), ms per simulated second."""
+    from mrcontrol.designs import load_study, road_inputs
+
+    study = load_study(FLEXIBLE).with_overrides(duration=2.0, compile=compile)
+    scenario = study.scenarios["paved_flexible"]
+    loop = study.closed_loop("MR-VSC", scenario.model)
+    time_grid = loop.time_grid(scenario.duration)
+    inputs = road_inputs(loop.vehicle, scenario.road, time_grid, scenario.speed, scenario.seed)
+    loop.simulate(time_grid, inputs)
+    return _median_ms(lambda: loop.simulate(time_grid, inputs), 3) / scenario.duration
+
+
+def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compile: bool | None = None) -> dict:
+    """Measure everything; returns the figures (milliseconds, runs per second, ratios).
+
+    ``compile``: the default path (None: :func:`mrcontrol.compiled.default_compile`).
+    """
+    from mrcontrol import compiled
     from mrcontrol.closedloop import ClosedLoop
 
+    default = compiled.default_compile() if compile is None else compile
     study = _study()
     loop = study.closed_loop("skyhook")
     time_grid, inputs = _road(study, loop, seed=1)
     dt = time_grid[1] - time_grid[0]
     result = {"design": str(DESIGN.relative_to(ROOT)), "duration_s": float(time_grid[-1]),
-              "sample_time_s": dt, "substeps": loop.substeps, "cores": os.cpu_count()}
+              "sample_time_s": dt, "substeps": loop.substeps, "cores": os.cpu_count(),
+              "default_path": "compiled" if default else "vm"}
 
+    def build(compile):
+        return ClosedLoop(loop.vehicle, dampers=loop.dampers, controller=study.designs["skyhook"].controller,
+                          sample_time=loop.sample_time, substeps=loop.substeps, compile=compile)
+
+    _say("the loop on the virtual machine")
     start = time.perf_counter()
-    fresh = ClosedLoop(loop.vehicle, dampers=loop.dampers, controller=study.designs["skyhook"].controller,
-                       sample_time=loop.sample_time)
-    fresh.simulate(time_grid, inputs)
+    vm = build(False)
+    response = vm.simulate(time_grid, inputs)
     result["build_and_first_run_ms"] = 1e3 * (time.perf_counter() - start)
-    response = loop.simulate(time_grid, inputs)
-    result["ms_per_run"] = _median_ms(lambda: loop.simulate(time_grid, inputs), repeats)
+    result["vm_ms_per_run"] = _median_ms(lambda: vm.simulate(time_grid, inputs), repeats)
     result["road_realisation_ms"] = _median_ms(lambda: _road(study, loop, seed=1), max(3, repeats // 4))
     ours = _indices(response.signals, dt)
-
-    if compiled:
-        fast = ClosedLoop(loop.vehicle, dampers=loop.dampers, controller=study.designs["skyhook"].controller,
-                          sample_time=loop.sample_time, compile=True)
+    fast = vm
+    if default:
+        _say("the compiled loop")
+        fast = build(True)
         start = time.perf_counter()
         compiled_response = fast.simulate(time_grid, inputs)
         result["compiled_build_and_first_run_ms"] = 1e3 * (time.perf_counter() - start)
         result["compiled_ms_per_run"] = _median_ms(lambda: fast.simulate(time_grid, inputs), repeats)
         result["compiled_difference"] = _worst_difference(_indices(compiled_response.signals, dt), ours)
+    result["ms_per_run"] = result["compiled_ms_per_run"] if default else result["vm_ms_per_run"]
+
+    _say("the same loop written by hand in C")
+    by_c = c_reference(loop.vehicle, loop.dampers["wheel"], time_grid,
+                       {"road": inputs["road"], "road_velocity": inputs["road_velocity"]}, loop.substeps, repeats)
+    if by_c is not None:
+        result["c_ms_per_run"] = by_c[0]
+        result["c_difference"] = abs(by_c[1] / ours["body_acceleration"]["rms"] - 1)
+        result["default_over_c"] = result["ms_per_run"] / by_c[0]
+
+    _say("1, 10 and 100 s of road; the flexible half car")
+    result["horizons"] = _per_horizon(fast, study, default, repeats)
+    quarter = result["ms_per_run"] / result["duration_s"]
+    result["ms_per_simulated_second"] = {"quarter_car": quarter, "flexible_half_car": _flexible_ms_per_second(default)}
+    result["flexible_over_quarter"] = result["ms_per_simulated_second"]["flexible_half_car"] / quarter
 
     if reference:
+        _say("python-control and scipy (slow)")
         damper = loop.dampers["wheel"]
         start = time.perf_counter()
         by_python_control = python_control_run(loop.vehicle, damper, time_grid, inputs)
@@ -244,23 +344,24 @@ def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compi
         result["scipy_ms_per_run"] = 1e3 * (time.perf_counter() - start)
         result["python_control_difference"] = _worst_difference(ours, _indices(by_python_control, dt))
         result["scipy_difference"] = _worst_difference(ours, _indices(by_scipy, dt))
-        best = min(result["ms_per_run"], result.get("compiled_ms_per_run", np.inf))
-        result["speedup_vs_python_control"] = result["python_control_ms_per_run"] / best
-        result["speedup_vs_scipy"] = result["scipy_ms_per_run"] / best
+        result["speedup_vs_python_control"] = result["python_control_ms_per_run"] / result["ms_per_run"]
+        result["speedup_vs_scipy"] = result["scipy_ms_per_run"] / result["ms_per_run"]
 
     if batch_runs:
         workers = os.cpu_count() or 1
         single_runs = max(workers, batch_runs // workers)
-        one_time, _ = batch(single_runs, 1)
-        all_time, values = batch(batch_runs, workers)
+        _say(f"a batch of {single_runs} runs on one worker, then {batch_runs} on {workers}")
+        one_time, _ = batch(single_runs, 1, compile=default)
+        all_time, values = batch(batch_runs, workers, compile=default)
         result["batch_runs"] = batch_runs
         result["batch_workers"] = workers
         result["runs_per_second_one_worker"] = single_runs / one_time
         result["runs_per_second_batch"] = batch_runs / all_time
         result["batch_scaling"] = result["runs_per_second_batch"] / result["runs_per_second_one_worker"]
         result["batch_body_acceleration_rms_spread"] = [min(values), max(values)]
-        one_time, _ = batch(single_runs, 1, fixed_road=True)
-        all_time, _ = batch(batch_runs, workers, fixed_road=True)
+        _say("the same batches on one road realisation per worker")
+        one_time, _ = batch(single_runs, 1, fixed_road=True, compile=default)
+        all_time, _ = batch(batch_runs, workers, fixed_road=True, compile=default)
         result["simulation_runs_per_second_one_worker"] = single_runs / one_time
         result["simulation_runs_per_second_batch"] = batch_runs / all_time
         result["simulation_batch_scaling"] = (result["simulation_runs_per_second_batch"]
@@ -273,10 +374,15 @@ def format_result(result: dict) -> str:
     lines = [f"benchmark: {result['design']}, {result['duration_s']:.0f} s at {1 / result['sample_time_s']:.0f} Hz, "
              f"{result['substeps']} RK4 sub-step(s) per sample, {result['cores']} core(s)"]
     labels = [
-        ("build_and_first_run_ms", "build + first run", "ms"),
-        ("ms_per_run", "per 10-s run (CasADi VM, median)", "ms"),
-        ("compiled_ms_per_run", "per 10-s run (compiled C, median)", "ms"),
+        ("build_and_first_run_ms", "build + first run (VM)", "ms"),
+        ("vm_ms_per_run", "per 10-s run (CasADi VM, median)", "ms"),
+        ("compiled_build_and_first_run_ms", "build (or load) + first run, compiled", "ms"),
+        ("compiled_ms_per_run", "per 10-s run (compiled, median)", "ms"),
+        ("ms_per_run", f"per 10-s run, default path ({result.get('default_path')})", "ms"),
+        ("c_ms_per_run", "per 10-s run, hand-written C (-O2)", "ms"),
+        ("default_over_c", "default path / hand-written C", "x"),
         ("road_realisation_ms", "road realisation (per run)", "ms"),
+        ("flexible_over_quarter", "flexible half car / quarter car per simulated s", "x"),
         ("python_control_ms_per_run", "python-control input_output_response", "ms"),
         ("scipy_ms_per_run", "scipy solve_ivp", "ms"),
         ("speedup_vs_python_control", "speed-up over python-control", "x"),
@@ -295,4 +401,7 @@ def format_result(result: dict) -> str:
             value = result[key]
             text = f"{value:.2%}" if key.endswith("difference") else f"{value:.4g} {unit}"
             lines.append(f"  {label:<46} {text}")
+    for seconds, figures in result.get("horizons", {}).items():
+        lines.append(f"  {seconds + ' s of road: realisation + simulation':<46} "
+                     f"{figures['road_ms']:.4g} + {figures['simulation_ms']:.4g} ms")
     return "\n".join(lines)

@@ -110,16 +110,32 @@ CHUNK = 2000
 
 #: the largest ``rate * h`` the default sub-step allows (RK4 is stable up to 2.78)
 STABLE_RATE_STEP = 2.5
+#: RK4's stability limit on the negative real axis (the root of 1 - x + x^2/2 - x^3/6 + x^4/24 = 1)
+RK4_STABILITY = 2.785
 
-#: the stroke velocity (m/s) a run's first sub-step is chosen for; a run that passes it is
-#: run again with the sub-step for what it reached (rounded up to a power of
-#: :data:`VELOCITY_RATIO` m/s, so that runs share a few loops)
+#: the stroke velocity (m/s) a run's first sub-step is chosen for; a run whose dampers then
+#: pass RK4's stability limit along the run is run again with the sub-step that holds it
 ASSUMED_STROKE_VELOCITY = 1.0
-VELOCITY_RATIO = 1.5
+#: the samples in a row at which ``rate * h`` may pass RK4's stability limit: an excursion of
+#: a few samples is damped by the samples around it. Measured (docs/closedloop.md): the
+#: benchmark design passes the limit over one stretch of 6 samples at its default sub-step and
+#: its indices are within 5e-6 of 48 sub-steps'; the fast bump of tests/data at 2 sub-steps
+#: passes it over stretches of 26 samples and diverges.
+UNSTABLE_SAMPLES = 8
 #: the runs of one simulation before the sub-step is given up on, and the most a rerun
 #: multiplies the sub-steps by
 SUBSTEP_TRIES = 6
 SUBSTEP_GROWTH = 4
+
+
+def _longest_stretch(mask: np.ndarray) -> int:
+    """The most consecutive true entries of ``mask``.
+
+    >>> _longest_stretch(np.array([0, 1, 1, 0, 1, 1, 1, 0], bool))
+    3
+    """
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return int((edges[1::2] - edges[::2]).max()) if edges.size else 0
 
 
 def _padded(values: np.ndarray, count: int) -> np.ndarray:
@@ -245,9 +261,7 @@ class ClosedLoop:
         self.substeps = int(substeps) if self.fixed_substeps else self.substeps_for(ASSUMED_STROKE_VELOCITY)
         self._steps: dict[int, ca.Function] = {}
         self._built: dict[tuple[int, int], ca.Function] = {}
-        outputs = list(self.signal_names)
-        self._stroke_velocity_rows = [outputs.index(velocity) for site, (_, _, velocity) in self.sites.items()
-                                      if self.actuator_models[site] is not None]
+        self._rate_checks = self._trajectory_rates()
 
     # -- sizes ----------------------------------------------------------------
     def _fastest_rate(self, stroke_velocity: float) -> float:
@@ -272,6 +286,44 @@ class ClosedLoop:
             self._rate_at_rest = max(at_rest)
         self._rates[stroke_velocity] = max(rates + [self._rate_at_rest])
         return self._rates[stroke_velocity]
+
+    def _trajectory_rates(self) -> list[tuple[ca.Function, list[int]]]:
+        """For each damper with internal states: the Jacobian of its state derivative with
+        respect to its state, as a function of ``[state; stroke; velocity; command]``, and
+        the rows of the recorded signals that hold them."""
+        checks = []
+        for site, model in self.actuator_models.items():
+            if model is None or not model.state_names:
+                continue
+            state, stroke, velocity, command = model._symbols()
+            derivative, _ = model.equations(state, stroke, velocity, command)
+            arguments = ca.vertcat(state, stroke, velocity, command)
+            jacobian = ca.Function("jacobian", [arguments], [ca.vec(ca.jacobian(ca.vec(derivative), state))])
+            _, stroke_name, velocity_name = self.sites[site]
+            names = [self.vehicle.signal(site, f"damper_{name}") for name in model.state_names]
+            names += [stroke_name, velocity_name, self.vehicle.signal(site, "command")]
+            checks.append((jacobian, [self.signal_names.index(name) for name in names]))
+        return checks
+
+    def rates_along(self, recorded: np.ndarray, floor: float = 0.0) -> np.ndarray:
+        """The fastest damper dynamics (1/s) at each recorded sample: the largest modulus of the
+        eigenvalues of the dampers' state Jacobians there (``recorded``: signals x samples).
+
+        Where a row-sum bound of that modulus is at most ``floor``, the bound is given instead
+        (it is then at most ``floor`` too): the eigenvalues are computed where they matter.
+        """
+        rates = np.zeros(recorded.shape[1])
+        for jacobian, rows in self._rate_checks:
+            count = len(rows) - 3
+            values = np.asarray(jacobian.map(recorded.shape[1])(recorded[rows])).T.reshape(-1, count, count)
+            values = values.transpose(0, 2, 1)  # CasADi's column-major blocks
+            found = np.abs(values).sum(axis=2).max(axis=1)  # >= the spectral radius
+            fast = np.flatnonzero(found > floor)
+            for start in range(0, len(fast), 4096):
+                chosen = fast[start: start + 4096]
+                found[chosen] = np.abs(np.linalg.eigvals(values[chosen])).max(axis=1)
+            rates = np.maximum(rates, found)
+        return rates
 
     def substeps_for(self, stroke_velocity: float) -> int:
         """RK4 sub-steps per sample that keep ``rate * h <= 2.5`` (:data:`STABLE_RATE_STEP`)
@@ -535,38 +587,37 @@ class ClosedLoop:
         signals = {name: recorded[i] for i, name in enumerate(self.signal_names)}
         return Response(time[:-1].copy(), signals, self._derivatives, substeps, tuple(notes))
 
-    def _reached(self, recorded: np.ndarray) -> tuple[float, bool]:
-        """The largest stroke velocity of the dampers with internal dynamics up to the first
-        non-finite sample, and whether there is one."""
-        finite = np.isfinite(recorded).all(axis=0)
-        end = len(finite) if finite.all() else int(np.argmin(finite))
-        velocities = recorded[self._stroke_velocity_rows, :end]
-        return (float(np.abs(velocities).max()) if velocities.size else 0.0), end < len(finite)
-
     def _run_checked(self, table, time, noise, parameters) -> Response:
-        """Run; where the sub-step is the default and the run passed what it holds (or
-        diverged), run again with the sub-step for the stroke velocity reached."""
+        """Run, then check ``rate * h`` at every sample (:meth:`rates_along`); where the
+        sub-step is the default and the run passed RK4's stability limit at more than
+        :data:`UNSTABLE_SAMPLES` samples in a row (or diverged), run again with the sub-step
+        that keeps every sample within :data:`STABLE_RATE_STEP`."""
         substeps, notes = self.substeps, []
         for _ in range(SUBSTEP_TRIES):
             recorded = self._run(table, time, noise, parameters, substeps)
-            reached, diverged = self._reached(recorded)
-            holds = max(ASSUMED_STROKE_VELOCITY,
-                        VELOCITY_RATIO ** math.ceil(math.log(max(reached, 1e-300), VELOCITY_RATIO)))
-            needed = self.substeps_for(holds) if self._stroke_velocity_rows else substeps
-            if diverged:  # what a run reached before it diverged is no guide: halve the sub-step
-                needed = 2 * substeps
+            finite = np.isfinite(recorded).all(axis=0)
+            diverged = not finite.all()
+            h = self.sample_time / substeps
+            # what a run reached after it began to diverge is no guide: its samples before that
+            rates = self.rates_along(recorded[:, : int(np.argmin(finite)) if diverged else None], RK4_STABILITY / h)
+            rate = float(rates.max()) if rates.size else 0.0
+            stretch = _longest_stretch(rates * h > RK4_STABILITY)
+            needed = (substeps if stretch <= UNSTABLE_SAMPLES
+                      else math.ceil(self.sample_time * rate / STABLE_RATE_STEP))
+            if diverged:
+                needed = max(needed, 2 * substeps)
             needed = min(needed, SUBSTEP_GROWTH * substeps)
             if needed <= substeps:
                 break
-            if self.fixed_substeps:
+            if self.fixed_substeps:  # the sub-steps were chosen by the user: say so, run as asked
                 if not diverged:
-                    notes.append(f"the stroke velocity reached {reached:.3g} m/s, where the {substeps} RK4 "
-                                 f"sub-step(s) set for this design pass the stability bound (rate * h <= "
-                                 f"{STABLE_RATE_STEP}); {needed} would hold it")
+                    notes.append(f"the damper's rate along the run times the sub-step passes RK4's stability "
+                                 f"limit {RK4_STABILITY} over {stretch} samples in a row (up to {rate * h:.3g}) "
+                                 f"with the {substeps} RK4 sub-step(s) set for this design; {needed} would hold it")
                 break
             notes.append(f"the run diverged at {substeps} RK4 sub-steps: run again with {needed}" if diverged else
-                         f"the stroke velocity reached {reached:.3g} m/s: run again with {needed} RK4 sub-steps "
-                         f"instead of {substeps}")
+                         f"the damper's rate along the run, up to {rate:.3g} 1/s, passes RK4's stability limit "
+                         f"over {stretch} samples in a row at {substeps} RK4 sub-steps: run again with {needed}")
             substeps = needed
         return self._response(time, recorded, substeps, tuple(notes))
 

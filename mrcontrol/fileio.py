@@ -14,12 +14,16 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import itertools
 import math
 import os
 import shutil
 import tempfile
+import warnings
 from pathlib import Path
 from typing import IO, Iterator
+
+import numpy as np
 
 from .errors import UserError
 
@@ -95,6 +99,61 @@ def read_csv_rows(path: str | os.PathLike) -> list[tuple[int, list[str]]]:
         raise UserError(f"{path}: is a folder, cannot read it as a CSV file") from None
     except (OSError, UnicodeDecodeError, csv.Error) as error:
         raise UserError(f"{path}: cannot read ({error})") from None
+
+
+def read_text(path: str | os.PathLike) -> str:
+    """The text of ``path`` (UTF-8, an optional byte-order mark dropped); a missing, unreadable
+    or undecodable file is a :class:`~mrcontrol.errors.UserError` naming it."""
+    path = Path(path)
+    try:
+        return path.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such file, cannot read it") from None
+    except IsADirectoryError:
+        raise UserError(f"{path}: is a folder, cannot read it as a CSV file") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise UserError(f"{path}: cannot read ({error})") from None
+
+
+def numeric_table(path: str | os.PathLike) -> tuple[list[str], np.ndarray] | None:
+    """A CSV file's header and its rows of finite numbers, read by numpy in one pass.
+
+    Returns None where the file is anything else (a short row, a cell that is not a finite
+    number, quotes, no header): the caller then reads it row by row with
+    :func:`read_csv_rows`, which finds the line and column to name. Blank lines are skipped.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "road.csv"
+    >>> _ = path.write_text("time,front\\n0,0.0\\n\\n0.1,0.01\\n")
+    >>> header, table = numeric_table(path)
+    >>> header, table.tolist()
+    (['time', 'front'], [[0.0, 0.0], [0.1, 0.01]])
+    >>> _ = path.write_text("time,front\\n0,0.0\\n0.1,x\\n")
+    >>> numeric_table(path) is None
+    True
+    """
+    text = read_text(path)
+    if '"' in text:
+        return None
+    lines = text.splitlines()
+    start = next((i for i, line in enumerate(lines) if line.strip()), None)
+    if start is None:
+        return None
+    header = [name.strip() for name in lines[start].split(",")]
+    body = list(filter(str.strip, lines[start + 1:]))
+    if not body or set(map(str.count, body, itertools.repeat(","))) != {len(header) - 1}:
+        return None
+    try:
+        with warnings.catch_warnings():  # a cell that is not a number: an error or, in older numpy, a warning
+            warnings.simplefilter("ignore", DeprecationWarning)
+            values = np.fromstring(",".join(body), sep=",")
+    except ValueError:
+        return None
+    if values.size != len(body) * len(header) or not np.isfinite(values).all():
+        return None
+    return header, values.reshape(len(body), len(header))
 
 
 def finite_number(text: str) -> float | None:

@@ -57,7 +57,6 @@ from .execution import SerialExecutor, local_executor, loop_cache, run_tasks  # 
 from .fileio import atomic_directory
 from .indices import INDEX_NAMES
 from .params import Section
-from .roads import SpectralRoad
 from .vehicles import Mode, modes
 
 #: indices of each scored signal (ratios to the baseline in the design file's tables)
@@ -827,7 +826,7 @@ def _slug(text: str) -> str:
 def is_random(scenario) -> bool:
     """Whether the seed changes a scenario's run: a random road or measurement noise. A
     bump or a deterministic road without noise is the same for every seed, and runs once."""
-    return isinstance(scenario.road, SpectralRoad) or scenario.noise > 0
+    return getattr(scenario.road, "random", False) or scenario.noise > 0
 
 
 def build_report(study: Study, realisations: int | None = None, scenarios: list[str] | None = None,

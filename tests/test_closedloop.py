@@ -143,3 +143,53 @@ def test_a_diverging_run_is_a_clear_error_not_a_nan_table():
     # one 1 ms RK4 step against the Bouc-Wen rate of ~1e4 1/s is unstable (rate * h ~ 10 > 2.78)
     with pytest.raises(UserError, match="diverged at t = .* s"):
         loop.simulate(time, {"road": 0.05 * np.sin(2 * np.pi * 3 * time)})
+
+
+# -- sub-steps that follow what the run reaches (issue 11) --------------------------------------------
+FAST_BUMP = ROOT / "tests/data/fast_bump_design.toml"
+
+
+def test_the_fast_bump_runs_at_the_default_sub_step_as_with_16():
+    """Issue 11's case: an unscaled Lai & Liao damper over a 50 mm, 1 m haversine bump at 45 km/h,
+    5 kHz. The default sub-step (for 1 m/s) diverged; now the run is run again with the sub-step
+    for what it reached, and every index is within 0.5 % of 16 sub-steps (measured: 1e-6)."""
+    from dataclasses import replace
+
+    study = designs.load_study(FAST_BUMP)
+    scenario = study.scenarios["bump"]
+    sixteen = replace(study, designs={k: replace(d, substeps=16) for k, d in study.designs.items()})
+    for design in ("mr_high", "skyhook"):
+        found, reference = study.run(scenario, design), sixteen.run(scenario, design)
+        assert largest_relative_difference(indices_of(found, study.signals),
+                                           indices_of(reference, study.signals)) < 0.005
+    # the skyhook's first run diverged: it was run again with twice the sub-steps, and said so
+    assert found.substeps > study.closed_loop("skyhook").substeps and "diverged" in found.notes[0]
+    warnings = study.evaluate()["scenarios"][0]["warnings"]
+    assert any(w.startswith("design 'skyhook', scenario 'bump': ") for w in warnings)
+
+
+def test_a_divergence_at_a_set_sub_step_names_design_and_scenario():
+    from dataclasses import replace
+    from mrcontrol.errors import UserError
+
+    study = designs.load_study(FAST_BUMP)
+    pinned = replace(study, designs={k: replace(d, substeps=1) for k, d in study.designs.items()})
+    with pytest.raises(UserError, match=r"fast_bump_design.toml: design 'skyhook', scenario 'bump': "
+                                        r"the simulation diverged at t = 0\.\d+ s"):
+        pinned.run(pinned.scenarios["bump"], "skyhook")
+
+
+def test_seed_001_without_its_substeps_key_gives_the_same_indices():
+    """designs/stutz2011.toml sets substeps = 10 on its MR designs; without the key the sub-step
+    follows the run and the indices agree within 0.5 % (issue 11), here over 0.6 s of each road."""
+    from dataclasses import replace
+
+    study = designs.load_study(ROOT / "designs/stutz2011.toml").with_overrides(duration=0.6)
+    free = replace(study, designs={k: replace(d, substeps=None) for k, d in study.designs.items()})
+    for name in ("paved_rigid", "bump_rigid"):
+        scenario = study.scenarios[name]
+        for design in ("MR-LQG", "MR-VSC"):
+            assert study.designs[design].substeps == 10
+            found, pinned = free.run(scenario, design), study.run(scenario, design)
+            assert largest_relative_difference(indices_of(found, study.signals),
+                                               indices_of(pinned, study.signals)) < 0.005

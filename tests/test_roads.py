@@ -352,3 +352,42 @@ def exit_status(argv) -> int:
         return main(argv)
     except SystemExit as leaving:
         return leaving.code
+
+
+# -- the realisation's power per bin, and the fast CSV path (issue 11) ---------------------------------
+@pytest.mark.parametrize("road", [roads.PAVED, roads.ASPHALT, roads.ISO8608Road("C"), roads.GRAVEL,
+                                  roads.PowerLawRoad(1e-6, waviness=1.0)])
+def test_power_of_a_band_is_the_integral_of_the_psd(road):
+    # closed forms against scipy's adaptive quadrature of spatial_psd; the generic Simpson rule too
+    edges = [(0.011, 0.02), (0.1, 0.35), (1.0, 9.5)]
+    exact = [scipy.integrate.quad(road.spatial_psd, a, b, epsrel=1e-12)[0] for a, b in edges]
+    low, high = np.array(edges).T
+    assert road.spatial_psd_integral(low, high) == pytest.approx(exact, rel=1e-9)
+    assert roads.SpectralRoad.spatial_psd_integral(road, low, high) == pytest.approx(exact, rel=1e-6)
+
+
+def test_a_short_realisation_carries_the_whole_band_power():
+    # each line carries the power of its bin, so over one period the variance is the integral of
+    # the PSD over the band, whatever the period (issue 11); 19 999 samples at 1 kHz make a period
+    # of 20 000 (a fast FFT length, and 4 periods of the 0.2 Hz band edge of ISO 8608 and the power
+    # law at 20 m/s), of which the run is all but one sample
+    time = np.arange(19999) * 1e-3
+    for road in (roads.PAVED, roads.ASPHALT, roads.ISO8608Road("C"), roads.SUBURBAN):
+        z = road.realise(time, speed=20.0, seed=3).displacement[0]
+        assert np.mean(z ** 2) == pytest.approx(road.band_variance(), rel=2e-3)
+
+
+def test_fast_csv_reading_gives_what_the_row_reader_gives(tmp_path, monkeypatch):
+    import mrcontrol.roads.profile as profile
+
+    time = np.arange(5000) * 1e-3
+    path = tmp_path / "road.csv"
+    rows = "\n".join(f"{float(t)!r},{math.sin(t)!r},{math.cos(t)!r}" for t in time)
+    path.write_text("time,front,rear\n" + rows + "\n\n")
+    fast = roads.read_csv(path)
+    monkeypatch.setattr(profile, "numeric_table", lambda path: None)   # the row-by-row path
+    slow = roads.read_csv(path)
+    np.testing.assert_array_equal(fast.time, slow.time)
+    np.testing.assert_array_equal(fast.displacement, slow.displacement)
+    np.testing.assert_array_equal(fast.velocity, slow.velocity)
+    assert fast.wheel_names == slow.wheel_names == ("front", "rear")

@@ -6,7 +6,7 @@ import importlib
 import sys
 from pathlib import Path
 
-from . import print_json
+from . import add_compile_option, compile_choice, print_json
 from ..errors import UserError
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
@@ -23,6 +23,7 @@ def add_parser(subparsers) -> None:
                         help="runs in the batch over all cores (default 1000; 0 skips it)")
     parser.add_argument("--no-reference", action="store_true", help="skip python-control and scipy (slow)")
     parser.add_argument("--json", action="store_true", help="print JSON")
+    add_compile_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -38,7 +39,8 @@ def run(args) -> int:
     if args.repeats < 1 or args.batch < 0:
         raise UserError("--repeats must be at least 1 and --batch at least 0")
     benchmark = _module()
-    result = benchmark.run(repeats=args.repeats, batch_runs=args.batch, reference=not args.no_reference)
+    result = benchmark.run(repeats=args.repeats, batch_runs=args.batch, reference=not args.no_reference,
+                           compile=compile_choice(args))
     if args.json:
         print_json(result)
     else:

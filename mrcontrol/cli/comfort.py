@@ -9,7 +9,7 @@ import numpy as np
 
 from . import print_json
 from ..errors import UserError
-from ..fileio import finite_number, read_csv_rows
+from ..fileio import finite_number, numeric_table, read_csv_rows
 from ..indices import ISO2631_WEIGHTINGS, GridError, comfort, uniform_sample_time
 
 #: The header row a signal file must start with.
@@ -59,8 +59,15 @@ def read_signal_csv(path: str | Path, columns: tuple[str, str] = COLUMNS) -> tup
         Naming the file, the line and column, and what was expected.
     """
     path = Path(path)
-    rows = read_csv_rows(path)
     expected = ",".join(columns)
+    fast = numeric_table(path)
+    if fast is not None and tuple(fast[0]) == columns and len(fast[1]) >= MINIMUM_SAMPLES:
+        try:
+            return uniform_sample_time(fast[1][:, 0]), fast[1][:, 1]
+        except GridError:
+            pass  # the row-by-row reading below names the line
+    # the row-by-row reading, which names the line and column of what is wrong
+    rows = read_csv_rows(path)
     if not rows:
         raise UserError(f"{path}: the file is empty; expected the header row '{expected}'")
     number, header = rows[0]

@@ -35,7 +35,7 @@ from typing import Protocol, Sequence
 import numpy as np
 
 from ..errors import UserError
-from ..fileio import atomic_write, finite_number, read_csv_rows
+from ..fileio import atomic_write, finite_number, numeric_table, read_csv_rows
 
 #: Stream numbers mixed into every seed, so that the road and the measurement noise
 #: drawn from the same integer seed are independent.
@@ -288,6 +288,16 @@ def read_csv(path: str | os.PathLike, wheels: int | None = None) -> RoadProfile:
         line and the column.
     """
     path = Path(path)
+    fast = numeric_table(path)
+    if fast is not None:
+        header, table = fast
+        names = header[1:]
+        needed = len(names) if wheels is None else wheels
+        if (header[0] == "time" and 1 <= needed <= len(names) and len(set(header)) == len(header) and all(header)
+                and len(table) >= 2 and np.all(np.diff(table[:, 0]) > 0)):
+            time, displacement = table[:, 0], table[:, 1:needed + 1].T
+            return RoadProfile(time, displacement, np.gradient(displacement, time, axis=1), tuple(names[:needed]))
+    # the row-by-row reading, which names the line and column of what is wrong
     rows = read_csv_rows(path)
     if not rows:
         raise UserError(f"{path}: empty, expected a header row 'time,<one column per wheel>'")

@@ -16,6 +16,10 @@ kind                   keys (``preset`` fills the others, which may still overri
 ``csv``                ``file`` (relative to the design file's folder)
 =====================  ===============================================================
 
+The three random kinds also take ``resolution``: the periods of the road's lowest
+feature that a realisation's period spans at least (default 4; see
+:mod:`mrcontrol.roads.stochastic`).
+
 An engine-force table: ``kind = "unbalance"`` with ``mass`` (kg), ``eccentricity`` (m),
 ``angular_speed`` (rad/s, or ``{value = 3000, unit = "rpm"}``), ``phase`` (rad, default 0);
 or ``kind = "pulse"`` with ``impulse`` (N s), ``duration`` (s), ``start`` (s, default 0),
@@ -25,7 +29,7 @@ Examples
 --------
 >>> from mrcontrol.params import Section
 >>> road_from_section(Section({"kind": "shaping_filter", "preset": "paved"}, "study.toml"))
-ShapingFilterRoad(coefficient=0.45, variance=0.0003, band=(0.0, 10.0))
+ShapingFilterRoad(coefficient=0.45, variance=0.0003, band=(0.0, 10.0), resolution=4.0)
 >>> road_from_section(Section({"kind": "iso8608", "class": "Z"}, "study.toml"))
 Traceback (most recent call last):
 ...
@@ -44,10 +48,12 @@ from .stochastic import (
     DEFAULT_BAND,
     ISO8608_CLASSES,
     POWER_LAW_PRESETS,
+    RESOLUTION,
     SHAPING_FILTER_PRESETS,
     ISO8608Road,
     PowerLawRoad,
     ShapingFilterRoad,
+    SpectralRoad,
 )
 
 #: The road kinds a design file (or ``mrcontrol road``) can name.
@@ -158,6 +164,8 @@ def road_from_section(section: Section) -> Road:
     """
     kind = section.string("kind", choices=ROAD_KINDS)
     road = _BUILDERS[kind](section)
+    if isinstance(road, SpectralRoad):
+        road = replace(road, resolution=section.positive("resolution", "", RESOLUTION))
     section.done()
     return road
 

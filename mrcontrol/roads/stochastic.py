@@ -7,16 +7,18 @@ the time frequency ``f = v n`` in Hz is ``G(f) = Gd(f / v) / v`` (m^2/Hz).
 
 Realisation (one method for every kind, :func:`spectral_profile`): a sum of cosines
 on the frequencies ``f_k = k / T`` of a period ``T`` at least as long as the run plus
-the largest wheel lag and at least 64 periods of the road's lowest feature (its lower
-band edge, or the shaping filter's corner frequency), with amplitudes
-``sqrt(2 G(f_k) / T)`` and phases uniform on [0, 2 pi) drawn from the seed, computed by
-inverse FFT. Only frequencies inside the band ``band[0] * v <= f <= band[1] * v`` and
-strictly below the Nyquist frequency of the grid are kept. The result is band-limited
-and smooth: its velocity is its exact derivative (the same sum differentiated), and a
-wheel lagging ``d`` sees exactly ``z(t - d)``, by the phase shift ``exp(-2j pi f d)``,
-whatever ``d`` (not only whole samples). Over one period the realisation has exactly
-the target spectrum on each kept frequency, so its variance is the integral of ``G``
-over the kept band.
+the largest wheel lag and at least :data:`RESOLUTION` periods of the road's lowest
+feature (its lower band edge, or the shaping filter's corner frequency), computed by
+one inverse FFT of that length. Each cosine carries the power of the PSD over its own
+bin, ``P_k = integral of G over [f_k - 1/(2T), f_k + 1/(2T)]`` within the band (the
+first line also the power below it, down to the band's lower edge), as amplitude
+``sqrt(2 P_k)``, with a phase uniform on [0, 2 pi) drawn from the seed. Only
+frequencies strictly below the Nyquist frequency of the grid are kept. So the variance
+of a realisation over its period is exactly the integral of ``G`` over the band (below
+the Nyquist frequency), whatever the period, and the FFT is no longer than the run
+needs. The result is band-limited and smooth: its velocity is its exact derivative
+(the same sum differentiated), and a wheel lagging ``d`` sees exactly ``z(t - d)``, by
+the phase shift ``exp(-2j pi f d)``, whatever ``d`` (not only whole samples).
 
 The default band, 0.01 .. 10 cycles/m (wavelengths 100 m .. 0.1 m), keeps what a car
 responds to; waves shorter than the tyre's contact patch (about 0.1 m) are filtered
@@ -46,8 +48,9 @@ from .profile import ROAD_STREAM, RoadProfile, default_wheel_names, generator
 #: Default band of spatial frequency in cycles/m: wavelengths 100 m down to 0.1 m.
 DEFAULT_BAND = (0.01, 10.0)
 
-#: The period of a realisation spans at least this many periods of the road's lowest feature.
-RESOLUTION = 64
+#: The period of a realisation spans at least this many periods of the road's lowest feature
+#: (each line carries the power of its bin, so the variance is exact at any resolution).
+RESOLUTION = 4.0
 
 
 def uniform_step(time: np.ndarray) -> float:
@@ -58,19 +61,21 @@ def uniform_step(time: np.ndarray) -> float:
     return float(steps[0])
 
 
-def spectral_profile(psd, band_hz: tuple[float, float], lowest_hz: float, time,
-                     wheel_delays: Sequence[float], seed: int, wheel_names=None) -> RoadProfile:
-    """Realise a stationary profile of one-sided PSD ``psd(f)`` (m^2/Hz) by random phases.
+def spectral_profile(band_power, band_hz: tuple[float, float], lowest_hz: float, time,
+                     wheel_delays: Sequence[float], seed: int, wheel_names=None,
+                     resolution: float = RESOLUTION) -> RoadProfile:
+    """Realise a stationary profile by random phases, each line with the power of its bin.
 
     Parameters
     ----------
-    psd : callable
-        One-sided PSD over the time frequency in Hz, vectorised.
+    band_power : callable
+        ``band_power(low, high)``: the integral of the one-sided PSD (m^2/Hz) from ``low``
+        to ``high`` Hz, vectorised, in m^2.
     band_hz : (float, float)
         Frequencies kept, in Hz (also kept strictly below the Nyquist frequency).
     lowest_hz : float
         The lowest frequency the spectrum must resolve: the period is at least
-        ``RESOLUTION / lowest_hz``.
+        ``resolution / lowest_hz``.
     time : array_like
         Uniform grid in s.
     wheel_delays : sequence of float
@@ -79,6 +84,8 @@ def spectral_profile(psd, band_hz: tuple[float, float], lowest_hz: float, time,
         Seed of the phases.
     wheel_names : sequence of str, optional
         Default :func:`~mrcontrol.roads.profile.default_wheel_names`.
+    resolution : float
+        Periods of the lowest feature the period spans at least (default :data:`RESOLUTION`).
     """
     import scipy.fft  # here, not at import: the command line starts fast
 
@@ -86,18 +93,23 @@ def spectral_profile(psd, band_hz: tuple[float, float], lowest_hz: float, time,
     step = uniform_step(time)
     delays = np.asarray(wheel_delays, dtype=float)
     needed = time.size + int(math.ceil(max(delays.max(), 0.0) / step)) + 1
-    count = scipy.fft.next_fast_len(max(needed, int(math.ceil(RESOLUTION / (lowest_hz * step)))), real=True)
+    count = scipy.fft.next_fast_len(max(needed, int(math.ceil(resolution / (lowest_hz * step)))), real=True)
     count += count % 2
     frequency = scipy.fft.rfftfreq(count, step)
-    period = count * step
-    kept = (frequency > 0) & (frequency >= band_hz[0]) & (frequency <= band_hz[1]) & (frequency < 0.5 / step)
+    spacing = 1.0 / (count * step)
+    nyquist = 0.5 / step
+    # each line's bin, clipped to the band; the first line's bin reaches down to the band's edge
+    low = np.clip(frequency - spacing / 2, band_hz[0], band_hz[1])
+    high = np.clip(frequency + spacing / 2, band_hz[0], band_hz[1])
+    low[1] = band_hz[0]
+    kept = (frequency > 0) & (frequency < nyquist) & (high > low)
     amplitude = np.zeros_like(frequency)
-    amplitude[kept] = np.sqrt(2.0 * psd(frequency[kept]) / period)
+    amplitude[kept] = np.sqrt(2.0 * np.maximum(band_power(low[kept], high[kept]), 0.0))
     phase = generator(seed, ROAD_STREAM).uniform(0.0, 2.0 * math.pi, frequency.size)
     spectrum = amplitude * np.exp(1j * phase) * (count / 2)
     rows_z, rows_v = [], []
     for delay in delays:
-        shifted = spectrum * np.exp(-2j * math.pi * frequency * delay)
+        shifted = spectrum * np.exp(-2j * math.pi * frequency * delay) if delay else spectrum
         rows_z.append(scipy.fft.irfft(shifted, count)[:time.size])
         rows_v.append(scipy.fft.irfft(2j * math.pi * frequency * shifted, count)[:time.size])
     names = tuple(wheel_names) if wheel_names is not None else default_wheel_names(len(delays))
@@ -107,11 +119,16 @@ def spectral_profile(psd, band_hz: tuple[float, float], lowest_hz: float, time,
 class SpectralRoad:
     """What the random roads share: from a spatial PSD ``spatial_psd(n)`` to a realisation.
 
-    A subclass is a frozen dataclass with a field ``band`` (cycles/m) and the methods
-    ``spatial_psd(n)`` and ``lowest_feature()`` (cycles/m).
+    A subclass is a frozen dataclass with the fields ``band`` (cycles/m) and
+    ``resolution`` (periods of the lowest feature a realisation spans at least) and the
+    methods ``spatial_psd(n)`` and ``lowest_feature()`` (cycles/m), and where it can, the
+    closed form of ``spatial_psd_integral(low, high)``.
     """
 
     band: tuple[float, float]
+    resolution: float = RESOLUTION
+    #: random: the seed changes the realisation
+    random = True
 
     def _check_band(self, positive: bool = False):
         low, high = self.band
@@ -122,6 +139,23 @@ class SpectralRoad:
     def spatial_psd(self, n):  # pragma: no cover - abstract
         """One-sided displacement PSD in m^3 at spatial frequency ``n`` in cycles/m."""
         raise NotImplementedError
+
+    def spatial_psd_integral(self, low, high):
+        """Integral of :meth:`spatial_psd` from ``low`` to ``high`` cycles/m (vectorised), m^2.
+
+        A subclass with a closed form overrides it; this default is Simpson's rule on 32
+        intervals of each range (on a logarithmic scale where ``low > 0``).
+        """
+        low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+        nodes = np.linspace(0.0, 1.0, 33)[:, None]
+        positive = low > 0
+        points = np.where(positive, low * (np.where(positive, high / np.where(positive, low, 1.0), 1.0)) ** nodes,
+                          low + (high - low) * nodes)
+        # d n = n d(ln n) on the logarithmic scale
+        weights = np.array([1.0] + [4.0, 2.0] * 15 + [4.0, 1.0])[:, None] / 96.0
+        scale = np.where(positive, np.log(np.where(positive, high / np.where(positive, low, 1.0), 1.0)), high - low)
+        values = self.spatial_psd(points) * np.where(positive, points, 1.0)
+        return np.sum(weights * values, axis=0) * scale
 
     def lowest_feature(self) -> float:
         """The lowest spatial frequency (cycles/m) a realisation must resolve: the band's lower edge."""
@@ -159,8 +193,12 @@ class SpectralRoad:
         if not speed > 0:
             raise ValueError(f"speed must be positive, got {speed}")
         band_hz = (self.band[0] * speed, self.band[1] * speed)
-        return spectral_profile(lambda f: self.temporal_psd(f, speed), band_hz, self.lowest_feature() * speed,
-                                time, wheel_delays, seed, wheel_names)
+        # G(f) df = Gd(n) dn with n = f / v: the power of a band of time frequency
+        if not self.resolution > 0:
+            raise ValueError(f"resolution must be positive, got {self.resolution}")
+        return spectral_profile(lambda low, high: self.spatial_psd_integral(low / speed, high / speed), band_hz,
+                                self.lowest_feature() * speed, time, wheel_delays, seed, wheel_names,
+                                self.resolution)
 
 
 @dataclass(frozen=True)
@@ -199,6 +237,7 @@ class ShapingFilterRoad(SpectralRoad):
     coefficient: float
     variance: float
     band: tuple[float, float] = (0.0, DEFAULT_BAND[1])
+    resolution: float = RESOLUTION
 
     def __post_init__(self):
         if not (self.coefficient > 0 and self.variance > 0):
@@ -209,6 +248,13 @@ class ShapingFilterRoad(SpectralRoad):
         """``Gd(n) = 4 sigma^2 a / (a^2 + (2 pi n)^2)`` in m^3, n in cycles/m."""
         a = self.coefficient
         return 4.0 * self.variance * a / (a * a + (2.0 * math.pi * np.asarray(n, dtype=float)) ** 2)
+
+    def spatial_psd_integral(self, low, high):
+        """``(2 sigma^2 / pi) [atan(2 pi n / a)]`` from ``low`` to ``high`` cycles/m, m^2."""
+        a = self.coefficient
+        turn = 2.0 * math.pi / a
+        return 2.0 * self.variance / math.pi * (np.arctan(turn * np.asarray(high, dtype=float))
+                                                - np.arctan(turn * np.asarray(low, dtype=float)))
 
     def printed_psd(self, omega, speed: float):
         """Eq. 40 as printed: the two-sided ``S(w)`` in m^2 s/rad at w in rad/s."""
@@ -290,6 +336,7 @@ class ISO8608Road(SpectralRoad):
     road_class: str
     band: tuple[float, float] = DEFAULT_BAND
     waviness: float = 2.0
+    resolution: float = RESOLUTION
 
     def __post_init__(self):
         if self.road_class not in ISO8608_CLASSES:
@@ -299,6 +346,11 @@ class ISO8608Road(SpectralRoad):
     def spatial_psd(self, n):
         """``Gd(n0) (n / n0)^-w`` in m^3, n in cycles/m."""
         return ISO8608_CLASSES[self.road_class] * (np.asarray(n, dtype=float) / ISO8608_N0) ** -self.waviness
+
+    def spatial_psd_integral(self, low, high):
+        """The integral of ``Gd(n0) (n / n0)^-w`` from ``low`` to ``high`` cycles/m (> 0), m^2."""
+        return _power_law_integral(ISO8608_CLASSES[self.road_class] * ISO8608_N0 ** self.waviness,
+                                   self.waviness, low, high)
 
 
 @dataclass(frozen=True)
@@ -325,6 +377,7 @@ class PowerLawRoad(SpectralRoad):
     roughness: float
     waviness: float = 2.1
     band: tuple[float, float] = DEFAULT_BAND
+    resolution: float = RESOLUTION
 
     def __post_init__(self):
         if not (self.roughness > 0 and self.waviness > 0):
@@ -334,6 +387,22 @@ class PowerLawRoad(SpectralRoad):
     def spatial_psd(self, n):
         """``C_r n^-w`` in m^3, n in cycles/m."""
         return self.roughness * np.asarray(n, dtype=float) ** -self.waviness
+
+    def spatial_psd_integral(self, low, high):
+        """The integral of ``C_r n^-w`` from ``low`` to ``high`` cycles/m (> 0), m^2."""
+        return _power_law_integral(self.roughness, self.waviness, low, high)
+
+
+def _power_law_integral(scale: float, waviness: float, low, high):
+    """``scale`` times the integral of ``n^-w`` from ``low`` to ``high`` (both > 0).
+
+    >>> round(float(_power_law_integral(1.0, 2.0, 1.0, 2.0)), 12)
+    0.5
+    """
+    low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+    if waviness == 1.0:
+        return scale * np.log(high / low)
+    return scale * (high ** (1.0 - waviness) - low ** (1.0 - waviness)) / (1.0 - waviness)
 
 
 #: The three roads of seed 004, Table 3 (from Wong).
