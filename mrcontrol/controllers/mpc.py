@@ -62,6 +62,72 @@ RELAXATION = 1.6
 SIGMA = 1e-6
 #: The most ADMM iterations a law unrolls; a design that needs more is refused.
 MAX_ITERATIONS = 400
+#: How the law solves its QP: OSQP's ADMM iterations unrolled into the CasADi step, or
+#: OSQP itself called through qpsolvers from the step (a CasADi callback, warm-started).
+SOLVERS = ("admm", "osqp")
+
+
+class OSQPCallback(ca.Callback):
+    """``(deviation, lower, upper, warm) -> U``: the QP of ``design`` solved by OSQP through
+    qpsolvers, warm-started at ``warm``, to ``eps_abs = eps_rel = tolerance``.
+
+    A CasADi callback (Python, called from the step): a loop that holds one is built with
+    MX symbols and cannot be compiled. It keeps its statistics (``calls``, ``iterations``,
+    ``seconds``) and answers a repeated call (the law's recorded desired force) from a cache.
+    """
+
+    def __init__(self, design: MPCDesign, tolerance: float):
+        ca.Callback.__init__(self)
+        import scipy.sparse
+
+        self.design, self.tolerance = design, tolerance
+        self.hessian = scipy.sparse.csc_matrix(design.hessian)
+        self.calls, self.iterations, self.seconds = 0, [], 0.0
+        self._last = None
+        self.construct("mpc_osqp", {})
+
+    def get_n_in(self):
+        return 4
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, index):
+        return ("deviation", "lower", "upper", "warm")[index]
+
+    def get_name_out(self, index):
+        return "forces"
+
+    def get_sparsity_in(self, index):
+        return ca.Sparsity.dense(self.design.a.shape[0] if index == 0 else self.design.hessian.shape[0], 1)
+
+    def get_sparsity_out(self, index):
+        return ca.Sparsity.dense(self.design.hessian.shape[0], 1)
+
+    def eval(self, arguments):
+        import time
+        import warnings
+
+        import qpsolvers
+
+        values = [np.asarray(argument, float).ravel() for argument in arguments]
+        key = b"".join(v.tobytes() for v in values)
+        if self._last is not None and self._last[0] == key:
+            return [self._last[1]]
+        deviation, lower, upper, warm = values
+        start = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            problem = qpsolvers.Problem(self.hessian, self.design.gradient @ deviation, lb=lower, ub=upper)
+            solution = qpsolvers.solve_problem(problem, solver="osqp", initvals=warm, eps_abs=self.tolerance,
+                                               eps_rel=self.tolerance, polish=False, verbose=False)
+        self.seconds += time.perf_counter() - start
+        self.calls += 1
+        self.iterations.append(int(solution.extras["info"].iter))
+        forces = solution.x if solution.x is not None else np.clip(warm, lower, upper)
+        result = ca.DM(np.asarray(forces, float))
+        self._last = (key, result)
+        return [result]
 
 
 @dataclass(frozen=True)
@@ -93,6 +159,16 @@ class MPCDesign:
         ``E`` with the static equilibrium ``x_eq = E w`` on constant road heights ``w``.
     states, roads : tuple of str
         The names of ``x`` and of ``w``.
+    constant : ndarray
+        ``F`` of the cost's part in ``x_0`` alone, divided like ``H`` and ``G``.
+    size : float
+        What ``H``, ``G`` and ``F`` were divided by: the cost of ``U`` at ``x_0`` is
+        ``size (1/2 U'HU + U'G x_0 + x_0'F x_0)`` (:meth:`predicted_cost`).
+    stroke_velocity : tuple of ndarray
+        ``(V_x, V_U)`` with the predicted stroke velocities of the driven corners at the
+        nodes ``0..N`` (node-major) ``V_x x_0 + V_U U``.
+    prediction_step : float
+        The length of a prediction step, s.
     """
 
     a: np.ndarray
@@ -110,16 +186,33 @@ class MPCDesign:
     equilibrium: np.ndarray
     states: tuple[str, ...]
     roads: tuple[str, ...]
+    constant: np.ndarray | None = None
+    size: float = 1.0
+    stroke_velocity: tuple | None = None
+    prediction_step: float = 0.0
 
     @property
     def forces(self) -> int:
         return self.b.shape[1]
 
-    def qp(self, deviation) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    @property
+    def horizon(self) -> int:
+        return self.hessian.shape[0] // self.forces
+
+    def qp(self, deviation, lower=None, upper=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``P, q, lb, ub`` of the QP ``min 1/2 U'PU + q'U``, ``lb <= U <= ub`` at the state
-        deviation ``deviation`` (what ``qpsolvers.solve_qp`` takes)."""
+        deviation ``deviation`` (what ``qpsolvers.solve_qp`` takes); the bounds are
+        ``-force_max`` and ``force_max`` unless given."""
         bound = np.full(self.hessian.shape[0], self.force_max)
-        return self.hessian, self.gradient @ np.asarray(deviation, float), -bound, bound
+        lower = -bound if lower is None else np.asarray(lower, float)
+        upper = bound if upper is None else np.asarray(upper, float)
+        return self.hessian, self.gradient @ np.asarray(deviation, float), lower, upper
+
+    def predicted_cost(self, deviation, forces) -> float:
+        """The cost the QP predicts for the forces ``U`` from the state deviation ``x_0``:
+        ``sum_{k<N} (x'Qx + 2x'Su + u'Ru) + x_N'Px_N``."""
+        x, u = np.asarray(deviation, float), np.asarray(forces, float)
+        return float(self.size * (0.5 * u @ self.hessian @ u + u @ self.gradient @ x + x @ self.constant @ x))
 
     def recorded_deviations(self, response, vehicle) -> np.ndarray:
         """The state deviations the law saw at each sample of ``response`` (a run on
@@ -129,27 +222,60 @@ class MPCDesign:
                            - response[vehicle.signal(c, "tyre_deflection")] for c in vehicle.corner_names])
         return states - self.equilibrium @ roads
 
-    def solver(self) -> ca.Function:
-        """``deviation -> U``: the unrolled ADMM iterations, a CasADi function."""
+    def solver(self, bounded: bool = False) -> ca.Function:
+        """``deviation -> U``: the unrolled ADMM iterations, a CasADi function; with
+        ``bounded=True``, ``(deviation, lower, upper) -> U``, the bounds of ``U`` inputs
+        (the semi-active law's state-dependent band: ``H`` and the iteration stay)."""
         deviation = ca.SX.sym("deviation", self.a.shape[0])
         t = self.scale
         scaled = t[:, None] * self.hessian * t[None, :]
         inverse = ca.DM(np.linalg.inv(scaled + (SIGMA + self.rho) * np.eye(t.size)))
         q = ca.mtimes(ca.DM(t[:, None] * self.gradient), deviation)
-        bound = ca.DM(self.force_max / t)
+        if bounded:
+            lower, upper = ca.SX.sym("lower", t.size), ca.SX.sym("upper", t.size)
+            low, high = lower / ca.DM(t), upper / ca.DM(t)
+        else:
+            high = ca.DM(self.force_max / t)
+            low = -high
         x = z = y = ca.SX.zeros(t.size)
         for _ in range(self.iterations):   # Stellato et al. (2020), Algorithm 1, with A = I
             x_tilde = ca.mtimes(inverse, SIGMA * x - q + self.rho * z - y)
             relaxed = RELAXATION * x_tilde + (1 - RELAXATION) * z
-            z_next = ca.fmin(ca.fmax(relaxed + y / self.rho, -bound), bound)
+            z_next = ca.fmin(ca.fmax(relaxed + y / self.rho, low), high)
             y = y + self.rho * (relaxed - z_next)
             x = RELAXATION * x_tilde + (1 - RELAXATION) * x
             z = z_next
+        if bounded:
+            return ca.Function("mpc_qp", [deviation, lower, upper], [ca.DM(t) * z],
+                               ["deviation", "lower", "upper"], ["forces"])
         return ca.Function("mpc_qp", [deviation], [ca.DM(t) * z], ["deviation"], ["forces"])
 
 
-def condensed_qp(a, b, q, r, s, terminal, horizon: int) -> tuple[np.ndarray, np.ndarray]:
-    """``H, G`` with ``sum_k (x'Qx + 2x'Su + u'Ru) + x_N'Px_N = 1/2 U'HU + U'G x_0 + const``.
+def prediction(a, b, horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """``Phi, Gamma`` with the stacked states ``(x_0, ..., x_N) = Phi x_0 + Gamma U``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> phi, gamma = prediction(np.array([[2.0]]), np.array([[1.0]]), 2)
+    >>> phi.ravel().tolist(), gamma.tolist()            # x_2 = 4 x_0 + 2 u_0 + u_1
+    ([1.0, 2.0, 4.0], [[0.0, 0.0], [1.0, 0.0], [2.0, 1.0]])
+    """
+    n, m = b.shape
+    powers = [np.eye(n)]
+    for _ in range(horizon):
+        powers.append(a @ powers[-1])
+    phi = np.vstack(powers)
+    gamma = np.zeros(((horizon + 1) * n, horizon * m))
+    for k in range(1, horizon + 1):
+        for j in range(k):
+            gamma[k * n:(k + 1) * n, j * m:(j + 1) * m] = powers[k - 1 - j] @ b
+    return phi, gamma
+
+
+def condensed_qp(a, b, q, r, s, terminal, horizon: int, constant: bool = False):
+    """``H, G`` with ``sum_k (x'Qx + 2x'Su + u'Ru) + x_N'Px_N = 1/2 U'HU + U'G x_0 + x_0'F x_0``
+    (and ``F`` too with ``constant=True``).
 
     Examples
     --------
@@ -159,14 +285,7 @@ def condensed_qp(a, b, q, r, s, terminal, horizon: int) -> tuple[np.ndarray, np.
     ([[4.0]], [[2.0]])
     """
     n, m = b.shape
-    powers = [np.eye(n)]
-    for _ in range(horizon):
-        powers.append(a @ powers[-1])
-    phi = np.vstack(powers)                                     # x_k = phi_k x_0 + gamma_k U
-    gamma = np.zeros(((horizon + 1) * n, horizon * m))
-    for k in range(1, horizon + 1):
-        for j in range(k):
-            gamma[k * n:(k + 1) * n, j * m:(j + 1) * m] = powers[k - 1 - j] @ b
+    phi, gamma = prediction(a, b, horizon)
     weights = np.kron(np.eye(horizon + 1), q)
     weights[-n:, -n:] = terminal
     cross = np.zeros(((horizon + 1) * n, horizon * m))
@@ -174,6 +293,8 @@ def condensed_qp(a, b, q, r, s, terminal, horizon: int) -> tuple[np.ndarray, np.
         cross[k * n:(k + 1) * n, k * m:(k + 1) * m] = s
     hessian = 2 * (gamma.T @ weights @ gamma + np.kron(np.eye(horizon), r) + gamma.T @ cross + cross.T @ gamma)
     gradient = 2 * (gamma.T @ weights @ phi + cross.T @ phi)
+    if constant:
+        return (hessian + hessian.T) / 2, gradient, phi.T @ weights @ phi
     return (hessian + hessian.T) / 2, gradient
 
 
@@ -192,11 +313,15 @@ def design_mpc(nominal: NominalModel, roads: tuple[str, ...], *, horizon: int, p
     a, b = np.asarray(sampled.A), np.asarray(sampled.B)
     q, r, s = q * prediction_step, r * prediction_step, s * prediction_step
     gain, terminal, _ = control.dlqr(a, b, q, r, s)
-    hessian, gradient = condensed_qp(a, b, q, r, s, np.asarray(terminal), horizon)
+    hessian, gradient, constant = condensed_qp(a, b, q, r, s, np.asarray(terminal), horizon, constant=True)
     # the cost in N^2 is of order 1e-7 per N^2: a solver's absolute tolerances would stop
     # far from the minimiser; dividing by the largest curvature changes no minimiser
     size = np.diag(hessian).max()
-    hessian, gradient = hessian / size, gradient / size
+    hessian, gradient, constant = hessian / size, gradient / size, constant / size
+    phi, gamma = prediction(a, b, horizon)
+    velocity_rows, _ = nominal.output_rows(tuple(d.replace("deflection", "velocity") for d in stroke_deflections(nominal)), ())
+    stroke_velocity = (np.kron(np.eye(horizon + 1), velocity_rows) @ phi,
+                       np.kron(np.eye(horizon + 1), velocity_rows) @ gamma)
     scale = 1.0 / np.sqrt(np.diag(hessian))
     eigenvalues = np.linalg.eigvalsh(scale[:, None] * hessian * scale[None, :])
     condition = float(eigenvalues[-1] / eigenvalues[0])
@@ -211,7 +336,12 @@ def design_mpc(nominal: NominalModel, roads: tuple[str, ...], *, horizon: int, p
     equilibrium = -np.linalg.solve(plant.A, plant.B[:, road_inputs])
     return MPCDesign(a, b, (q, r, s), np.asarray(terminal), np.asarray(gain), hessian, gradient, force_max, scale,
                      float(math.sqrt(eigenvalues[0] * eigenvalues[-1])), condition, iterations, equilibrium,
-                     states, roads)
+                     states, roads, constant, float(size), stroke_velocity, prediction_step)
+
+
+def stroke_deflections(nominal: NominalModel) -> tuple[str, ...]:
+    """The suspension deflections of the driven corners, in the order of ``nominal.forces``."""
+    return tuple(force.replace("suspension_force", "suspension_deflection") for force in nominal.forces)
 
 
 class MPC(Controller):
@@ -246,7 +376,8 @@ class MPC(Controller):
     def __init__(self, force_max: float, horizon: int = 20, prediction_step: float = 0.005,
                  acceleration_weight: float = 1.0, rotation_weight: float = 1.0, deflection_weight: float = 0.0,
                  tyre_weight: float = 0.0, force_weight: float = 1e-6, tolerance: float = 1e-6,
-                 nominal: str = "as_built", sensors: str = "corners"):
+                 nominal: str = "as_built", sensors: str = "corners", passivity: bool = False,
+                 solver: str = "admm"):
         values = {"force_max": force_max, "prediction_step": prediction_step, "force_weight": force_weight,
                   "acceleration_weight": acceleration_weight, "rotation_weight": rotation_weight,
                   "deflection_weight": deflection_weight, "tyre_weight": tyre_weight}
@@ -258,13 +389,17 @@ class MPC(Controller):
             raise UserError(f"mpc: tolerance must be between 0 and 1 (relative to force_max), got {tolerance!r}")
         if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
             raise UserError(f"mpc: horizon must be a whole number >= 1, got {horizon!r}")
-        for key, value, choices in (("nominal", nominal, NOMINAL_MODES), ("sensors", sensors, BODY_SENSORS)):
+        for key, value, choices in (("nominal", nominal, NOMINAL_MODES), ("sensors", sensors, BODY_SENSORS),
+                                    ("solver", solver, SOLVERS)):
             if value not in choices:
                 raise UserError(f"mpc: {key} must be one of {', '.join(choices)}, got {value!r}")
+        if not isinstance(passivity, bool):
+            raise UserError(f"mpc: passivity must be true or false, got {passivity!r}")
         self.force_max, self.horizon, self.prediction_step = force_max, horizon, prediction_step
         self.acceleration_weight, self.rotation_weight = acceleration_weight, rotation_weight
         self.deflection_weight, self.tyre_weight, self.force_weight = deflection_weight, tyre_weight, force_weight
         self.tolerance, self.nominal, self.sensors = tolerance, nominal, sensors
+        self.passivity, self.solver = passivity, solver
 
     @classmethod
     def from_section(cls, section):
@@ -279,9 +414,11 @@ class MPC(Controller):
             if key in section:
                 read = section.nonnegative if key in cls.WEIGHTS else section.positive
                 arguments[key] = read(key, cls.units.get(key, ""))
-        for key, choices in (("nominal", NOMINAL_MODES), ("sensors", BODY_SENSORS)):
+        for key, choices in (("nominal", NOMINAL_MODES), ("sensors", BODY_SENSORS), ("solver", SOLVERS)):
             if key in section:
                 arguments[key] = section.string(key, choices=choices)
+        if "passivity" in section:
+            arguments["passivity"] = section.boolean("passivity")
         return cls(**arguments)
 
     def build(self, context: BuildContext) -> ControlLaw:
@@ -297,5 +434,84 @@ class MPC(Controller):
         roads = ca.vertcat(*[context.signal(corner, "wheel_displacement") - context.signal(corner, "tyre_deflection")
                              for corner in vehicle.corner_names])
         deviation = states - ca.mtimes(ca.DM(design.equilibrium), roads)
-        forces = design.solver()(deviation)[: design.forces]
-        return self._stateless(context, commands_for_body_forces(context, nominal.corners, ca.vertsplit(forces)))
+        if not self.passivity and self.solver == "admm":
+            forces = design.solver()(deviation)[: design.forces]
+            return self._stateless(context, commands_for_body_forces(context, nominal.corners, ca.vertsplit(forces)))
+        size = design.hessian.shape[0]
+        state = ca.SX.sym("state", (design.horizon + 1) * design.forces * self.passivity + size)
+        previous_velocities, previous_forces = ca.vertsplit(state, [0, state.numel() - size, state.numel()])
+        if self.passivity:
+            lower, upper = self._band(context, nominal.corners, previous_velocities, design, self.force_max)
+        else:
+            lower, upper = ca.DM.ones(size) * -self.force_max, ca.DM.ones(size) * self.force_max
+        # the QP's answer, a symbol here: the unrolled solver's expression or OSQP's callback
+        solution = ca.SX.sym("solution", size)
+        next_state = [solution]
+        if self.passivity:
+            velocity_free, velocity_forced = design.stroke_velocity
+            next_state.insert(0, ca.mtimes(ca.DM(velocity_free), deviation) + ca.mtimes(ca.DM(velocity_forced), solution))
+        commands = commands_for_body_forces(context, nominal.corners, ca.vertsplit(solution[: design.forces]))
+        if self.solver == "admm":
+            admm = design.solver(bounded=True)(deviation, lower, upper)
+            substituted = ca.substitute([ca.vertcat(*next_state), ca.vertcat(*commands)], [solution], [admm])
+            for corner in list(context.desired):
+                context.desired[corner] = ca.substitute(context.desired[corner], solution, admm)
+            return context.law(self.name, state, ca.SX.sym("t"), substituted[0], substituted[1],
+                               np.zeros(state.numel()))
+        return self._osqp_law(context, design, state, deviation, lower, upper, previous_forces, solution,
+                              ca.vertcat(*next_state), ca.vertcat(*commands))
+
+    @staticmethod
+    def _band(context: BuildContext, corners, previous_velocities, design: MPCDesign, force_max: float):
+        """The bounds of ``U`` (body forces, up) from each damper's passive band: at the
+        measured state for the first move, from the static envelope at the previous
+        solution's predicted stroke velocities for the later ones (module docstring)."""
+        from ..dampers.band import instantaneous_band, passive_part, static_envelope
+
+        horizon, count = design.horizon, design.forces
+        # the previous solution's nodes 0..N were one sample ago: move k is at node k + T / T_p
+        shift = context.sample_time / design.prediction_step
+        weights = np.zeros((horizon, horizon + 1))
+        for k in range(horizon):
+            position = min(k + shift, horizon)
+            below = min(int(math.floor(position)), horizon - 1)
+            weights[k, below], weights[k, below + 1] = below + 1 - position, position - below
+        lower, upper = [[None] * count for _ in range(horizon)], [[None] * count for _ in range(horizon)]
+        for c, corner in enumerate(corners):
+            damper = context.actuators[corner]
+            if damper is None:
+                raise UserError(f"mpc: passivity = true needs an MR damper at corner '{corner}' (actuation = 'mr')")
+            if context.force_map != "inverse":
+                raise UserError(f"mpc: passivity = true asks the damper for the force within its band: set "
+                                f"force_map = 'inverse' (got '{context.force_map}')")
+            stroke, velocity = context.stroke(corner)
+            band = instantaneous_band(damper)(context.damper_state(corner), stroke, velocity)
+            envelope = static_envelope(damper)
+            nodes = ca.vertcat(*[previous_velocities[j * count + c] for j in range(horizon + 1)])
+            predicted = ca.mtimes(ca.DM(weights), nodes)
+            for k in range(horizon):
+                low, high = passive_part(*band, velocity) if k == 0 else passive_part(
+                    *envelope(predicted[k]), predicted[k])
+                # tension F in [low, high] is the body force -F; force_max an outer limit
+                lower[k][c] = ca.fmin(ca.fmax(-high, -force_max), force_max)
+                upper[k][c] = ca.fmax(ca.fmin(-low, force_max), -force_max)
+        return ca.vertcat(*[v for row in lower for v in row]), ca.vertcat(*[v for row in upper for v in row])
+
+    def _osqp_law(self, context, design, state, deviation, lower, upper, warm, solution, next_state, commands):
+        """The law with OSQP's callback between two SX parts, as an MX function."""
+        callback = OSQPCallback(design, self.tolerance)
+        self.callback_ = callback   # the callback must outlive the functions that call it
+        time = ca.SX.sym("t")
+        measured = context.measurement_vector()
+        sites = tuple(site for site in context.actuators if site in context.desired)
+        desired = ca.vertcat(*[context.desired[site] for site in sites])
+        before = ca.Function("mpc_qp_data", [state, measured, time], [deviation, lower, upper, warm])
+        after = ca.Function("mpc_after_qp", [state, measured, time, solution], [next_state, commands, desired])
+        symbols = [ca.MX.sym("state", state.numel()), ca.MX.sym("measurements", measured.numel()), ca.MX.sym("t")]
+        answer = callback(*before(*symbols))
+        next_law_state, command, asked = after(*symbols, answer)
+        names = ["state", "measurements", "t"]
+        function = ca.Function(self.name, symbols, [next_law_state, command], names, ["next_state", "command"])
+        desired_function = ca.Function(f"{self.name}_desired_force", symbols, [asked], names, ["desired_force"])
+        return ControlLaw(function, tuple(context.measured), tuple(context.actuators), context.sample_time,
+                          np.zeros(state.numel()), desired_function, sites)
