@@ -340,21 +340,27 @@ class ClosedLoop:
         """One controller sample: measure, update the command, record, integrate (RK4)."""
         rates, signals = self.equations()
         law = self.law
+        # a law that calls Python (a solver's CasADi callback) is an MX function: the step is
+        # then built with MX symbols (it evaluates the callback once per sample; no C code)
+        kind = ca.MX if law.function.is_a("MXFunction") else ca.SX
+        if kind is ca.MX and self.compile:
+            raise UserError("this controller calls a solver from Python (solver = 'osqp'): its loop cannot be "
+                            "compiled; build it with compile = false")
         n_state = rates.size1_in(0)
         n_law, n_act = len(law.initial_state), rates.size1_in(1)
-        loop_state = ca.SX.sym("loop_state", n_state + n_law + n_act)
+        loop_state = kind.sym("loop_state", n_state + n_law + n_act)
         state, law_state, held = ca.vertsplit(loop_state, [0, n_state, n_state + n_law, n_state + n_law + n_act])
-        disturbance_now = ca.SX.sym("disturbance_now", rates.size1_in(2))
-        disturbance_next = ca.SX.sym("disturbance_next", rates.size1_in(2))
-        time = ca.SX.sym("time")
-        noise = ca.SX.sym("noise", len(law.measurements))
-        parameters = ca.SX.sym("parameters", rates.size1_in(3))
+        disturbance_now = kind.sym("disturbance_now", rates.size1_in(2))
+        disturbance_next = kind.sym("disturbance_next", rates.size1_in(2))
+        time = kind.sym("time")
+        noise = kind.sym("noise", len(law.measurements))
+        parameters = kind.sym("parameters", rates.size1_in(3))
 
         before = signals(state, held, disturbance_now, parameters)
         measured = ca.vertcat(*[before[self.signal_names.index(name)] for name in law.measurements]) + noise
         next_law_state, command = law.function(law_state, measured, time)
         low, high = self._limits()
-        command = ca.fmin(ca.fmax(command, ca.DM(low)), ca.DM(high)) if n_act else ca.SX(0, 1)
+        command = ca.fmin(ca.fmax(command, ca.DM(low)), ca.DM(high)) if n_act else kind(0, 1)
         recorded = signals(state, command, disturbance_now, parameters)
         if law.desired is not None:
             recorded = ca.vertcat(recorded, law.desired(law_state, measured, time))

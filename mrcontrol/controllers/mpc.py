@@ -451,6 +451,10 @@ class MPC(Controller):
             velocity_free, velocity_forced = design.stroke_velocity
             next_state.insert(0, ca.mtimes(ca.DM(velocity_free), deviation) + ca.mtimes(ca.DM(velocity_forced), solution))
         commands = commands_for_body_forces(context, nominal.corners, ca.vertsplit(solution[: design.forces]))
+        # what each sample's QP is, for checking a run's QPs offline (tests, benchmarks)
+        self.qp_data_ = ca.Function("mpc_qp_data", [state, context.measurement_vector(), ca.SX.sym("t")],
+                                    [deviation, lower, upper, previous_forces],
+                                    ["state", "measurements", "t"], ["deviation", "lower", "upper", "warm"])
         if self.solver == "admm":
             admm = design.solver(bounded=True)(deviation, lower, upper)
             substituted = ca.substitute([ca.vertcat(*next_state), ca.vertcat(*commands)], [solution], [admm])
