@@ -66,6 +66,8 @@ LOOPS_KEPT = 32
 
 _SYNTAX = re.compile(r"^\s*(?P<name>[^=\s]+)\s*=\s*(?P<start>[^:\s]+):(?P<stop>[^:\s]+):(?P<count>[^:\s]+)"
                      r"(?:\s+(?P<unit>\S.*?))?\s*$")
+#: ``NAME=V1,V2,...`` (a list of values, e.g. the horizons 1,5,20)
+_LIST = re.compile(r"^\s*(?P<name>[^=\s]+)\s*=\s*(?P<values>[^:,\s]+(?:,[^:,\s]+)+)(?:\s+(?P<unit>\S.*?))?\s*$")
 _NAME = re.compile(r"^[A-Za-z_][\w-]*$")
 
 
@@ -109,23 +111,36 @@ def _number(text: str, what: str, spec: str) -> float:
 
 
 def parse_parameter(spec: str) -> Parameter:
-    """A :class:`Parameter` from ``NAME=START:STOP:COUNT`` (optionally followed by a unit).
+    """A :class:`Parameter` from ``NAME=START:STOP:COUNT`` or ``NAME=V1,V2,...`` (optionally
+    followed by a unit).
 
-    ``COUNT`` values spaced evenly from ``START`` to ``STOP``; whole numbers when
-    ``START`` and ``STOP`` are written as integers and every value is whole (seeds).
+    ``COUNT`` values spaced evenly from ``START`` to ``STOP``, or the listed values; whole
+    numbers when they are all written as integers (seeds, horizons).
 
     Raises
     ------
     UserError
-        A malformed name or range, or ``COUNT`` below 1.
+        A malformed name, range or value, or ``COUNT`` below 1.
+
+    Examples
+    --------
+    >>> parse_parameter("designs.mpc_passive.horizon=1,5,20").values
+    (1, 5, 20)
     """
-    match = _SYNTAX.match(spec)
+    listed = _LIST.match(spec)
+    match = listed or _SYNTAX.match(spec)
     if not match:
-        raise UserError(f"--param {spec!r}: expected NAME=START:STOP:COUNT [UNIT], "
+        raise UserError(f"--param {spec!r}: expected NAME=START:STOP:COUNT [UNIT] or NAME=V1,V2,... [UNIT], "
                         f"e.g. designs.skyhook.c_sky=5000:20000:7")
     name = match["name"]
     if not all(part == "*" or _NAME.match(part) for part in name.split(".")):
         raise UserError(f"--param {spec!r}: expected a dotted name such as scenarios.highway.speed, got {name!r}")
+    if listed:
+        texts = match["values"].split(",")
+        values = tuple(_number(text, "every value", spec) for text in texts)
+        if all(re.fullmatch(r"[+-]?\d+", text) for text in texts):
+            values = tuple(int(v) for v in values)
+        return Parameter(name, values, (match["unit"] or "").strip())
     start = _number(match["start"], "START", spec)
     stop = _number(match["stop"], "STOP", spec)
     if not re.fullmatch(r"\d+", match["count"]) or int(match["count"]) < 1:

@@ -160,6 +160,12 @@ def test_parse_parameter():
     assert parse_parameter("x=2.5:2.5:1").values == (2.5,)
     assert parse_parameter("model.corners.*.tyre_stiffness=150:250:3 kN/m").column == \
         "model.corners.*.tyre_stiffness [kN/m]"
+    # a list of values (the horizons of docs/controllers.md), whole when every one is written whole
+    assert parse_parameter("designs.mpc_passive.horizon=1,5,20").values == (1, 5, 20)
+    listed = parse_parameter("scenarios.*.speed=36,72.5 km/h")
+    assert (listed.values, listed.unit) == ((36.0, 72.5), "km/h")
+    with pytest.raises(UserError, match="every value must be a number"):
+        parse_parameter("designs.mpc_passive.horizon=1,five")
 
 
 def test_any_executor(tmp_path):

@@ -46,8 +46,9 @@ def add_parser(subparsers) -> None:
                     "signal's rms/max/d_rms and ratios to the baseline, ISO 2631-1 a_w/vdv/mtvv/band.")
     parser.add_argument("design", help="design file (TOML)")
     parser.add_argument("--param", action="append", required=True, metavar="NAME=START:STOP:COUNT",
-                        help="COUNT values from START to STOP, in the key's SI unit or in a unit written "
-                             "after them ('scenarios.*.speed=20:80:7 km/h'); repeatable (a grid)")
+                        help="COUNT values from START to STOP, or a list V1,V2,..., in the key's SI unit or "
+                             "in a unit written after them ('scenarios.*.speed=20:80:7 km/h', "
+                             "'designs.mpc_passive.horizon=1,5,20'); repeatable (a grid)")
     parser.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
     parser.add_argument("--design", dest="designs", action="append", metavar="NAME",
                         help="only this design (repeatable; the baseline always runs, for the ratios)")
