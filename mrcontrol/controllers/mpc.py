@@ -30,6 +30,15 @@ do): the body states from the sensors above the corners (or at the CG), each whe
 displacement and velocity, and each tyre's deflection. With MR dampers the force goes
 through the design's force map (clipped or inverse): the semi-active "clipped MPC".
 
+**Semi-active** (``passivity = True``, docs/controllers.md): the bounds of each move are
+the damper's passive band (:mod:`mrcontrol.dampers.band`) instead of ``±force_max``: at
+the measured state for the first move, from the static envelope at the stroke velocities
+the previous solution predicted for the later ones (a real-time iteration, the law's
+state); the force is then inverted to a command (``force_map = "inverse"``). With
+``horizon = 1`` on one corner this is the clipped LQR (Giorgetti et al. 2006). The
+unrolled solver takes the bounds as inputs (``solver = "admm"``); ``solver = "osqp"``
+calls OSQP through qpsolvers from the step instead (:class:`OSQPCallback`).
+
 Examples
 --------
 >>> from mrcontrol.closedloop import ClosedLoop
@@ -366,6 +375,13 @@ class MPC(Controller):
     nominal, sensors : str
         As :class:`~mrcontrol.controllers.lqr.ReferenceLQR`: the passive dampers of the
         prediction model and where the body states are measured.
+    passivity : bool
+        Bound each move by the MR damper's passive band (module docstring); needs an MR
+        damper at every driven corner and ``force_map = "inverse"``. ``force_max`` stays
+        an outer limit.
+    solver : str
+        ``"admm"`` (unrolled into the step) or ``"osqp"`` (qpsolvers, from the step; such a
+        loop cannot be compiled), :data:`SOLVERS`.
     """
 
     name = "mpc"

@@ -4,9 +4,12 @@ Models (all frozen dataclasses of SI parameters sharing the :class:`Damper` inte
 :class:`PassiveDamper`, :class:`BinghamDamper`, :class:`BoucWenDamper`,
 :class:`ModifiedBoucWenDamper`, :class:`IdealMRDamper`, :class:`MRFluidValve`, and
 :class:`CommandLag` (a damper behind a first-order current driver). Parameter files in
-``models/dampers/`` are read by :func:`load_damper`. See docs/dampers.md.
+``models/dampers/`` are read by :func:`load_damper`. The band of force a damper gives
+between its lowest and highest command (for a semi-active law's constraints):
+:func:`instantaneous_band`, :func:`static_envelope`, :func:`passive_part`. See docs/dampers.md.
 """
 
+from .band import instantaneous_band, passive_part, static_envelope
 from .base import Damper, piecewise_linear, smooth_sign
 from .cycles import Cycle, steady_cycle, steps_per_period
 from .files import MODELS, load_damper, load_damper_with_meta
@@ -25,4 +28,5 @@ __all__ = [
     "Damper", "PassiveDamper", "BinghamDamper", "BoucWenDamper", "ModifiedBoucWenDamper",
     "IdealMRDamper", "MRFluidValve", "CommandLag", "VariableViscousDamper", "MODELS", "load_damper", "load_damper_with_meta",
     "inverse_model", "steady_cycle", "steps_per_period", "Cycle", "smooth_sign", "piecewise_linear",
+    "instantaneous_band", "static_envelope", "passive_part",
 ]
