@@ -81,7 +81,7 @@ def measure(study, scenario, spec, solver: str, compile_: bool) -> dict:
         result.update(per_qp_ms=1e3 * callback.seconds / callback.calls, iterations_mean=float(iterations.mean()),
                       iterations_max=int(iterations.max()))
     rows = replay(loop, controller, response)
-    if solver == "admm":
+    if solver == "admm" and not compile_:
         solver_function = design.solver(bounded=True).map(len(rows))
         arguments = [np.array([r[i] for r in rows]).T for i in range(3)]
         best = float("inf")
@@ -89,8 +89,9 @@ def measure(study, scenario, spec, solver: str, compile_: bool) -> dict:
             start = time.perf_counter()
             solver_function(*arguments)
             best = min(best, time.perf_counter() - start)
-        result.update(per_qp_ms=1e3 * best / len(rows), iterations_mean=float(design.iterations),
-                      iterations_max=design.iterations)
+        result["per_qp_ms"] = 1e3 * best / len(rows)   # the unrolled solver alone, mapped over the QPs (VM)
+    if solver == "admm":
+        result.update(iterations_mean=float(design.iterations), iterations_max=design.iterations)
     found = reference(design, rows)
     plans = np.array([r[3] for r in rows])
     result.update(first_force_difference_N=float(np.abs(plans[:, 0] - found[:, 0]).max()),
@@ -120,11 +121,12 @@ def main() -> None:
     first = results[0]
     print(f"mpc_passive, {scenario.duration:g} s at 1 kHz ({first['samples']} QPs in {first['variables']} variables, "
           f"a bound active at the optimum on {100 * first['bound_active_share']:.0f} % of them)")
-    print("| solver | whole run (s) | per QP (ms) | iterations (mean / max) | first force vs tight OSQP (N) "
-          "| whole plan (N) |")
+    print("| solver | built in (s) | whole run (s) | per QP (ms) | iterations (mean / max) "
+          "| first force vs tight OSQP (N) | whole plan (N) |")
     for r in results:
         name = r["solver"] + (", compiled" if r["compiled"] else "")
-        print(f"| {name} | {r['run_s']:.2f} | {r['per_qp_ms']:.3f} | {r['iterations_mean']:.1f} / "
+        per_qp = f"{r['per_qp_ms']:.3f}" if "per_qp_ms" in r else "-"
+        print(f"| {name} | {r['build_s']:.1f} | {r['run_s']:.2f} | {per_qp} | {r['iterations_mean']:.1f} / "
               f"{r['iterations_max']} | {r['first_force_difference_N']:.1e} | {r['plan_difference_N']:.1e} |")
 
 
