@@ -182,6 +182,8 @@ def test_passivity_needs_an_mr_damper_and_the_inverse_map(loop, message):
 @pytest.mark.parametrize("old, new, message", [
     ("passivity = true", "passivity = 1", "designs.mpc_passive.passivity"),
     ('solver = "admm"', 'solver = "cvxopt"', "designs.mpc_passive.solver"),
+    ('force_map = "inverse"\npassivity = true', "passivity = true", "designs.mpc_passive.force_map': expected 'inverse'"),
+    ("tolerance = 1e-6              #", "tolerance = 0.0 #", "designs.mpc_passive.tolerance"),
 ])
 def test_design_file_keys_are_checked(tmp_path, old, new, message):
     text = CONTROLLERS.read_text().replace('"../models/', f'"{ROOT}/models/')

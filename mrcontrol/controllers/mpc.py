@@ -435,6 +435,14 @@ class MPC(Controller):
                 arguments[key] = section.string(key, choices=choices)
         if "passivity" in section:
             arguments["passivity"] = section.boolean("passivity")
+            # the design's own keys (read by mrcontrol.designs): checked here to name the file
+            if arguments["passivity"] and section.data.get("actuation", "mr") != "mr":
+                raise section.error("actuation", "'mr' with passivity = true (the band is an MR damper's)",
+                                    section.data.get("actuation"))
+            if arguments["passivity"] and section.data.get("force_map") != "inverse":
+                raise section.error("force_map", "'inverse' with passivity = true (the force within the damper's "
+                                                 "band is asked of the inverse model)",
+                                    section.data.get("force_map", "clipped (the default)"))
         return cls(**arguments)
 
     def build(self, context: BuildContext) -> ControlLaw:
