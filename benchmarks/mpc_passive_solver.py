@@ -64,8 +64,7 @@ def measure(study, scenario, spec, solver: str, compile_: bool) -> dict:
     start = time.perf_counter()
     study_run = replace(study, designs={"mpc_passive": spec})
     loop = study_run.closed_loop("mpc_passive", scenario.model, {})
-    if compile_:
-        loop.compile = True
+    loop.compile = compile_ and solver == "admm"   # mrcontrol compiles by default: here each is asked for
     loop.function(min(CHUNK, round(scenario.duration / spec.sample_time)))
     build = time.perf_counter() - start
     cache = {("mpc_passive", str(scenario.model or study.model)): loop}
