@@ -81,7 +81,7 @@ class OSQPCallback(ca.Callback):
     qpsolvers, warm-started at ``warm``, to ``eps_abs = eps_rel = tolerance``.
 
     A CasADi callback (Python, called from the step): a loop that holds one is built with
-    MX symbols and cannot be compiled. It keeps its statistics (``calls``, ``iterations``,
+    MX symbols and runs on CasADi's virtual machine (``compile=True`` is refused). It keeps its statistics (``calls``, ``iterations``,
     ``seconds``) and answers a repeated call (the law's recorded desired force) from a cache.
     """
 
@@ -381,7 +381,7 @@ class MPC(Controller):
         an outer limit.
     solver : str
         ``"admm"`` (unrolled into the step) or ``"osqp"`` (qpsolvers, from the step; such a
-        loop cannot be compiled), :data:`SOLVERS`.
+        loop is not compiled), :data:`SOLVERS`.
     """
 
     name = "mpc"
