@@ -249,6 +249,11 @@ class ClosedLoop:
                                self.signal_names, corner_signal=vehicle.signal, vehicle=vehicle,
                                design_vehicle=design_vehicle, removed_dampers=removed)
         self.law: ControlLaw = (controller or Passive()).build(context)
+        if self.law.function.is_a("MXFunction"):   # it calls Python (a solver's callback): no C code
+            if compile:
+                raise UserError("this controller calls a solver from Python (solver = 'osqp'): its loop cannot be "
+                                "compiled; build it with compile = false")
+            self.compile = False
         # what the law asked of each damper before its force map (Stutz & Rochinha's Fig. 12)
         self.signal_names += tuple(vehicle.signal(site, "desired_force") for site in self.law.desired_sites)
         self._derivatives = _derivative_names(self.signal_names)
@@ -443,22 +448,25 @@ class ClosedLoop:
         """
         rates, signals = self.equations()
         law = self.law
+        # a law that calls Python (a solver's CasADi callback) is an MX function: the sample
+        # is then built with MX symbols (it evaluates the callback once per sample; no C code)
+        kind = ca.MX if law.function.is_a("MXFunction") else ca.SX
         n_state = rates.size1_in(0)
         n_law, n_act = len(law.initial_state), rates.size1_in(1)
         n_disturbance, n_parameters = rates.size1_in(2), rates.size1_in(3)
-        loop_state = ca.SX.sym("loop_state", n_state + n_law + n_act)
+        loop_state = kind.sym("loop_state", n_state + n_law + n_act)
         state, law_state, held = ca.vertsplit(loop_state, [0, n_state, n_state + n_law, n_state + n_law + n_act])
-        disturbance_now = ca.SX.sym("disturbance_now", n_disturbance)
-        disturbance_next = ca.SX.sym("disturbance_next", n_disturbance)
-        time = ca.SX.sym("time")
-        noise = ca.SX.sym("noise", len(law.measurements))
-        parameters = ca.SX.sym("parameters", n_parameters)
+        disturbance_now = kind.sym("disturbance_now", n_disturbance)
+        disturbance_next = kind.sym("disturbance_next", n_disturbance)
+        time = kind.sym("time")
+        noise = kind.sym("noise", len(law.measurements))
+        parameters = kind.sym("parameters", n_parameters)
 
         before = signals(state, held, disturbance_now, parameters)
         measured = ca.vertcat(*[before[self.signal_names.index(name)] for name in law.measurements]) + noise
         next_law_state, command = law.function(law_state, measured, time)
         low, high = self._limits()
-        command = ca.fmin(ca.fmax(command, ca.DM(low)), ca.DM(high)) if n_act else ca.SX(0, 1)
+        command = ca.fmin(ca.fmax(command, ca.DM(low)), ca.DM(high)) if n_act else kind(0, 1)
         recorded = signals(state, command, disturbance_now, parameters)
         if law.desired is not None:
             recorded = ca.vertcat(recorded, law.desired(law_state, measured, time))
@@ -466,8 +474,12 @@ class ClosedLoop:
                              [next_law_state, command, recorded], {"cse": True})
 
         # one sub-step from the fraction ``start`` of the sample, the disturbance linear in time
+        # (its own SX symbols: the sample's are MX for a law that calls Python)
         start = ca.SX.sym("start")
         held = ca.SX.sym("command", n_act)
+        state, parameters = ca.SX.sym("state", n_state), ca.SX.sym("parameters", n_parameters)
+        disturbance_now = ca.SX.sym("disturbance_now", n_disturbance)
+        disturbance_next = ca.SX.sym("disturbance_next", n_disturbance)
         h = self.sample_time / substeps
 
         def at(fraction):
