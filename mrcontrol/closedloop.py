@@ -265,6 +265,7 @@ class ClosedLoop:
         self._rate_at_rest: float | None = None
         self.substeps = int(substeps) if self.fixed_substeps else self.substeps_for(ASSUMED_STROKE_VELOCITY)
         self._steps: dict[int, ca.Function] = {}
+        self._substep_functions: dict[int, ca.Function] = {}
         self._built: dict[tuple[int, int], ca.Function] = {}
         self._rate_checks = self._trajectory_rates()
 
@@ -437,6 +438,46 @@ class ClosedLoop:
         high = np.array([m.command_range[1] if m is not None else np.inf for m in models])
         return low, high
 
+    def substep(self, substeps: int) -> ca.Function:
+        """One of ``substeps`` RK4 sub-steps of a sample, the command held and the disturbance
+        linear in time: ``(state, command, disturbance_now, disturbance_next, start,
+        parameters) -> state``, where ``start`` is the sub-step's start as a fraction of the
+        sample (``k / substeps``). The evaluator's step loops it with ``mapaccum``; called on
+        symbols or numbers it integrates the same way anywhere else (:meth:`advance`)."""
+        if substeps in self._substep_functions:
+            return self._substep_functions[substeps]
+        rates, _ = self.equations()
+        n_state, n_act = rates.size1_in(0), rates.size1_in(1)
+        state, held = ca.SX.sym("state", n_state), ca.SX.sym("command", n_act)
+        disturbance_now = ca.SX.sym("disturbance_now", rates.size1_in(2))
+        disturbance_next = ca.SX.sym("disturbance_next", rates.size1_in(2))
+        start, parameters = ca.SX.sym("start"), ca.SX.sym("parameters", rates.size1_in(3))
+        h = self.sample_time / substeps
+
+        def at(fraction):
+            return disturbance_now + (disturbance_next - disturbance_now) * (start + fraction / substeps)
+
+        k1 = rates(state, held, at(0.0), parameters)
+        k2 = rates(state + h / 2 * k1, held, at(0.5), parameters)
+        k3 = rates(state + h / 2 * k2, held, at(0.5), parameters)
+        k4 = rates(state + h * k3, held, at(1.0), parameters)
+        self._substep_functions[substeps] = ca.Function(
+            "rk4_substep", [state, held, disturbance_now, disturbance_next, start, parameters],
+            [state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
+            ["state", "command", "disturbance_now", "disturbance_next", "start", "parameters"], ["next_state"],
+            {"cse": True})
+        return self._substep_functions[substeps]
+
+    def advance(self, state, command, disturbance_now, disturbance_next, parameters, substeps: int | None = None):
+        """The state one sample later: ``substeps`` (default :attr:`substeps`) RK4 sub-steps
+        (:meth:`substep`) with ``command`` held and the disturbance linear from
+        ``disturbance_now`` to ``disturbance_next``; on CasADi symbols (SX or MX) or numbers."""
+        substeps = substeps or self.substeps
+        step = self.substep(substeps)
+        for k in range(substeps):
+            state = step(state, command, disturbance_now, disturbance_next, k / substeps, parameters)
+        return state
+
     def _step(self, substeps: int) -> ca.Function:
         """One controller sample: measure, update the command, record, integrate (RK4).
 
@@ -473,25 +514,7 @@ class ClosedLoop:
         sample = ca.Function("sample", [loop_state, disturbance_now, time, noise, parameters],
                              [next_law_state, command, recorded], {"cse": True})
 
-        # one sub-step from the fraction ``start`` of the sample, the disturbance linear in time
-        # (its own SX symbols: the sample's are MX for a law that calls Python)
-        start = ca.SX.sym("start")
-        held = ca.SX.sym("command", n_act)
-        state, parameters = ca.SX.sym("state", n_state), ca.SX.sym("parameters", n_parameters)
-        disturbance_now = ca.SX.sym("disturbance_now", n_disturbance)
-        disturbance_next = ca.SX.sym("disturbance_next", n_disturbance)
-        h = self.sample_time / substeps
-
-        def at(fraction):
-            return disturbance_now + (disturbance_next - disturbance_now) * (start + fraction / substeps)
-
-        k1 = rates(state, held, at(0.0), parameters)
-        k2 = rates(state + h / 2 * k1, held, at(0.5), parameters)
-        k3 = rates(state + h / 2 * k2, held, at(0.5), parameters)
-        k4 = rates(state + h * k3, held, at(1.0), parameters)
-        substep = ca.Function("rk4_substep", [state, held, disturbance_now, disturbance_next, start, parameters],
-                              [state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)], {"cse": True})
-        integrate = substep.mapaccum("rk4", substeps)
+        integrate = self.substep(substeps).mapaccum("rk4", substeps)
 
         arguments = [ca.MX.sym("state", n_state + n_law + n_act), ca.MX.sym("disturbance_now", n_disturbance),
                      ca.MX.sym("disturbance_next", n_disturbance), ca.MX.sym("time"),

@@ -149,7 +149,8 @@ def test_the_band_in_the_qp():
         velocity = response["suspension_velocity"][k]
         low, high = (float(v) for v in passive_part(*band(state, response["suspension_deflection"][k], velocity),
                                                     velocity))
-        assert (lower[0], upper[0]) == pytest.approx((-high, -low), abs=1e-9)
+        # within force_max, the outer limit the design keeps (docs/controllers.md)
+        assert (lower[0], upper[0]) == pytest.approx(tuple(np.clip((-high, -low), -1000.0, 1000.0)), abs=1e-9)
         assert np.all(forces >= lower - 1e-3) and np.all(forces <= upper + 1e-3)
     # a tension band opposes the velocity, and the Shen damper's envelope holds 0 A's viscous
     # slope at the low edge: c1a c0a / (c0a + c1a) = 1146 N s/m (docs/dampers.md: 345 N at 0.314 m/s)
