@@ -1,0 +1,122 @@
+"""A gate for CI: every index of an evaluation that got worse than a baseline's by more than a tolerance.
+
+Both files are outputs of ``mrcontrol simulate --json`` or a report's ``results.json`` (its
+``scenarios`` member is the same evaluation). Compared, for every scenario, design and scored
+signal: ``rms``, ``max`` and ``d_rms`` (lower is better), the ISO 2631-1 ``a_w``, ``vdv`` and
+``mtvv`` of the comfort signals (lower is better) and, where the study has a clairvoyant bound,
+``achieved_fraction`` (higher is better). A change is relative to the baseline's value.
+
+Examples
+--------
+>>> base = {"scenarios": [{"name": "road", "designs": [{"name": "skyhook",
+...         "indices": {"body_acceleration": {"rms": 1.0, "max": 3.0, "d_rms": 9.0}}}]}]}
+>>> new = {"scenarios": [{"name": "road", "designs": [{"name": "skyhook",
+...        "indices": {"body_acceleration": {"rms": 1.05, "max": 2.9, "d_rms": 9.0}}}]}]}
+>>> [(r.index, round(r.change, 3)) for r in compare(new, base, tolerance=0.01)[1]]
+[('rms', 0.05)]
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import UserError
+from .indices import INDEX_NAMES
+
+#: comfort figures compared (lower is better); the band is a word and the crest factor no merit
+COMFORT_COMPARED = ("a_w", "vdv", "mtvv")
+#: design figures where higher is better
+HIGHER_IS_BETTER = ("achieved_fraction",)
+
+
+@dataclass(frozen=True)
+class Change:
+    """One compared figure."""
+
+    scenario: str
+    design: str
+    signal: str
+    index: str
+    baseline: float
+    found: float
+
+    @property
+    def change(self) -> float:
+        """Relative change towards worse (positive: worse), ``inf`` from a zero baseline."""
+        sign = -1.0 if self.index in HIGHER_IS_BETTER else 1.0
+        difference = sign * (self.found - self.baseline)
+        if self.baseline == 0:
+            return 0.0 if difference == 0 else math.copysign(math.inf, difference)
+        return difference / abs(self.baseline)
+
+    def to_json(self) -> dict:
+        return {"scenario": self.scenario, "design": self.design, "signal": self.signal, "index": self.index,
+                "baseline": self.baseline, "found": self.found,
+                "change": self.change if math.isfinite(self.change) else None}
+
+
+def read_evaluation(path: str | Path) -> dict:
+    """The evaluation in a ``simulate --json`` file or a report's ``results.json``."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError, ValueError) as error:
+        raise UserError(f"{path}: not a JSON file of mrcontrol simulate --json or a report's results.json "
+                        f"({error})") from None
+    if isinstance(data, dict) and isinstance(data.get("scenarios"), dict):  # results.json
+        data = data["scenarios"]
+    if not (isinstance(data, dict) and isinstance(data.get("scenarios"), list)):
+        raise UserError(f"{path}: expected the output of mrcontrol simulate --json or a report's results.json "
+                        f"(a 'scenarios' list)")
+    return data
+
+
+def _figures(evaluation: dict, where: str) -> dict:
+    """``{(scenario, design, signal, index): value}`` of an evaluation."""
+    found = {}
+    try:
+        for scenario in evaluation["scenarios"]:
+            for design in scenario["designs"]:
+                key = (scenario["name"], design["name"])
+                for signal, values in design["indices"].items():
+                    for index in INDEX_NAMES:
+                        found[key + (signal, index)] = values[index]
+                for signal, values in design.get("comfort", {}).items():
+                    for index in COMFORT_COMPARED:
+                        found[key + (signal, index)] = values[index]
+                for index in HIGHER_IS_BETTER:
+                    if design.get(index) is not None:
+                        found[key + ("", index)] = design[index]
+    except (KeyError, TypeError) as error:
+        raise UserError(f"{where}: not an evaluation of mrcontrol (missing {error})") from None
+    return found
+
+
+def compare(results: dict, baseline: dict, tolerance: float = 0.01,
+            names: tuple[str, str] = ("results", "baseline")) -> tuple[list[Change], list[Change]]:
+    """Every compared figure, and those that got worse by more than ``tolerance`` (relative).
+
+    Raises
+    ------
+    UserError
+        The two evaluations differ in their scenarios, designs or signals (named).
+    """
+    if not (tolerance >= 0 and math.isfinite(tolerance)):
+        raise UserError(f"tolerance: expected a number >= 0, got {tolerance}")
+    found, expected = _figures(results, names[0]), _figures(baseline, names[1])
+    for label, level in (("scenario", 1), ("design", 2), ("signal", 3)):
+        ours = {key[:level] for key in found}
+        theirs = {key[:level] for key in expected}
+        if ours != theirs:
+            only = sorted(ours - theirs)
+            missing = sorted(theirs - ours)
+            parts = ([f"only in {names[0]}: " + ", ".join("/".join(k) for k in only)] if only else []) + (
+                [f"only in {names[1]}: " + ", ".join("/".join(k) for k in missing)] if missing else [])
+            raise UserError(f"the two evaluations differ in their {label}s ({'; '.join(parts)})")
+    changes = [Change(*key, expected[key], found[key]) for key in expected if key in found]
+    return changes, [change for change in changes if change.change > tolerance]
