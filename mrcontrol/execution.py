@@ -20,9 +20,10 @@ Examples
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import os
 from collections import OrderedDict
-from collections.abc import Callable, Hashable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterator, Mapping, Sequence
 
 from .errors import UserError
 
@@ -48,6 +49,57 @@ def local_executor(workers: int | None = None) -> concurrent.futures.Executor:
     if workers < 1:
         raise UserError(f"workers: expected a whole number >= 1, got {workers}")
     return SerialExecutor() if workers == 1 else concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+
+
+#: what ``--executor`` takes: here, a local process pool, a local Dask cluster, a Dask scheduler
+EXECUTORS = ("serial", "local", "dask", "dask=ADDRESS")
+
+
+@contextlib.contextmanager
+def executor_from(spec: str | None = None, workers: int | None = None) -> Iterator[concurrent.futures.Executor]:
+    """The executor ``spec`` names, started for the ``with`` block and stopped after it.
+
+    ``"serial"``: this process; ``"local"`` (the default): :func:`local_executor` of
+    ``workers`` processes; ``"dask"``: a ``distributed.LocalCluster`` of ``workers``
+    single-threaded processes on this machine; ``"dask=ADDRESS"``: the Dask scheduler at
+    ``ADDRESS`` (``tcp://host:8786``), through ``distributed.Client(ADDRESS).get_executor()``
+    (needs the ``dask`` extra: ``pip install 'mrcontrol[dask]'``).
+
+    Examples
+    --------
+    >>> with executor_from("serial") as executor:
+    ...     run_tasks(divmod, [(7, 2)], executor)
+    [(3, 1)]
+    """
+    spec = spec or "local"
+    if spec == "serial":
+        yield SerialExecutor()
+        return
+    if spec == "local":
+        with local_executor(workers) as pool:
+            yield pool
+        return
+    if spec != "dask" and not spec.startswith("dask="):
+        raise UserError(f"executor: expected one of {', '.join(EXECUTORS)}, got {spec!r}")
+    try:
+        import distributed
+    except ImportError:
+        raise UserError("executor: dask needs the dask extra (pip install 'mrcontrol[dask]')") from None
+    address = spec.partition("=")[2]
+    if spec.startswith("dask=") and not address:
+        raise UserError("executor: dask=ADDRESS needs the scheduler's address, e.g. dask=tcp://host:8786")
+    with contextlib.ExitStack() as stack:
+        if address:
+            try:
+                client = stack.enter_context(distributed.Client(address, timeout="10s"))
+            except OSError as error:
+                raise UserError(f"executor: no Dask scheduler at {address} ({error})") from None
+        else:
+            cluster = stack.enter_context(distributed.LocalCluster(
+                n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                dashboard_address=None))
+            client = stack.enter_context(distributed.Client(cluster))
+        yield client.get_executor()
 
 
 def run_tasks(function: Callable, arguments: Sequence[tuple], executor: concurrent.futures.Executor | None = None,

@@ -55,6 +55,21 @@ def test_serial_and_parallel_sweeps_agree_to_the_bit(tmp_path, capsys):
     assert float(row["upper_body_acceleration.a_w"]) == expected["comfort"]["upper_body_acceleration"]["a_w"]
 
 
+def test_a_sweep_on_a_local_dask_cluster_gives_the_serial_csv_to_the_bit(tmp_path, capsys):
+    # a real LocalCluster of two worker processes (the dask extra, which the test extra includes)
+    pytest.importorskip("distributed")
+    arguments = [AJAYI, "--param", "designs.skyhook.c_sky=5000:10000:2", "--scenario", "highway_80",
+                 "--design", "skyhook", "--duration", "0.5"]
+    serial, on_dask = tmp_path / "serial.csv", tmp_path / "dask.csv"
+    assert run(capsys, *arguments, "--executor", "serial", "--out", serial)[0] == 0
+    status, out, err = run(capsys, *arguments, "--executor", "dask", "--workers", "2", "--out", on_dask)
+    assert status == 0, err
+    assert serial.read_bytes() == on_dask.read_bytes()
+    status, _, err = run(capsys, *arguments, "--executor", "spark", "--out", tmp_path / "x.csv")
+    assert status == 2 and "executor: expected one of serial, local, dask, dask=ADDRESS, got 'spark'" in err
+    assert not (tmp_path / "x.csv").exists()
+
+
 def test_csv_columns_and_baseline_ratios(tmp_path):
     rows = sweep(BENCHMARK, ["scenarios.iso_c_20.speed=10:20:2"], duration=0.3)
     study = load_study(BENCHMARK)

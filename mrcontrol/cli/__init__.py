@@ -42,6 +42,14 @@ def add_compile_option(parser: argparse.ArgumentParser) -> None:
                              "(default: compiled where a C compiler is found, kept in `mrcontrol cache`)")
 
 
+def add_executor_option(parser: argparse.ArgumentParser) -> None:
+    """``--executor``: the commands that run batches (mrcontrol.execution.executor_from)."""
+    parser.add_argument("--executor", default="local", metavar="SPEC",
+                        help="where the runs go: local (a pool of --workers processes, the default), serial "
+                             "(this process), dask (a local Dask cluster of --workers processes) or "
+                             "dask=ADDRESS (a Dask scheduler, e.g. dask=tcp://host:8786; docs/scaling.md)")
+
+
 def compile_choice(args) -> bool | None:
     """``False`` where ``--no-compile`` was given, else ``None`` (the design file's choice or the default)."""
     return False if getattr(args, "no_compile", False) else None

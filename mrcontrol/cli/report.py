@@ -5,7 +5,7 @@ from __future__ import annotations
 import shlex
 import time
 
-from . import add_compile_option, compile_choice, print_warnings
+from . import add_compile_option, add_executor_option, compile_choice, print_warnings
 from ..errors import UserError
 from .progress import Progress
 
@@ -27,6 +27,7 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--duration", type=float, metavar="S", help="override every scenario's duration, s")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="processes running the realisations (default: the number of CPUs; 1: in this process)")
+    add_executor_option(parser)
     add_compile_option(parser)
     parser.set_defaults(run=run)
 
@@ -42,6 +43,8 @@ def command_line(args) -> str:
         words += ["--duration", f"{args.duration:g}"]
     if args.workers is not None:
         words += ["--workers", str(args.workers)]
+    if args.executor != "local":
+        words += ["--executor", args.executor]
     if args.no_compile:
         words.append("--no-compile")
     return shlex.join(words)
@@ -49,7 +52,7 @@ def command_line(args) -> str:
 
 def run(args) -> int:
     from ..designs import load_study
-    from ..execution import local_executor
+    from ..execution import executor_from
     from ..report import build_report, write_report
 
     start = time.monotonic()
@@ -57,7 +60,7 @@ def run(args) -> int:
         raise UserError(f"--workers: expected a whole number >= 1, got {args.workers}")
     study = load_study(args.design).with_overrides(args.duration, compile=compile_choice(args))
     progress = Progress(0, label="report", unit="runs")
-    with local_executor(args.workers) as executor:
+    with executor_from(args.executor, args.workers) as executor:
         report = build_report(study, args.realisations, args.scenario, executor, command_line(args), progress)
     print_warnings(report.evaluation)
     out = write_report(report, args.out)

@@ -6,7 +6,7 @@ import argparse
 import os
 from pathlib import Path
 
-from . import add_compile_option, compile_choice
+from . import add_compile_option, add_executor_option, compile_choice
 from ..errors import UserError
 from ..indices import COMFORT_INDEX_NAMES, INDEX_NAMES
 from .progress import Progress  # noqa: F401 - where it was before
@@ -59,6 +59,7 @@ def add_parser(subparsers) -> None:
                         help="plot only this scored signal (repeatable; default: all)")
     parser.add_argument("--workers", type=_workers, default=os.cpu_count() or 1, metavar="N",
                         help="processes (default: the CPU count; 1 runs here, one point after another)")
+    add_executor_option(parser)
     add_compile_option(parser)
     parser.set_defaults(run=run)
 
@@ -70,7 +71,7 @@ def _folder_of(option: str, path: str) -> None:
 
 def run(args) -> int:
     from ..designs import load_study
-    from ..execution import local_executor
+    from ..execution import executor_from
     from ..sweep import parse_parameter, plot, prepare, quantity_names, run_tasks, write_csv
 
     _folder_of("--out", args.out)
@@ -87,7 +88,7 @@ def run(args) -> int:
             raise UserError(f"--plot: {study.file} scores no {'/'.join(indices)} of "
                             f"{', '.join(args.plot_signal or study.signals + study.comfort)}")
     progress = Progress(len(tasks))
-    with local_executor(min(args.workers, len(tasks))) as executor:
+    with executor_from(args.executor, min(args.workers, len(tasks))) as executor:
         rows = run_tasks(tasks, executor, progress)
     write_csv(rows, args.out)
     if args.plot:
