@@ -93,3 +93,73 @@ def test_the_desired_force_is_recorded_beside_the_delivered_one(road):
     response = run(Skyhook(c_sky=3000.0), "clipped", road)
     assert np.array_equal(response["desired_force"], desired_skyhook(response, 3000.0))
     assert "desired_force" not in run(Passive(), "clipped", road).signals  # no force map, nothing asked
+
+
+# -- the laws a peer's users rely on (issue 13): the tie rule, the command-mapped skyhook, the on/off hybrid --
+def law_of(controller):
+    """The built law and a function of named measurements -> command."""
+    from mrcontrol.controllers import HybridOnOff, SkyhookCommand, SkyhookOnOff  # noqa: F401
+
+    loop = ClosedLoop(VEHICLE, dampers={"wheel": SHEN}, controller=controller)
+    law = loop.law
+
+    def command(**values):
+        measured = [values[name] for name in law.measurements]
+        return float(np.asarray(law.function(law.initial_state, measured, 0.0)[1]).ravel()[0])
+
+    return law, command
+
+
+def test_on_off_skyhook_tie_rule():
+    from mrcontrol.controllers import SkyhookOnOff
+
+    low, high = SHEN.command_range
+    for on_at_zero, at_zero in ((False, low), (True, high)):
+        _, command = law_of(SkyhookOnOff(on_at_zero=on_at_zero))
+        assert command(body_velocity=0.0, suspension_velocity=0.3) == at_zero   # v_s (v_s - v_u) = 0
+        assert command(body_velocity=0.2, suspension_velocity=0.3) == high
+        assert command(body_velocity=-0.2, suspension_velocity=0.3) == low
+
+
+@pytest.mark.parametrize("body, stroke", [(0.1, 0.2), (0.4, 0.1), (-0.05, -0.3), (0.2, -0.1), (0.0, 0.5), (3.0, 1.0)])
+def test_skyhook_command_maps_the_gain_to_the_command(body, stroke):
+    from mrcontrol.controllers import SkyhookCommand
+
+    c_sky, force_max = 2500.0, 1500.0
+    low, high = SHEN.command_range
+    _, command = law_of(SkyhookCommand(c_sky=c_sky, force_max=force_max))
+    # the issue's formula: clip(command_max c_sky |v_s| / force_max, min, max) where v_s (v_s - v_u) >= 0
+    expected = np.clip(high * c_sky * abs(body) / force_max, low, high) if body * stroke >= 0 else low
+    assert command(body_velocity=body, suspension_velocity=stroke) == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize("alpha", [0.0, 0.3, 1.0])
+def test_hybrid_on_off_switches_on_the_mixed_velocity(alpha):
+    from mrcontrol.controllers import HybridOnOff
+
+    low, high = SHEN.command_range
+    _, command = law_of(HybridOnOff(alpha=alpha))
+    rng = np.random.default_rng(4)
+    for body, wheel in rng.normal(0.0, 0.3, (20, 2)):
+        expected = high if (alpha * body - (1 - alpha) * wheel) * (body - wheel) >= 0 else low
+        assert command(body_velocity=body, wheel_velocity=wheel, suspension_velocity=body - wheel) == expected
+
+
+def test_the_peer_laws_from_a_design_file(tmp_path):
+    from mrcontrol.designs import load_study
+
+    text = (ROOT / "designs/benchmark_quarter_skyhook.toml").read_text().replace('"../models/', f'"{ROOT}/models/')
+    text += ('\n[designs.tie]\ncontroller = "skyhook_on_off"\non_at_zero = true\n'
+             '\n[designs.mapped]\ncontroller = "skyhook_command"\nc_sky = 2500.0\nforce_max = 1500.0\n'
+             '\n[designs.hybrid]\ncontroller = "hybrid_on_off"\nalpha = 0.7\n')
+    path = tmp_path / "peer.toml"
+    path.write_text(text)
+    study = load_study(path)
+    assert study.designs["tie"].controller.on_at_zero is True
+    assert study.designs["mapped"].controller.force_max == 1500.0
+    results = study.with_overrides(duration=0.5).evaluate()
+    assert [d["name"] for d in results["scenarios"][0]["designs"]] == ["passive", "skyhook", "tie", "mapped", "hybrid"]
+    with pytest.raises(UserError, match="on_at_zero.*true or false"):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text.replace("on_at_zero = true", "on_at_zero = 1"))
+        load_study(bad)

@@ -211,6 +211,9 @@ class Controller:
             if name in cls.choices:
                 arguments[name] = section.string(name, choices=cls.choices[name])
                 continue
+            if isinstance(argument.default, bool):  # a switch: true or false
+                arguments[name] = section.boolean(name)
+                continue
             unit = cls.units.get(name, "")
             low, high = cls.ranges.get(name, (None, None))
             expected = "a number" + (f" in {unit}" if unit else "")

@@ -7,7 +7,15 @@ when they resist extension (docs/conventions.md): the ideal skyhook force on the
 body, ``-c v_s``, is a tension ``c v_s``.
 
 - ``skyhook_on_off``: the damper's highest command when ``v_s (v_s - v_u) > 0``,
-  else its lowest (seed 004 Eq. 5; the benchmark design of issue 4).
+  else its lowest (seed 004 Eq. 5; the benchmark design of issue 4); with
+  ``on_at_zero = true`` also where the product is 0 (``>= 0``), the tie rule of a
+  common Python quarter-car implementation of the skyhook family.
+- ``skyhook_command``: continuous skyhook mapped straight to the command,
+  ``command = clip(command_max c_sky |v_s| / force_max, command_min, command_max)`` where
+  ``v_s (v_s - v_u) >= 0``, else the lowest command (``force_max`` the damper's force at
+  its highest command, by which the gain is read as a command).
+- ``hybrid_on_off``: the highest command where ``(alpha v_s - (1 - alpha) v_u) (v_s - v_u) >= 0``,
+  else the lowest: the two-state hybrid (``alpha = 1`` is skyhook, ``0`` groundhook).
 - ``skyhook``: continuous; desired force ``c_sky v_s`` where it dissipates
   (``v_s (v_s - v_u) > 0``), else 0, through the design's force map. With an ideal
   actuator (``force_map = "active"``) the force is applied everywhere: the ideal skyhook.
@@ -19,6 +27,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from ..errors import UserError
 from .base import BuildContext, ControlLaw, Controller
 
 
@@ -41,20 +50,71 @@ class Passive(Controller):
         return self._stateless(context, commands)
 
 
+def _damper_range(context: BuildContext, name: str, corner: str) -> tuple[float, float]:
+    damper = context.actuators[corner]
+    if damper is None:
+        raise ValueError(f"{name} drives MR dampers; use 'skyhook' for an ideal actuator")
+    return damper.command_range
+
+
 class SkyhookOnOff(Controller):
-    """On/off skyhook: highest command when ``v_s (v_s - v_u) > 0``, else lowest."""
+    """On/off skyhook: highest command when ``v_s (v_s - v_u) > 0`` (``>= 0`` with
+    ``on_at_zero``), else lowest."""
 
     name = "skyhook_on_off"
 
+    def __init__(self, on_at_zero: bool = False):
+        self.on_at_zero = on_at_zero
+
     def build(self, context: BuildContext) -> ControlLaw:
         commands = []
-        for corner, damper in context.actuators.items():
-            if damper is None:
-                raise ValueError("skyhook_on_off drives MR dampers; use 'skyhook' for an ideal actuator")
-            low, high = damper.command_range
+        for corner in context.actuators:
+            low, high = _damper_range(context, self.name, corner)
+            product = context.signal(corner, "body_velocity") * context.signal(corner, "suspension_velocity")
+            commands.append(ca.if_else(product >= 0 if self.on_at_zero else product > 0, high, low))
+        return self._stateless(context, commands)
+
+
+class SkyhookCommand(Controller):
+    """Continuous skyhook mapped straight to the command: ``command_max c_sky |v_s| / force_max``
+    (clipped to the range) where ``v_s (v_s - v_u) >= 0``, else the lowest command."""
+
+    name = "skyhook_command"
+    units = {"c_sky": "N s/m", "force_max": "N"}
+    ranges = {"c_sky": (0.0, None), "force_max": (0.0, None)}
+
+    def __init__(self, c_sky: float, force_max: float):
+        if not force_max > 0:
+            raise UserError(f"skyhook_command: key 'force_max': expected a positive force in N, got {force_max}")
+        self.c_sky, self.force_max = c_sky, force_max
+
+    def build(self, context: BuildContext) -> ControlLaw:
+        commands = []
+        for corner in context.actuators:
+            low, high = _damper_range(context, self.name, corner)
             body = context.signal(corner, "body_velocity")
-            stroke = context.signal(corner, "suspension_velocity")
-            commands.append(ca.if_else(body * stroke > 0, high, low))
+            scaled = ca.fmin(ca.fmax(high * self.c_sky * ca.fabs(body) / self.force_max, low), high)
+            commands.append(ca.if_else(body * context.signal(corner, "suspension_velocity") >= 0, scaled, low))
+        return self._stateless(context, commands)
+
+
+class HybridOnOff(Controller):
+    """Two-state hybrid: highest command where ``(alpha v_s - (1 - alpha) v_u) (v_s - v_u) >= 0``."""
+
+    name = "hybrid_on_off"
+    units = {"alpha": ""}
+    ranges = {"alpha": (0.0, 1.0)}
+
+    def __init__(self, alpha: float = 0.5):
+        self.alpha = alpha
+
+    def build(self, context: BuildContext) -> ControlLaw:
+        commands = []
+        for corner in context.actuators:
+            low, high = _damper_range(context, self.name, corner)
+            mixed = (self.alpha * context.signal(corner, "body_velocity")
+                     - (1 - self.alpha) * context.signal(corner, "wheel_velocity"))
+            commands.append(ca.if_else(mixed * context.signal(corner, "suspension_velocity") >= 0, high, low))
         return self._stateless(context, commands)
 
 
