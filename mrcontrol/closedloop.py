@@ -105,6 +105,9 @@ class Response:
         return axes
 
 
+#: where a run starts (ClosedLoop's ``start``)
+STARTS = ("equilibrium", "zero")
+
 #: samples per call of the built loop (longer runs chain calls, carrying the state)
 CHUNK = 2000
 
@@ -209,12 +212,17 @@ class ClosedLoop:
         Whether the corners of ``actuators`` keep their passive dampers (the default: the
         actuator adds its force) or lose them (the actuator is the whole suspension force).
         MR dampers always replace the passive ones.
+    start : {"equilibrium", "zero"}
+        ``"equilibrium"``: the run starts at rest in the static equilibrium that carries each
+        damper's force at rest (its accumulator preload); ``"zero"``: at rest where the
+        springs alone carry the weight, the dampers' preload unbalanced, as on a test rig or
+        in a simulation from rest (the recorded ``damper_force`` is then the whole force).
     """
 
     def __init__(self, vehicle: Vehicle, dampers: dict | None = None, actuators: tuple[str, ...] = (),
                  controller: Controller | None = None, force_map: str = "clipped",
                  sample_time: float = 1e-3, substeps: int | None = None, compile: bool | None = None,
-                 design_vehicle: Vehicle | None = None, keep_passive: bool = True):
+                 design_vehicle: Vehicle | None = None, keep_passive: bool = True, start: str = "equilibrium"):
         self.vehicle = vehicle
         self.dampers = dict(dampers or {})
         sites = vehicle.actuator_sites()
@@ -231,6 +239,9 @@ class ClosedLoop:
         if not self.sample_time > 0:
             raise UserError(f"sample_time must be positive, got {sample_time}")
         self.compile = compiled.default_compile() if compile is None else bool(compile)
+        if start not in STARTS:
+            raise UserError(f"start: expected one of {', '.join(STARTS)}, got {start!r}")
+        self.start = start
 
         inputs = list(self.plant.input_labels)
         self.force_inputs = [inputs.index(force) for force, _, _ in self.sites.values()]
@@ -241,6 +252,11 @@ class ClosedLoop:
             extra += [vehicle.signal(site, "damper_force"), vehicle.signal(site, "command")]
             if model is not None:
                 extra += [vehicle.signal(site, f"damper_{name}") for name in model.state_names]
+        # a corner without an MR damper or actuator records its passive damper's force as its
+        # damper_force, so that damper forces compare across every design of a study
+        self._passive_forces = [outputs.index(vehicle.signal(corner, "passive_damper_force"))
+                                for corner in vehicle.corner_names if corner not in self.sites]
+        extra += [vehicle.signal(corner, "damper_force") for corner in vehicle.corner_names if corner not in self.sites]
         # the disturbances too (road displacement and velocity at each wheel, external
         # forces): the designs that assume the road known (seed 001's LQG) measure them
         self.signal_names = tuple(outputs + extra + list(self.disturbances))
@@ -394,7 +410,7 @@ class ClosedLoop:
         damper_sizes = [0 if m is None else len(m.state_names) for m in models]
         # the vehicle's static equilibrium carries each damper's force at rest (the gas
         # accumulator's preload of the Bouc-Wen models): the plant sees the force about it
-        static_forces = [0.0 if m is None else float(m.static_force()) for m in models]
+        static_forces = [0.0 if m is None or self.start == "zero" else float(m.static_force()) for m in models]
         disturbance_index = [list(plant.input_labels).index(name) for name in self.disturbances]
 
         state = ca.SX.sym("state", n + sum(damper_sizes))
@@ -425,7 +441,10 @@ class ClosedLoop:
         extra = []
         for i in range(len(models)):
             extra += [tensions[i], command[i], *damper_states[i]]
-        signals = ca.vertcat(ca.mtimes(c, x) + ca.mtimes(d, u), *extra, disturbance)
+        outputs = ca.mtimes(c, x) + ca.mtimes(d, u)
+        extra += [outputs[row] for row in self._passive_forces]
+        # dense: a structurally zero signal (a removed damper's force) still takes its row
+        signals = ca.densify(ca.vertcat(outputs, *extra, disturbance))
         arguments = [state, command, disturbance, parameters]
         names = ["state", "command", "disturbance", "parameters"]
         self._equations = (ca.Function("rates", arguments, [rates], names, ["rates"]),
@@ -511,8 +530,9 @@ class ClosedLoop:
         recorded = signals(state, command, disturbance_now, parameters)
         if law.desired is not None:
             recorded = ca.vertcat(recorded, law.desired(law_state, measured, time))
+        # dense: the loop's buffers hold every signal of every sample, structural zeros too
         sample = ca.Function("sample", [loop_state, disturbance_now, time, noise, parameters],
-                             [next_law_state, command, recorded], {"cse": True})
+                             [ca.densify(next_law_state), ca.densify(command), ca.densify(recorded)], {"cse": True})
 
         integrate = self.substep(substeps).mapaccum("rk4", substeps)
 

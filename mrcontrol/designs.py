@@ -34,6 +34,8 @@ A design file (``designs/*.toml``) reads::
     # forces = { engine = { kind = "unbalance", ... } }   # external forces on point masses
     # perturb = { "body.mass" = 1.1 }               # the simulated vehicle's values times these
     #                                               # (the designs keep the nominal model)
+    # start = "zero"                                # at rest with the dampers' preload unbalanced
+    #                                               # (default "equilibrium", ClosedLoop)
 
     [scoring]
     signals = ["body_displacement", "suspension_deflection"]
@@ -63,7 +65,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from . import params
-from .closedloop import ClosedLoop, Response
+from .closedloop import STARTS, ClosedLoop, Response
 from .controllers import FORCE_MAPS, REGISTRY, Controller
 from .dampers import Damper, load_damper
 from .errors import UserError
@@ -107,6 +109,8 @@ class Scenario:
     model: Path
     forces: dict = field(default_factory=dict)
     perturb: tuple[tuple[str, float], ...] = ()
+    #: "equilibrium" (at rest in the static equilibrium with the dampers' preload) or "zero"
+    start: str = "equilibrium"
 
 
 @dataclass(frozen=True)
@@ -150,9 +154,11 @@ class Study:
         return vehicle_from(model or self.model, self.model_overrides, scale)
 
     # -- running ----------------------------------------------------------------
-    def closed_loop(self, design: str, model: Path | None = None, cache: dict | None = None) -> ClosedLoop:
-        """The closed loop of ``design`` on ``model`` (default: the study's), built once per cache."""
-        key = (design, str(model or self.model))
+    def closed_loop(self, design: str, model: Path | None = None, cache: dict | None = None,
+                    start: str = "equilibrium") -> ClosedLoop:
+        """The closed loop of ``design`` on ``model`` (default: the study's) starting at ``start``
+        (:class:`~mrcontrol.closedloop.ClosedLoop`), built once per cache."""
+        key = (design, str(model or self.model)) + ((start,) if start != "equilibrium" else ())
         if cache is not None and key in cache:
             return cache[key]
         spec = self.designs[design]
@@ -166,7 +172,7 @@ class Study:
         loop = ClosedLoop(vehicle, dampers=dampers, actuators=actuators, controller=spec.controller,
                           force_map=spec.force_map, sample_time=spec.sample_time,
                           substeps=spec.substeps, compile=self.compile, design_vehicle=design_vehicle,
-                          keep_passive=spec.keep_passive)
+                          keep_passive=spec.keep_passive, start=start)
         missing = [s for s in self.signals + self.comfort if s not in loop.signal_names]
         if missing:
             raise UserError(f"{self.file}: key 'scoring.signals': no signal {missing[0]!r} in model "
@@ -177,7 +183,7 @@ class Study:
 
     def run(self, scenario: Scenario, design: str, cache: dict | None = None, roads: dict | None = None) -> Response:
         """Simulate ``design`` over ``scenario``; ``roads`` keeps realised roads by sample time."""
-        loop = self.closed_loop(design, scenario.model, cache)
+        loop = self.closed_loop(design, scenario.model, cache, scenario.start)
         time = loop.time_grid(scenario.duration)
         roads = {} if roads is None else roads
         key = (scenario.name, scenario.model, loop.sample_time, len(time))
@@ -397,6 +403,7 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
             model=scenario_model,
             forces=forces,
             perturb=perturb,
+            start=table.string("start", "equilibrium", choices=STARTS),
         )
         table.done()
 

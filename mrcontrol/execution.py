@@ -139,11 +139,11 @@ class LoopCache:
         self.store, self.scope, self.overrides = store, scope, dict(overrides or {})
 
     def _key(self, key):
-        design, model = key
+        design, *model = key
         own = tuple(sorted((name, repr(value)) for name, value in self.overrides.items()
                            if not name.startswith("scenarios.")
                            and not (name.startswith("designs.") and name.split(".")[1] != design)))
-        return (self.scope, design, model, own)
+        return (self.scope, design, tuple(model), own)
 
     def __contains__(self, key) -> bool:
         return self._key(key) in self.store

@@ -193,3 +193,33 @@ def test_seed_001_without_its_substeps_key_gives_the_same_indices():
             found, pinned = free.run(scenario, design), study.run(scenario, design)
             assert largest_relative_difference(indices_of(found, study.signals),
                                                indices_of(pinned, study.signals)) < 0.005
+
+
+def test_a_start_from_zero_leaves_the_preload_unbalanced():
+    """start = "zero": at rest where the springs alone carry the weight; the Shen damper's
+    accumulator force k1 (0 - x0) then extends the suspension to k1 x0 / (k_s + k1) (static
+    balance of the suspension spring and the damper's k1 term); from the equilibrium nothing moves."""
+    from dataclasses import replace
+    from mrcontrol.roads import Bump
+
+    study = designs.load_study(ROOT / "designs/benchmark_quarter_skyhook.toml").with_overrides(duration=6.0)
+    quiet = replace(study.scenarios["iso_c_20"], road=Bump(height=1e-9, width=1.0, start=100.0))
+    damper = load_damper(SHEN)
+    ks = load_vehicle(QUARTER).parameters.corners[0].suspension_stiffness
+    from_zero = study.run(replace(quiet, start="zero"), "skyhook")
+    assert from_zero["suspension_deflection"][-1] == pytest.approx(damper.k1 * damper.x0 / (ks + damper.k1), rel=0.01)
+    assert from_zero["damper_force"][0] == pytest.approx(damper.static_force(), rel=1e-9)  # the whole force
+    at_rest = study.run(quiet, "skyhook")
+    assert np.abs(at_rest["suspension_deflection"]).max() < 1e-9
+
+
+def test_a_passive_design_records_its_damper_force():
+    # a corner's own passive damper gives damper_force = c (v_s - v_u) (tension), so that a study
+    # can score damper_force on the passive baseline too (issue 13)
+    study = designs.load_study(ROOT / "designs/benchmark_quarter_skyhook.toml").with_overrides(duration=0.5)
+    response = study.run(study.scenarios["iso_c_20"], "passive")
+    c = load_vehicle(QUARTER).parameters.corners[0].suspension_damping
+    np.testing.assert_allclose(response["damper_force"], c * response["suspension_velocity"], rtol=1e-12, atol=1e-12)
+    mr = study.run(study.scenarios["iso_c_20"], "skyhook")
+    assert np.all(mr["passive_damper_force"] == 0.0)          # replaced by the MR damper
+    assert np.abs(mr["damper_force"]).max() > 100.0

@@ -309,6 +309,9 @@ class Vehicle:
             deflection = combine((1.0, top), (-1.0, wheel))
             block.add_output(self.signal(corner.name, "suspension_deflection"), deflection)
             block.add_output(self.signal(corner.name, "suspension_velocity"), deflection, "velocity")
+            # the force of the passive damper in tension (0 where an MR damper replaces it)
+            block.add_output(self.signal(corner.name, "passive_damper_force"), combine((damping, deflection)),
+                             "velocity")
             block.add_tyre_output(self.signal(corner.name, "tyre_deflection"), wheel, self.signal(corner.name, "road"))
 
         anchors: dict[str, Point] = {"body": centre}
