@@ -42,6 +42,11 @@ UNITS: dict[str, tuple[str, float]] = {
     "mm": ("m", 1e-3),
     "cm": ("m", 1e-2),
     "km/h": ("m/s", 1 / 3.6),
+    "cm/s": ("m/s", 1e-2),
+    "mm/s": ("m/s", 1e-3),
+    "kN": ("N", 1e3),
+    "mA": ("A", 1e-3),
+    "mV": ("V", 1e-3),
     "kN/m": ("N/m", 1e3),
     "N/mm": ("N/m", 1e3),
     "N/cm": ("N/m", 1e2),
@@ -49,6 +54,8 @@ UNITS: dict[str, tuple[str, float]] = {
     "N s/cm": ("N s/m", 1e2),
     "N s/(mm A)": ("N s/(m A)", 1e3),
     "N/(mm A)": ("N/(m A)", 1e3),
+    "N s/(cm V)": ("N s/(m V)", 1e2),
+    "N/(cm V)": ("N/(m V)", 1e2),
     "mm^-2": ("m^-2", 1e6),
     "cm^-2": ("m^-2", 1e4),
     "kPa": ("Pa", 1e3),
@@ -61,6 +68,30 @@ UNITS: dict[str, tuple[str, float]] = {
 }
 
 _MISSING = object()
+
+
+def unit_factor(given: str, unit: str) -> float | None:
+    """The factor that converts a value in ``given`` to the SI unit ``unit``, or ``None``.
+
+    Examples
+    --------
+    >>> unit_factor("cm", "m"), unit_factor("m", "m"), unit_factor("cm", "s")
+    (0.01, 1.0, None)
+    """
+    if given == unit:
+        return 1.0
+    if given in UNITS and UNITS[given][0] == unit:
+        return UNITS[given][1]
+    return None
+
+
+def convertible_units(unit: str) -> list[str]:
+    """``unit`` and every unit of :data:`UNITS` that converts to it.
+
+    >>> convertible_units("m/s")
+    ['m/s', 'cm/s', 'km/h', 'mm/s']
+    """
+    return [unit] + sorted(other for other, (si, _) in UNITS.items() if si == unit)
 
 
 class ParameterError(UserError):
@@ -223,15 +254,11 @@ class Section:
             if set(raw) != {"value", "unit"}:
                 raise self.error(name, expected + " (or a table {value, unit})", raw)
             given = raw["unit"]
-            convertible = sorted(other for other, (si, _) in UNITS.items() if si == unit)
-            if given == unit:
-                factor = 1.0
-            elif given in UNITS and UNITS[given][0] == unit:
-                factor = UNITS[given][1]
-            else:
+            factor = unit_factor(given, unit)
+            if factor is None:
                 if not unit:
                     raise self.error(name, "a plain number (this key has no unit)", given)
-                raise self.error(name, f"a unit that converts to {unit} ({', '.join([unit] + convertible)})", given)
+                raise self.error(name, f"a unit that converts to {unit} ({', '.join(convertible_units(unit))})", given)
             return self._convert(name, raw["value"], unit, expected) * factor
         if isinstance(raw, bool) or not isinstance(raw, (int, float)):
             raise self.error(name, expected, raw)

@@ -48,6 +48,9 @@ class CommandLag(Damper):
     name: str = "command_lag"
 
     def __post_init__(self):
+        # a CasADi symbol is allowed: mrcontrol.identify builds the model with symbolic parameters
+        if isinstance(self.time_constant, (casadi.SX, casadi.MX)):
+            return
         if not (math.isfinite(self.time_constant) and self.time_constant > 0):
             raise ValueError(f"key 'time_constant': expected a positive number in s, got {self.time_constant!r}")
 

@@ -1,0 +1,822 @@
+"""Identify a damper model's parameters from measured records of stroke, command and force.
+
+The fit minimises the *simulation* error: the model, driven by the measured displacement,
+velocity and command from its initial state, must reproduce the measured force over the
+whole record (output-error identification). The records are read from CSV files whose
+columns and units ``--columns`` names (:func:`parse_columns`, :func:`read_record`),
+decimated to about :data:`FIT_RATE` (:meth:`Record.decimated`), and split: the last
+``holdout`` fraction of each record is never fitted, only simulated (the model runs on
+from the fitted part) and scored.
+
+The problem is solved by IPOPT through CasADi (single shooting): the model's equations
+(:meth:`mrcontrol.dampers.Damper.equations`, written once) are integrated by RK4 with
+``substeps`` steps per sample, inputs interpolated between samples (cubic Hermite for the
+displacement with the velocity as its slope, linear for the command), one CasADi
+``mapaccum`` over the record. The forward sensitivities of the states to the parameters
+are carried through the same steps, so that each IPOPT iteration gets the residuals and
+their Jacobian in one pass; IPOPT's Hessian is the Gauss-Newton one, ``J^T J``. The
+parameters are scaled by their starting values and bounded by physics (:data:`BOUNDS`);
+the standard errors come from the same Jacobian at the optimum.
+
+Which parameters are fitted (:data:`FITTED`): the Bouc-Wen ``A`` and ``n`` are held at the
+start's values, because ``(alpha, A, gamma, beta)`` and ``(s alpha, A / s, s^(n-1) gamma,
+s^(n-1) beta)`` give the same force for any ``s > 0`` (the hysteretic variable's scale is
+not identifiable); ``x0`` is held at 0 where the model also has ``f0`` (only
+``f0 - k1 x0`` is seen), and ``force_scale`` at 1 (it scales with every force
+coefficient).
+
+Examples
+--------
+>>> parse_columns("time=t,displacement=D:cm,command=Y,force=F", velocity="V:cm/s")["velocity"]
+Column(quantity='velocity', name='V', unit='cm/s', factor=0.01)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time as clock
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi
+import numpy as np
+
+from . import params
+from .dampers import MODELS, CommandLag, Damper, load_damper
+from .errors import UserError
+from .fileio import atomic_write, read_csv_rows
+
+#: Sample rate the records are decimated to before the fit (Hz): CHOICE, ten times the
+#: 100 Hz anti-aliasing filter of Dyke's record; a record sampled slower is used as it is.
+FIT_RATE = 1000.0
+#: Fewest rows a record must have (after nothing is dropped): 50 in the held-out part and
+#: 50 in the fitted part would be a bare minimum for a 12-parameter model.
+MIN_ROWS = 100
+#: Upper bound of ``rate * step`` for the RK4 sub-step, ``rate`` the model's fastest
+#: internal dynamics at the start (Damper.fastest_rate over the record's range, a
+#: worst case over its grid): within RK4's stability limit on the real axis (2.78).
+#: Each fit checks it: :attr:`Identification.substep_check` is the change of the force
+#: with twice the sub-steps.
+STEP_RATE = 2.5
+#: Upper bound of sub-steps per sample.
+MAX_SUBSTEPS = 64
+#: Stroke velocity below which a sample counts as pre-yield (m/s): CHOICE, 2 cm/s, where
+#: the force-velocity loops of Spencer et al. (1997, Fig. 2) leave their steep
+#: (pre-yield, hysteretic) branch at the voltages of the test.
+PREYIELD_VELOCITY = 0.02
+
+#: The quantities ``--columns`` maps, their SI units (``command``: the model's unit).
+QUANTITIES = {"time": "s", "displacement": "m", "velocity": "m/s", "command": None, "force": "N"}
+REQUIRED = ("time", "displacement", "command", "force")
+
+#: model -> the parameters fitted (in this order); the others are held at the start's values.
+FITTED: dict[str, tuple[str, ...]] = {
+    "bingham": ("c0a", "c0b", "fca", "fcb", "f0", "smoothing_velocity"),
+    "bouc_wen": ("c0a", "c0b", "k0", "x0", "alpha_a", "alpha_b", "gamma", "beta"),
+    "modified_bouc_wen_current": ("c0a", "c0b", "c1a", "c1b", "alpha_a", "alpha_b", "k0", "k1", "f0",
+                                  "gamma", "beta"),
+    "modified_bouc_wen_voltage": ("c0a", "c0b", "c1a", "c1b", "alpha_a", "alpha_b", "k0", "k1", "f0",
+                                  "gamma", "beta", "time_constant"),
+}
+
+#: Physical bounds, ``(lower, upper)`` as multiples of the start value (``"x"``) or in SI
+#: units, by parameter name. CHOICE: coefficients, stiffnesses and the Bouc-Wen shape
+#: between 0 and 100 times their start (never negative: a damper dissipates); the
+#: driver's time constant 0.1 to 100 ms; the smoothing velocity of the Bingham sign
+#: 0.1 mm/s to 10 cm/s; offsets (``f0``, ``x0``) within the record's range.
+BOUNDS: dict[str, tuple[float, float]] = {
+    "time_constant": (1e-4, 0.1),
+    "smoothing_velocity": (1e-4, 0.1),
+}
+RELATIVE_UPPER = 100.0
+
+#: Default starting damper files (models/dampers/), by model.
+STARTS = {
+    "bingham": "spencer1997_bingham.toml",
+    "bouc_wen": "spencer1997_bouc_wen.toml",
+    "modified_bouc_wen_current": "shen2005.toml",
+    "modified_bouc_wen_voltage": "spencer1997.toml",
+}
+DAMPER_FOLDER = Path(__file__).resolve().parents[1] / "models" / "dampers"
+
+
+# -- the records ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Column:
+    """Where one quantity is in a CSV file, and the factor to its SI unit."""
+
+    quantity: str
+    name: str
+    unit: str
+    factor: float
+
+
+def _column(quantity: str, text: str, si_unit: str | None) -> Column:
+    name, _, unit = text.partition(":")
+    name, unit = name.strip(), unit.strip()
+    if not name:
+        raise UserError(f"--columns: quantity '{quantity}' names no column (expected {quantity}=COLUMN[:UNIT])")
+    if si_unit is None:        # the command: converted once the model's unit is known
+        return Column(quantity, name, unit, math.nan)
+    unit = unit or si_unit
+    factor = params.unit_factor(unit, si_unit)
+    if factor is None:
+        raise UserError(f"--columns: {quantity} column '{name}': unit '{unit}' does not convert to {si_unit} "
+                        f"(expected one of {', '.join(params.convertible_units(si_unit))})")
+    return Column(quantity, name, unit, factor)
+
+
+def parse_columns(text: str, velocity: str | None = None) -> dict[str, Column]:
+    """Parse ``time=t,displacement=D:cm,command=Y,force=F`` (and ``--velocity V:cm/s``).
+
+    Each entry is ``QUANTITY=COLUMN[:UNIT]``; a column without a unit is in SI (the
+    command: in the model's unit). ``time``, ``displacement``, ``command`` and ``force``
+    are required; ``velocity`` is optional (default: the derivative of the displacement).
+
+    Raises
+    ------
+    mrcontrol.errors.UserError
+        An unknown, repeated or missing quantity, or a unit that does not convert.
+    """
+    columns: dict[str, Column] = {}
+    entries = [entry for entry in text.split(",") if entry.strip()]
+    if velocity is not None:
+        entries.append(f"velocity={velocity}")
+    for entry in entries:
+        quantity, equals, spec = entry.partition("=")
+        quantity = quantity.strip()
+        if not equals:
+            raise UserError(f"--columns: '{entry}' is not QUANTITY=COLUMN[:UNIT]")
+        if quantity not in QUANTITIES:
+            raise UserError(f"--columns: unknown quantity '{quantity}' (expected {', '.join(QUANTITIES)})")
+        if quantity in columns:
+            raise UserError(f"--columns: quantity '{quantity}' given twice")
+        columns[quantity] = _column(quantity, spec, QUANTITIES[quantity])
+    missing = [quantity for quantity in REQUIRED if quantity not in columns]
+    if missing:
+        raise UserError(f"--columns: no column for {', '.join(missing)} (expected "
+                        "time=COLUMN,displacement=COLUMN[:UNIT],command=COLUMN[:UNIT],force=COLUMN[:UNIT])")
+    return columns
+
+
+@dataclass(frozen=True)
+class Record:
+    """One measured record in SI units: time (s), displacement (m), velocity (m/s), command, force (N).
+
+    Examples
+    --------
+    >>> t = np.arange(6) * 1e-3
+    >>> record = Record("rig.csv", t, 0.01 * t, np.full(6, 0.01), np.ones(6), 100 * t)
+    >>> record.decimated(2).time
+    array([0.   , 0.002, 0.004])
+    """
+
+    file: str
+    time: np.ndarray
+    displacement: np.ndarray
+    velocity: np.ndarray
+    command: np.ndarray
+    force: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+    @property
+    def sample_time(self) -> float:
+        """The median time step (s)."""
+        return float(np.median(np.diff(self.time)))
+
+    def decimated(self, factor: int) -> Record:
+        """Every ``factor``-th sample (the record must already be band-limited below the new Nyquist rate)."""
+        return Record(self.file, *(values[::factor] for values in
+                                   (self.time, self.displacement, self.velocity, self.command, self.force)))
+
+
+def read_record(path: str | Path, columns: dict[str, Column], command_unit: str) -> Record:
+    """Read a CSV record (a header row of column names, then numbers) into SI units.
+
+    Columns that ``columns`` does not name are ignored (they may be blank or text), as is
+    an empty last header cell (a trailing comma). The named columns must be finite
+    numbers on every row; the time must increase; the record must have at least
+    :data:`MIN_ROWS` rows and a command that varies.
+
+    Raises
+    ------
+    mrcontrol.errors.UserError
+        One line naming the file and the column: a missing column, a non-finite value,
+        too few rows, a constant command, a time that does not increase, a command unit
+        that does not convert to ``command_unit``.
+    """
+    rows = read_csv_rows(path)
+    if not rows:
+        raise UserError(f"{path}: empty, expected a header row of column names")
+    header = [cell.strip().strip('"') for cell in rows[0][1]]
+    values = {}
+    for quantity, column in columns.items():
+        if column.name not in header:
+            raise UserError(f"{path}: no column '{column.name}' for {quantity} "
+                            f"(columns: {', '.join(name for name in header if name)})")
+        factor = column.factor
+        if quantity == "command":
+            unit = column.unit or command_unit
+            factor = params.unit_factor(unit, command_unit)
+            if factor is None:
+                raise UserError(f"{path}: command column '{column.name}': unit '{unit}' does not convert to "
+                                f"{command_unit} (expected one of {', '.join(params.convertible_units(command_unit))})")
+        index = header.index(column.name)
+        data = np.empty(len(rows) - 1)
+        for row_index, (line, row) in enumerate(rows[1:]):
+            text = row[index] if index < len(row) else ""
+            try:
+                value = float(text)
+            except ValueError:
+                value = math.nan
+            if not math.isfinite(value):
+                raise UserError(f"{path}: line {line}, column '{column.name}' ({quantity}): expected a finite "
+                                f"number, got {text!r}")
+            data[row_index] = value
+        values[quantity] = data * factor
+    if len(rows) - 1 < MIN_ROWS:
+        raise UserError(f"{path}: {len(rows) - 1} rows of data, expected at least {MIN_ROWS} "
+                        f"(column '{columns['time'].name}')")
+    time = values["time"]
+    if np.any(np.diff(time) <= 0):
+        line = rows[1 + int(np.argmax(np.diff(time) <= 0)) + 1][0]
+        raise UserError(f"{path}: line {line}, column '{columns['time'].name}' (time): expected increasing times")
+    command = values["command"]
+    if np.ptp(command) <= 1e-9 * max(1.0, float(np.max(np.abs(command)))):
+        raise UserError(f"{path}: column '{columns['command'].name}' (command) is constant ({command[0]:g} "
+                        f"{command_unit}): the command dependence cannot be identified")
+    velocity = values.get("velocity")
+    if velocity is None:
+        velocity = np.gradient(values["displacement"], time)
+    return Record(str(path), time, values["displacement"], velocity, command, values["force"])
+
+
+# -- the model with symbolic parameters ------------------------------------------------
+def _with_parameters(damper: Damper, values: dict) -> Damper:
+    """``damper`` with some parameters replaced (numbers or CasADi symbols)."""
+    if isinstance(damper, CommandLag):
+        inner = {key: value for key, value in values.items() if key != "time_constant"}
+        return dataclasses.replace(damper, inner=dataclasses.replace(damper.inner, **inner),
+                                   time_constant=values.get("time_constant", damper.time_constant))
+    return dataclasses.replace(damper, **values)
+
+
+def parameter_values(damper: Damper) -> dict[str, float]:
+    """The parameters of a damper as a file writes them (``time_constant`` of a lag included)."""
+    inner = damper.inner if isinstance(damper, CommandLag) else damper
+    values = {item.name: float(getattr(inner, item.name)) for item in dataclasses.fields(inner)
+              if "check" in item.metadata}
+    if isinstance(damper, CommandLag):
+        values["time_constant"] = float(damper.time_constant)
+    return values
+
+
+def parameter_unit(damper: Damper, name: str) -> str:
+    """The SI unit of a parameter of ``damper``."""
+    if name == "time_constant":
+        return "s"
+    inner = damper.inner if isinstance(damper, CommandLag) else damper
+    unit = next(item for item in dataclasses.fields(inner) if item.name == name).metadata["unit"]
+    return unit.format(command=damper.command_unit)
+
+
+def _hermite(start, end, slope_start, slope_end, step, fraction):
+    """Cubic Hermite value and slope at ``fraction`` of an interval of length ``step``."""
+    s = fraction
+    value = ((2 * s**3 - 3 * s**2 + 1) * start + (s**3 - 2 * s**2 + s) * step * slope_start
+             + (-2 * s**3 + 3 * s**2) * end + (s**3 - s**2) * step * slope_end)
+    slope = ((6 * s**2 - 6 * s) * start / step + (3 * s**2 - 4 * s + 1) * slope_start
+             + (-6 * s**2 + 6 * s) * end / step + (3 * s**2 - 2 * s) * slope_end)
+    return value, slope
+
+
+def _step_function(damper: Damper, sample_time: float, substeps: int, parameters=None,
+                   sensitivities: bool = False) -> casadi.Function:
+    """One sample of the record: ``(state, inputs, parameters) -> (next state, force at the sample)``.
+
+    ``inputs`` = (x_k, x_k+1, v_k, v_k+1, u_k, u_k+1). With ``sensitivities`` the
+    function also takes and returns ``S = d state / d parameters`` and returns
+    ``d force / d parameters`` (forward sensitivities through the same RK4 steps).
+    """
+    count = len(damper.state_names)
+    state = casadi.SX.sym("state", count)
+    inputs = casadi.SX.sym("inputs", 6)
+    theta = parameters if parameters is not None else casadi.SX.sym("parameters", 0)
+    x0, x1, v0, v1, u0, u1 = (inputs[i] for i in range(6))
+    step = sample_time / substeps
+
+    def rate(s, fraction):
+        stroke, velocity = _hermite(x0, x1, v0, v1, sample_time, fraction)
+        return damper.equations(s, stroke, velocity, (1 - fraction) * u0 + fraction * u1)
+
+    force = rate(state, 0.0)[1]
+    after = state
+    for index in range(substeps):
+        a, b = index / substeps, (index + 0.5) / substeps
+        c = (index + 1) / substeps
+        k1 = rate(after, a)[0]
+        k2 = rate(after + step / 2 * k1, b)[0]
+        k3 = rate(after + step / 2 * k2, b)[0]
+        k4 = rate(after + step * k3, c)[0]
+        after = after + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    after = casadi.vec(after) if count else casadi.SX(0, 1)
+    if not sensitivities:
+        return casadi.Function("sample", [state, inputs, theta], [after, force])
+    sensitivity = casadi.SX.sym("sensitivity", count, theta.numel())
+    if count:
+        next_sensitivity = casadi.jacobian(after, state) @ sensitivity + casadi.jacobian(after, theta)
+    else:
+        next_sensitivity = casadi.SX(0, theta.numel())
+    force_gradient = casadi.jacobian(force, state) @ sensitivity + casadi.jacobian(force, theta)
+    return casadi.Function("sample_sensitivity", [state, sensitivity, inputs, theta],
+                           [after, next_sensitivity, force, force_gradient])
+
+
+def _inputs(record: Record) -> np.ndarray:
+    """The 6 x (n - 1) matrix of sample-to-sample inputs of :func:`_step_function`."""
+    return np.vstack([record.displacement[:-1], record.displacement[1:], record.velocity[:-1],
+                      record.velocity[1:], record.command[:-1], record.command[1:]])
+
+
+def _initial_state(damper: Damper, record: Record, offset=0.0):
+    """The state at the record's first sample.
+
+    At rest (:meth:`Damper.initial_state`), except: the internal displacement ``y`` of the
+    modified Bouc-Wen model starts at the measured stroke plus ``offset`` (a fitted
+    value: its mode is slow, ``(c0 + c1) / k0``, seconds), and the lag's ``psi`` at the
+    first command.
+    """
+    state = [casadi.DM(value) for value in damper.initial_state()]
+    names = damper.state_names
+    if "y" in names:
+        state[names.index("y")] = record.displacement[0] + offset
+    if "psi" in names:
+        low, high = damper.command_range
+        state[names.index("psi")] = min(max(record.command[0], low), high)
+    return casadi.vertcat(*state) if state else casadi.DM(0, 1)
+
+
+def substeps_for(damper: Damper, records: list[Record]) -> int:
+    """RK4 sub-steps per sample: ``rate * step <= STEP_RATE`` over the records' range (at most MAX_SUBSTEPS)."""
+    stroke = max(float(np.max(np.abs(record.displacement))) for record in records)
+    velocity = max(float(np.max(np.abs(record.velocity))) for record in records)
+    rate = damper.fastest_rate(max_stroke=max(stroke, 1e-6), max_velocity=max(velocity, 1e-6))
+    step = max(record.sample_time for record in records)
+    return int(min(MAX_SUBSTEPS, max(1, math.ceil(rate * step / STEP_RATE))))
+
+
+def simulate(damper: Damper, record: Record, substeps: int | None = None, offset: float = 0.0) -> np.ndarray:
+    """The force of ``damper`` driven by the record's displacement, velocity and command (N).
+
+    Examples
+    --------
+    >>> from mrcontrol.dampers import PassiveDamper
+    >>> t = np.linspace(0, 1, 201)
+    >>> record = Record("sine", t, 0.01 * np.sin(2 * np.pi * t), 0.02 * np.pi * np.cos(2 * np.pi * t),
+    ...                 np.zeros_like(t), np.zeros_like(t))
+    >>> force = simulate(PassiveDamper(coefficient=1000.0), record)
+    >>> round(float(force.max()), 3)   # 1000 N s/m * 2 pi 0.01 m/s
+    62.832
+    """
+    substeps = substeps or substeps_for(damper, [record])
+    sample = _step_function(damper, record.sample_time, substeps)
+    run = sample.mapaccum("record", len(record) - 1, [0], [0])
+    last = damper.function()
+    states, forces = run(_initial_state(damper, record, offset), _inputs(record), casadi.DM(0, 1))
+    states = np.asarray(states)
+    final_state = states[:, -1] if states.size else []
+    final = last(final_state, record.displacement[-1], record.velocity[-1], record.command[-1])[1]
+    return np.append(np.asarray(forces).ravel(), float(final))
+
+
+# -- errors -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Errors:
+    """Force errors over a set of samples: rms (N) and rms / std(measured force)."""
+
+    rmse: float
+    nrmse: float
+    samples: int
+
+    @staticmethod
+    def of(predicted: np.ndarray, measured: np.ndarray) -> Errors:
+        """The errors of ``predicted`` against ``measured``."""
+        if len(measured) == 0:
+            return Errors(math.nan, math.nan, 0)
+        rmse = float(np.sqrt(np.mean((predicted - measured) ** 2)))
+        spread = float(np.std(measured))
+        return Errors(rmse, rmse / spread if spread > 0 else math.nan, len(measured))
+
+    def to_json(self) -> dict:
+        """``{"rmse", "nrmse"}``."""
+        return {"rmse": self.rmse, "nrmse": self.nrmse}
+
+
+def holdout_start(record: Record, holdout: float) -> int:
+    """The index of the first held-out sample (the last ``holdout`` fraction of the record)."""
+    return len(record) - int(round(holdout * len(record)))
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """A damper's force on records, and its errors on the fitted, held-out and pre-yield samples."""
+
+    predicted: tuple[np.ndarray, ...]
+    fit: Errors
+    holdout: Errors
+    preyield: Errors
+
+
+def evaluate(damper: Damper, records: list[Record], holdout: float = 0.3, substeps: int | None = None,
+             offsets: tuple[float, ...] | None = None, preyield_velocity: float = PREYIELD_VELOCITY) -> Evaluation:
+    """Simulate ``damper`` on every record and score it (pre-yield: held-out samples below ``preyield_velocity``)."""
+    substeps = substeps or substeps_for(damper, records)
+    offsets = offsets or (0.0,) * len(records)
+    predicted = tuple(simulate(damper, record, substeps, offset) for record, offset in zip(records, offsets))
+    fit, held, pre = ([], []), ([], []), ([], [])
+    for record, force in zip(records, predicted):
+        split = holdout_start(record, holdout)
+        fit[0].append(force[:split]), fit[1].append(record.force[:split])
+        held[0].append(force[split:]), held[1].append(record.force[split:])
+        slow = np.abs(record.velocity[split:]) < preyield_velocity
+        pre[0].append(force[split:][slow]), pre[1].append(record.force[split:][slow])
+    return Evaluation(predicted, *(Errors.of(np.concatenate(a), np.concatenate(b)) for a, b in (fit, held, pre)))
+
+
+# -- the fit --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Identification:
+    """The result of :func:`identify`.
+
+    Attributes
+    ----------
+    model : str
+    damper : Damper
+        The fitted damper (numbers), ready for simulations.
+    start : Damper
+        The damper the fit started from (after the linear scaling of the start file).
+    fitted : tuple of str
+        The fitted parameters; the others were held at the start's values.
+    bounds, standard_errors : dict
+        Per fitted parameter, ``(lower, upper)`` and the standard error (SI).
+    offsets : tuple of float
+        Per record, the fitted initial ``y - x`` of the modified Bouc-Wen model (m), else 0.
+    evaluation : Evaluation
+        Fit, held-out and pre-yield errors.
+    seconds : float
+        Wall time of the fit (reading excluded).
+    substeps, rate : int, float
+        RK4 sub-steps per sample, and the sample rate fitted (Hz).
+    iterations, starts : int
+        IPOPT iterations of the best start, and the starts tried.
+    """
+
+    model: str
+    damper: Damper
+    start: Damper
+    fitted: tuple[str, ...]
+    bounds: dict[str, tuple[float, float]]
+    standard_errors: dict[str, float]
+    offsets: tuple[float, ...]
+    evaluation: Evaluation
+    seconds: float
+    substeps: int
+    rate: float
+    iterations: int
+    starts: int
+    records: tuple[Record, ...] = field(repr=False)
+    holdout: float = 0.3
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """Every parameter of the fitted damper (SI)."""
+        return parameter_values(self.damper)
+
+    def to_json(self) -> dict:
+        """The JSON of ``mrcontrol identify --json``."""
+        return {"model": self.model, "parameters": self.parameters,
+                "fitted": list(self.fitted),
+                "standard_errors": self.standard_errors,
+                "bounds": {name: list(bound) for name, bound in self.bounds.items()},
+                "fit": self.evaluation.fit.to_json(), "holdout": self.evaluation.holdout.to_json(),
+                "preyield": {**self.evaluation.preyield.to_json(), "velocity": PREYIELD_VELOCITY},
+                "seconds": self.seconds, "substeps": self.substeps, "rate": self.rate,
+                "iterations": self.iterations, "starts": self.starts}
+
+
+def default_start(model: str) -> Path:
+    """The damper file a fit of ``model`` starts from by default."""
+    return DAMPER_FOLDER / STARTS[model]
+
+
+def _bounds(damper: Damper, name: str, start: float, records: list[Record]) -> tuple[float, float]:
+    if name in BOUNDS:
+        return BOUNDS[name]
+    if name == "f0":
+        spread = max(float(np.max(np.abs(record.force))) for record in records)
+        return (-spread, spread)
+    if name == "x0":
+        return (-1.0, 1.0)
+    inner = damper.inner if isinstance(damper, CommandLag) else damper
+    check = next(item for item in dataclasses.fields(inner) if item.name == name).metadata["check"]
+    # a parameter the files require positive (c0a, c1a, A) keeps a thousandth of its start
+    return (1e-3 * abs(start) if check == "positive" else 0.0, RELATIVE_UPPER * abs(start))
+
+
+def _scales(names, start_values, bounds, records) -> np.ndarray:
+    """A typical magnitude of each parameter (its start, or a tenth of its range if the start is 0)."""
+    scales = []
+    for name in names:
+        value = abs(start_values[name])
+        if value == 0:
+            if name == "f0":
+                value = 0.01 * max(float(np.std(record.force)) for record in records)
+            else:
+                partner = start_values.get(name[:-1] + "a", 0.0) if name.endswith("b") else 0.0
+                value = abs(partner) or 1.0
+        scales.append(value)
+    return np.array(scales)
+
+
+def _scaled_start(damper: Damper, records: list[Record], substeps: int) -> Damper:
+    """The start with its force coefficients scaled, and its offset set, by linear least squares.
+
+    Scaling every force coefficient of a model by ``lambda`` (and its offset) scales the
+    force by ``lambda`` and leaves its internal dynamics alone; ``lambda`` and the
+    offset come from one least-squares fit of the start's simulated force to the
+    measured one. For the Bingham model, a linear least-squares fit of its five
+    coefficients (the smoothing velocity held).
+    """
+    values = parameter_values(damper)
+    if damper.name == "bingham":
+        rows, forces = [], []
+        for record in records:
+            u = np.clip(record.command, *damper.command_range)
+            sign = np.tanh(record.velocity / damper.smoothing_velocity)
+            rows.append(np.column_stack([record.velocity, u * record.velocity, sign, u * sign,
+                                         np.ones(len(record))]))
+            forces.append(record.force)
+        from scipy.optimize import lsq_linear
+
+        bounds = ([0, 0, 0, 0, -np.inf], [np.inf] * 5)
+        solution = lsq_linear(np.vstack(rows), np.concatenate(forces), bounds=bounds).x
+        return _with_parameters(damper, dict(zip(("c0a", "c0b", "fca", "fcb", "f0"), solution)))
+    offset_name = "f0" if "f0" in values else None
+    base = []
+    for record in records:
+        base.append(simulate(damper, record, substeps))
+    base = np.concatenate(base)
+    measured = np.concatenate([record.force for record in records])
+    static = damper.static_force() if offset_name else 0.0
+    matrix = np.column_stack([base - static, np.ones_like(base)]) if offset_name else base[:, None]
+    solution = np.linalg.lstsq(matrix, measured, rcond=None)[0]
+    factor = float(solution[0]) if solution[0] > 0 else 1.0
+    scaled = {name: values[name] * factor for name in
+              ("c0a", "c0b", "c1a", "c1b", "alpha_a", "alpha_b", "k0", "k1", "f0") if name in values}
+    if offset_name:
+        # the force at rest, k1 (0 - x0) + f0, becomes the fitted offset f0, with x0 = 0
+        scaled["f0"] = float(solution[1])
+        if "x0" in values:
+            scaled["x0"] = 0.0
+    return _with_parameters(damper, scaled)
+
+
+class _Problem:
+    """The least-squares problem over the decision vector ``(scaled parameters, offsets)``."""
+
+    def __init__(self, damper: Damper, names: tuple[str, ...], scales: np.ndarray, records: list[Record],
+                 holdout: float, substeps: int, compiled: bool):
+        self.names, self.scales, self.records = names, scales, records
+        self.has_offset = "y" in damper.state_names
+        count = len(names) + (len(records) if self.has_offset else 0)
+        self.count = count
+        theta = casadi.SX.sym("theta", count)
+        symbolic = _with_parameters(damper, {name: theta[i] * scales[i] for i, name in enumerate(names)})
+        sample_time = max(record.sample_time for record in records)
+        options = {}
+        if compiled:
+            import tempfile
+
+            options = {"jit": True, "compiler": "shell",
+                       "jit_options": {"flags": ["-O1"], "verbose": False,
+                                       "directory": tempfile.mkdtemp(prefix="mrcontrol-jit-")}}
+        plain = _step_function(symbolic, sample_time, substeps, theta)
+        sensitive = _step_function(symbolic, sample_time, substeps, theta, sensitivities=True)
+        plain = casadi.Function("sample", plain.sx_in(), plain.call(plain.sx_in()), options)
+        sensitive = casadi.Function("sample_sensitivity", sensitive.sx_in(), sensitive.call(sensitive.sx_in()),
+                                    options)
+        z = casadi.MX.sym("z", count)
+        residuals, sensitive_residuals, jacobians = [], [], []
+        measured = np.concatenate([record.force[:holdout_start(record, holdout)] for record in records])
+        self.weight = 1.0 / float(np.std(measured))
+        self.samples = len(measured)
+        for index, record in enumerate(records):
+            stop = holdout_start(record, holdout)
+            offset_index = len(names) + index
+            offset_scale = max(float(np.ptp(record.displacement)), 1e-6)
+            offset = z[offset_index] * offset_scale if self.has_offset else 0.0
+            state = casadi.vertcat(*(record.displacement[0] + offset if name == "y" else value
+                                     for name, value in zip(damper.state_names,
+                                                            casadi.vertsplit(_initial_state(damper, record)))))
+            sensitivity = casadi.DM.zeros(len(damper.state_names), count)
+            if self.has_offset:
+                sensitivity[damper.state_names.index("y"), offset_index] = offset_scale
+            inputs = _inputs(record)[:, :stop]
+            theta_columns = casadi.repmat(z, 1, stop)
+            _, forces = plain.mapaccum("fit_record", stop, [0], [0])(state, inputs, theta_columns)
+            _, _, forces_s, gradients = sensitive.mapaccum("fit_sensitivity", stop, [0, 1], [0, 1])(
+                state, sensitivity, inputs, theta_columns)
+            residuals.append((forces.T - record.force[:stop]) * self.weight)
+            sensitive_residuals.append((forces_s.T - record.force[:stop]) * self.weight)
+            jacobians.append(casadi.reshape(gradients, count, stop).T * self.weight)
+        residual = casadi.vertcat(*residuals)
+        self.residual = casadi.Function("residual", [z], [residual])
+        self.jacobian = casadi.Function("residual_jacobian", [z], [casadi.vertcat(*sensitive_residuals),
+                                                                   casadi.vertcat(*jacobians)])
+        scale = 1.0 / self.samples
+        objective = 0.5 * scale * casadi.sumsqr(residual)
+        p = casadi.MX.sym("p", 0)
+        lam_f, lam_g = casadi.MX.sym("lam_f"), casadi.MX.sym("lam_g", 0)
+        r_s, j_s = self.jacobian(z)
+        self.grad_f = casadi.Function("nlp_grad_f", [z, p], [0.5 * scale * casadi.sumsqr(r_s), scale * (j_s.T @ r_s)])
+        self.hess_lag = casadi.Function("nlp_hess_l", [z, p, lam_f, lam_g],
+                                        [casadi.triu(lam_f * scale * (j_s.T @ j_s))])
+        self.nlp = {"x": z, "f": objective}
+
+    def solver(self, max_iterations: int):
+        options = {"grad_f": self.grad_f, "hess_lag": self.hess_lag, "print_time": False,
+                   "ipopt": {"print_level": 0, "max_iter": max_iterations, "tol": 1e-10,
+                             "acceptable_tol": 1e-6, "sb": "yes", "mu_strategy": "adaptive"}}
+        return casadi.nlpsol("identify", "ipopt", self.nlp, options)
+
+
+def identify(records: list[Record], model: str, start: Damper | None = None, holdout: float = 0.3,
+             rate: float = FIT_RATE, starts: int = 1, max_iterations: int = 100, compiled: bool = True,
+             seed: int = 0) -> Identification:
+    """Fit the parameters of ``model`` to ``records`` by minimising the simulated force's error.
+
+    Parameters
+    ----------
+    records : list of Record
+        Measured records (SI); each is decimated to about ``rate`` and its last
+        ``holdout`` fraction is held out.
+    model : str
+        A key of :data:`FITTED` (a ``model =`` of the damper files).
+    start : Damper, optional
+        The damper to start from (default: the file :func:`default_start`); its
+        parameters not in ``FITTED[model]`` are kept, the command range is the records'.
+    holdout : float
+        Fraction of each record (its end) not fitted, in [0, 0.9].
+    rate : float
+        Target sample rate of the fit (Hz).
+    starts : int
+        Starts tried: the (scaled) start, then starts whose Bouc-Wen shape and time
+        constant are drawn log-uniformly within a factor 3 of it; the best fit wins.
+    max_iterations : int
+        IPOPT iterations per start.
+    compiled : bool
+        Compile the sample step with the system's C compiler (CasADi jit), else CasADi's VM.
+
+    Returns
+    -------
+    Identification
+    """
+    if model not in FITTED:
+        raise UserError(f"--model: expected one of {', '.join(FITTED)}, got {model!r}")
+    if not (0.0 <= holdout <= 0.9):
+        raise UserError(f"--holdout: expected a fraction within 0..0.9, got {holdout!r}")
+    began = clock.perf_counter()
+    start = start if start is not None else load_damper(default_start(model))
+    low = max(0.0, min(float(np.min(record.command)) for record in records))
+    high = max(float(np.percentile(record.command, 99.5)) for record in records)
+    start = _with_command_range(start, (low, high))
+    decimated = []
+    for record in records:
+        factor = max(1, int(math.floor(1.0 / (record.sample_time * rate) + 1e-9)))
+        decimated.append(record.decimated(factor))
+    fit_rate = 1.0 / max(record.sample_time for record in decimated)
+    substeps = substeps_for(start, decimated)
+    start = _scaled_start(start, decimated, substeps)
+    names = FITTED[model]
+    start_values = parameter_values(start)
+    bounds = {name: _bounds(start, name, start_values[name], decimated) for name in names}
+    for name in names:      # a start outside its bounds is moved in
+        low_bound, high_bound = bounds[name]
+        start_values[name] = min(max(start_values[name], low_bound), high_bound)
+    scales = _scales(names, start_values, bounds, decimated)
+    problem = _Problem(start, names, scales, decimated, holdout, substeps, compiled and _has_compiler())
+    solver = problem.solver(max_iterations)
+    extra = problem.count - len(names)
+    lower = np.r_[[bounds[n][0] / s for n, s in zip(names, scales)], np.full(extra, -10.0)]
+    upper = np.r_[[bounds[n][1] / s for n, s in zip(names, scales)], np.full(extra, 10.0)]
+    first = np.r_[[start_values[n] / s for n, s in zip(names, scales)], np.zeros(extra)]
+    generator = np.random.default_rng(seed)
+    best = None
+    for attempt in range(max(1, starts)):
+        guess = first.copy()
+        if attempt:
+            for i, name in enumerate(names):
+                if name in ("gamma", "beta", "time_constant", "smoothing_velocity"):
+                    guess[i] = np.clip(guess[i] * 3.0 ** generator.uniform(-1, 1), lower[i], upper[i])
+        solution = solver(x0=guess, lbx=lower, ubx=upper)
+        objective = float(solution["f"])
+        if math.isfinite(objective) and (best is None or objective < best[0]):
+            best = (objective, np.asarray(solution["x"]).ravel(), int(solver.stats()["iter_count"]))
+    if best is None:
+        raise UserError(f"the fit of {model} failed from every start (non-finite force): try another --start")
+    _, z, iterations = best
+    values = {name: float(z[i] * scales[i]) for i, name in enumerate(names)}
+    damper = _with_parameters(start, values)
+    offsets = tuple(float(z[len(names) + i] * max(float(np.ptp(r.displacement)), 1e-6))
+                    for i, r in enumerate(decimated)) if extra else (0.0,) * len(decimated)
+    residual, jacobian = (np.asarray(item) for item in problem.jacobian(z))
+    residual = residual.ravel()
+    dof = max(1, len(residual) - problem.count)
+    variance = float(residual @ residual) / dof
+    try:
+        covariance = variance * np.linalg.pinv(jacobian.T @ jacobian)
+    except np.linalg.LinAlgError:
+        covariance = np.full((problem.count, problem.count), np.nan)
+    errors = {name: float(np.sqrt(max(covariance[i, i], 0.0)) * scales[i])
+              for i, name in enumerate(names)}
+    evaluation = evaluate(damper, decimated, holdout, substeps, offsets)
+    seconds = clock.perf_counter() - began
+    return Identification(model, damper, start, names, bounds, errors, offsets, evaluation, seconds,
+                          substeps, fit_rate, iterations, max(1, starts), tuple(decimated), holdout)
+
+
+def _with_command_range(damper: Damper, command_range: tuple[float, float]) -> Damper:
+    inner = damper.inner if isinstance(damper, CommandLag) else damper
+    inner = dataclasses.replace(inner, command_range=command_range)
+    return dataclasses.replace(damper, inner=inner) if isinstance(damper, CommandLag) else inner
+
+
+def _has_compiler() -> bool:
+    import shutil
+
+    return shutil.which("gcc") is not None or shutil.which("cc") is not None
+
+
+# -- the file ---------------------------------------------------------------------------
+def damper_file_text(result: Identification, source: str, command_line: str, date: str) -> str:
+    """The damper parameter file of a fit, in the format :func:`mrcontrol.dampers.load_damper` reads.
+
+    Every parameter in SI with its unit; a fitted one with its bounds and standard error
+    (in a comment on its line and in ``[meta].notes``), a held one marked so.
+    """
+    damper = result.damper
+    values = parameter_values(damper)
+    low, high = damper.command_range
+    lines = [f"# {result.model} damper identified by mrcontrol identify from measured records; SI units.",
+             f"# Command line: {command_line}",
+             f'model = "{result.model}"', "",
+             f"command_min = {low!r:<24} # {damper.command_unit}, the records' lowest command (at least 0)",
+             f"command_max = {high!r:<24} # {damper.command_unit}, 99.5th percentile of the records' command"]
+    notes = []
+    for name, value in values.items():
+        unit = parameter_unit(damper, name)
+        if name in result.fitted:
+            low_bound, high_bound = result.bounds[name]
+            error = result.standard_errors[name]
+            comment = f"{unit or '-'}, fitted: bounds [{low_bound:.6g}, {high_bound:.6g}], standard error {error:.3g}"
+            notes.append(f"FIT: {name} = {value:.8g} {unit}, bounds [{low_bound:.6g}, {high_bound:.6g}], "
+                         f"standard error {error:.3g}")
+        else:
+            comment = f"{unit or '-'}, held at the start's value (not fitted)"
+        lines.append(f"{name} = {value!r:<24} # {comment}")
+    evaluation = result.evaluation
+    notes += [
+        f"FIT: errors: fit rmse {evaluation.fit.rmse:.4g} N (nrmse {evaluation.fit.nrmse:.4g}), held-out rmse "
+        f"{evaluation.holdout.rmse:.4g} N (nrmse {evaluation.holdout.nrmse:.4g}) on the last {result.holdout:g} "
+        f"of each record, pre-yield (|v| < {PREYIELD_VELOCITY} m/s, held out) rmse {evaluation.preyield.rmse:.4g} N.",
+        f"FIT: output error (simulated force), CasADi + IPOPT with Gauss-Newton Hessian, {result.rate:.1f} Hz, "
+        f"RK4 with {result.substeps} sub-steps per sample, {result.iterations} iterations, {result.starts} "
+        f"start(s), {result.seconds:.1f} s.",
+        "CHOICE: standard errors from sigma^2 (J^T J)^-1 with sigma^2 the residual variance; the residuals are "
+        "correlated in time, so they understate the uncertainty.",
+        "CHOICE: parameters marked 'held' are not identifiable apart from the fitted ones (mrcontrol.identify).",
+    ]
+    lines += ["", "[meta]",
+              f'name = "{result.model} identified from {", ".join(Path(r.file).name for r in result.records)}"',
+              f"source = {_toml_string(source)}",
+              "notes = ["]
+    lines += [f"  {_toml_string(note)}," for note in notes]
+    lines += ["]", f"# written {date}", ""]
+    return "\n".join(lines)
+
+
+def _toml_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def write_damper_file(path: str | Path, result: Identification, source: str, command_line: str, date: str) -> None:
+    """Write :func:`damper_file_text` whole or not at all."""
+    with atomic_write(path) as stream:
+        stream.write(damper_file_text(result, source, command_line, date))
+
+
+__all__ = ["Column", "Record", "Identification", "Errors", "Evaluation", "parse_columns", "read_record",
+           "identify", "evaluate", "simulate", "write_damper_file", "damper_file_text", "MODELS"]
