@@ -11,7 +11,7 @@ from the fitted part) and scored.
 The problem is solved by IPOPT through CasADi (single shooting): the model's equations
 (:meth:`mrcontrol.dampers.Damper.equations`, written once) are integrated by RK4 with
 ``substeps`` steps per sample, inputs interpolated between samples (cubic Hermite for the
-displacement with the velocity as its slope, linear for the command), one CasADi
+displacement with the velocity as its slope, the command held), one CasADi
 ``mapaccum`` over the record. The forward sensitivities of the states to the parameters
 are carried through the same steps, so that each IPOPT iteration gets the residuals and
 their Jacobian in one pass; IPOPT's Hessian is the Gauss-Newton one, ``J^T J``. The
@@ -297,20 +297,23 @@ def _step_function(damper: Damper, sample_time: float, substeps: int, parameters
                    sensitivities: bool = False) -> casadi.Function:
     """One sample of the record: ``(state, inputs, parameters) -> (next state, force at the sample)``.
 
-    ``inputs`` = (x_k, x_k+1, v_k, v_k+1, u_k, u_k+1). With ``sensitivities`` the
+    ``inputs`` = (x_k, x_k+1, v_k, v_k+1, u_k): the stroke is the cubic Hermite
+    interpolant of the displacement with the velocity as its slope, the command is held
+    (a digital command's zero-order hold; a linear ramp would delay a switch by half a
+    sample, which the fit of the driver's time constant would absorb). With ``sensitivities`` the
     function also takes and returns ``S = d state / d parameters`` and returns
     ``d force / d parameters`` (forward sensitivities through the same RK4 steps).
     """
     count = len(damper.state_names)
     state = casadi.SX.sym("state", count)
-    inputs = casadi.SX.sym("inputs", 6)
+    inputs = casadi.SX.sym("inputs", 5)
     theta = parameters if parameters is not None else casadi.SX.sym("parameters", 0)
-    x0, x1, v0, v1, u0, u1 = (inputs[i] for i in range(6))
+    x0, x1, v0, v1, command = (inputs[i] for i in range(5))
     step = sample_time / substeps
 
     def rate(s, fraction):
         stroke, velocity = _hermite(x0, x1, v0, v1, sample_time, fraction)
-        return damper.equations(s, stroke, velocity, (1 - fraction) * u0 + fraction * u1)
+        return damper.equations(s, stroke, velocity, command)
 
     force = rate(state, 0.0)[1]
     after = state
@@ -336,9 +339,9 @@ def _step_function(damper: Damper, sample_time: float, substeps: int, parameters
 
 
 def _inputs(record: Record) -> np.ndarray:
-    """The 6 x (n - 1) matrix of sample-to-sample inputs of :func:`_step_function`."""
+    """The 5 x (n - 1) matrix of sample-to-sample inputs of :func:`_step_function`."""
     return np.vstack([record.displacement[:-1], record.displacement[1:], record.velocity[:-1],
-                      record.velocity[1:], record.command[:-1], record.command[1:]])
+                      record.velocity[1:], record.command[:-1]])
 
 
 def _initial_state(damper: Damper, record: Record, offset=0.0):
@@ -472,6 +475,12 @@ class Identification:
         RK4 sub-steps per sample, and the sample rate fitted (Hz).
     iterations, starts : int
         IPOPT iterations of the best start, and the starts tried.
+    records : tuple of Record
+        The records as fitted (decimated).
+    holdout : float
+    substep_check : float
+        rms change of the fitted damper's force with twice the RK4 sub-steps, over
+        std(measured force): the integration error, small against the nrmse.
     """
 
     model: str
@@ -489,6 +498,7 @@ class Identification:
     starts: int
     records: tuple[Record, ...] = field(repr=False)
     holdout: float = 0.3
+    substep_check: float = math.nan
 
     @property
     def parameters(self) -> dict[str, float]:
@@ -503,7 +513,8 @@ class Identification:
                 "bounds": {name: list(bound) for name, bound in self.bounds.items()},
                 "fit": self.evaluation.fit.to_json(), "holdout": self.evaluation.holdout.to_json(),
                 "preyield": {**self.evaluation.preyield.to_json(), "velocity": PREYIELD_VELOCITY},
-                "seconds": self.seconds, "substeps": self.substeps, "rate": self.rate,
+                "seconds": self.seconds, "substeps": self.substeps, "substep_check": self.substep_check,
+                "rate": self.rate,
                 "iterations": self.iterations, "starts": self.starts}
 
 
@@ -744,8 +755,12 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
               for i, name in enumerate(names)}
     evaluation = evaluate(damper, decimated, holdout, substeps, offsets)
     seconds = clock.perf_counter() - began
+    finer = evaluate(damper, decimated, holdout, 2 * substeps, offsets).predicted
+    spread = float(np.std(np.concatenate([record.force for record in decimated])))
+    check = float(np.sqrt(np.mean(np.concatenate([a - b for a, b in zip(finer, evaluation.predicted)]) ** 2)))
     return Identification(model, damper, start, names, bounds, errors, offsets, evaluation, seconds,
-                          substeps, fit_rate, iterations, max(1, starts), tuple(decimated), holdout)
+                          substeps, fit_rate, iterations, max(1, starts), tuple(decimated), holdout,
+                          check / spread)
 
 
 def _with_command_range(damper: Damper, command_range: tuple[float, float]) -> Damper:
@@ -758,6 +773,61 @@ def _has_compiler() -> bool:
     import shutil
 
     return shutil.which("gcc") is not None or shutil.which("cc") is not None
+
+
+# -- the figure ---------------------------------------------------------------------------
+def command_levels(command: np.ndarray, spacing: float) -> np.ndarray:
+    """Each command rounded to the nearest multiple of ``spacing``: the levels the loops are coloured by.
+
+    >>> command_levels(np.array([0.01, 2.24, 2.27, -0.3]), 0.5)
+    array([ 0. ,  2. ,  2.5, -0.5])
+    """
+    return np.round(command / spacing) * spacing
+
+
+def draw_loops(path, records, predictions: dict, damper: Damper, holdout: float, title: str = "",
+               seconds: float = 2.0) -> None:
+    """Measured and modelled force against displacement and velocity, one colour per command level.
+
+    The first ``seconds`` of the held-out part of the first record (the whole part if
+    ``holdout`` is 0); one row for the measurement, one per entry of ``predictions``
+    (label -> per-record force arrays). Written whole or not at all.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    record = records[0]
+    begin = holdout_start(record, holdout) if holdout > 0 else 0
+    stop = min(len(record), begin + max(2, int(round(seconds / record.sample_time))))
+    window = slice(begin, stop)
+    low, high = damper.command_range
+    spacing = (high - low) / 4 if high > low else 1.0
+    levels = command_levels(np.clip(record.command[window], low, high), spacing)
+    rows = [("measured", record.force)] + [(label, forces[0]) for label, forces in predictions.items()]
+    figure = Figure(figsize=(10, 3.0 * len(rows)), layout="constrained")
+    axes = figure.subplots(len(rows), 2, sharex="col", sharey=True, squeeze=False)
+    colours = matplotlib.colormaps["viridis"]
+    unique = np.unique(levels)
+    for row, (label, force) in zip(axes, rows):
+        for index, level in enumerate(unique):
+            chosen = levels == level
+            colour = colours(index / max(1, len(unique) - 1) * 0.9)
+            row[0].plot(record.displacement[window][chosen] * 1e3, force[window][chosen], ".", ms=1.5,
+                        color=colour, label=f"{level:g} {damper.command_unit}")
+            row[1].plot(record.velocity[window][chosen], force[window][chosen], ".", ms=1.5, color=colour)
+        row[0].set(ylabel=f"{label}\nforce [N]")
+        for item in row:
+            item.grid(True, alpha=0.3)
+    axes[-1][0].set(xlabel="displacement [mm]")
+    axes[-1][1].set(xlabel="velocity [m/s]")
+    axes[0][0].legend(title=damper.command_name, markerscale=6, fontsize="small")
+    part = "held-out" if holdout > 0 else "recorded"
+    figure.suptitle(f"{title}\n{part} samples {record.time[begin]:.1f}-{record.time[stop - 1]:.1f} s of "
+                    f"{Path(record.file).name}")
+    with atomic_write(path, "wb") as stream:
+        figure.savefig(stream, format="png", dpi=110)
 
 
 # -- the file ---------------------------------------------------------------------------
@@ -819,4 +889,4 @@ def write_damper_file(path: str | Path, result: Identification, source: str, com
 
 
 __all__ = ["Column", "Record", "Identification", "Errors", "Evaluation", "parse_columns", "read_record",
-           "identify", "evaluate", "simulate", "write_damper_file", "damper_file_text", "MODELS"]
+           "identify", "evaluate", "simulate", "write_damper_file", "damper_file_text", "draw_loops"]

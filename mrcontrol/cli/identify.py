@@ -1,0 +1,123 @@
+"""``mrcontrol identify DATA.csv --model MODEL --columns ...``: fit a damper model to measured records.
+
+The model, driven by the measured displacement and command, is fitted to the measured
+force (CasADi + IPOPT, mrcontrol.identify); the last ``--holdout`` fraction of each record
+is not fitted and is scored apart. ``--out`` writes a damper parameter file that
+``mrcontrol damper``, ``simulate`` and ``report`` read like the others.
+"""
+
+from __future__ import annotations
+
+import datetime
+import math
+import shlex
+from pathlib import Path
+
+from . import print_json
+from .. import identify
+from ..dampers import MODELS, load_damper
+from ..errors import UserError
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "identify", help="fit a damper model to measured records (displacement, command, force)",
+        description="Fit the parameters of a damper model to one or more measured records by minimising the "
+                    "error of the force simulated from the measured displacement and command (CasADi, IPOPT). "
+                    "Prints the parameters, the fit and held-out errors (rmse in N, nrmse = rmse / std of the "
+                    "measured force) and the time taken.")
+    parser.add_argument("data", nargs="+", help="CSV record(s): a header row of column names, then numbers")
+    parser.add_argument("--model", required=True, choices=tuple(identify.FITTED),
+                        help="the damper model to fit (a 'model =' of the damper files)")
+    parser.add_argument("--columns", required=True, metavar="SPEC",
+                        help="QUANTITY=COLUMN[:UNIT],... for time, displacement, command and force, e.g. "
+                             "time=t,displacement=D:cm,command=Y,force=F (no unit: SI; the command: the model's unit)")
+    parser.add_argument("--velocity", metavar="COLUMN[:UNIT]",
+                        help="the stroke velocity column (default: the derivative of the displacement)")
+    parser.add_argument("--holdout", type=float, default=0.3, metavar="FRACTION",
+                        help="the last fraction of each record, not fitted, scored apart (default 0.3)")
+    parser.add_argument("--start", metavar="DAMPER.toml",
+                        help="damper file to start from (default: models/dampers/ "
+                             + ", ".join(f"{name} for {model}" for model, name in identify.STARTS.items()) + ")")
+    parser.add_argument("--starts", type=int, default=1, metavar="N",
+                        help="starts tried (the start, then N-1 with the Bouc-Wen shape and time constant drawn "
+                             "within a factor 3); the best fit is kept (default 1)")
+    parser.add_argument("--rate", type=float, default=identify.FIT_RATE, metavar="HZ",
+                        help=f"sample rate the records are decimated to (default {identify.FIT_RATE:g} Hz)")
+    parser.add_argument("--out", metavar="DAMPER.toml", help="write the fitted damper parameter file")
+    parser.add_argument("--plot", metavar="FIT.png",
+                        help="draw the measured and fitted force against displacement and velocity (held-out part)")
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    parser.set_defaults(run=run)
+
+
+def command_line(args) -> str:
+    """The command as the written file records it."""
+    words = ["mrcontrol", "identify", *args.data, "--model", args.model, "--columns", args.columns]
+    if args.velocity:
+        words += ["--velocity", args.velocity]
+    words += ["--holdout", f"{args.holdout:g}"]
+    for option in ("start", "out", "plot"):
+        if getattr(args, option):
+            words += [f"--{option}", getattr(args, option)]
+    if args.starts != 1:
+        words += ["--starts", str(args.starts)]
+    if args.rate != identify.FIT_RATE:
+        words += ["--rate", f"{args.rate:g}"]
+    return shlex.join(words)
+
+
+def _check_folder(option: str, path: str | None) -> None:
+    if path and not Path(path).resolve().parent.is_dir():
+        raise UserError(f"--{option}: folder {Path(path).parent} does not exist")
+
+
+def run(args) -> int:
+    if not (math.isfinite(args.holdout) and 0.0 <= args.holdout <= 0.9):
+        raise UserError(f"--holdout: expected a fraction within 0..0.9, got {args.holdout!r}")
+    if args.starts < 1:
+        raise UserError(f"--starts: expected a whole number >= 1, got {args.starts}")
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise UserError(f"--rate: expected a positive number in Hz, got {args.rate!r}")
+    _check_folder("out", args.out)
+    _check_folder("plot", args.plot)
+    columns = identify.parse_columns(args.columns, args.velocity)
+    command_unit = MODELS[args.model][2]
+    records = [identify.read_record(path, columns, command_unit) for path in args.data]
+    start = load_damper(args.start) if args.start else None
+    if start is not None and start.name != args.model:
+        raise UserError(f"--start: {args.start} is a '{start.name}' damper, expected model '{args.model}'")
+    result = identify.identify(records, args.model, start=start, holdout=args.holdout, rate=args.rate,
+                               starts=args.starts)
+    if args.out:
+        date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        source = ("Identified by mrcontrol identify on " + date + " from "
+                  + "; ".join(args.data) + ". Command: "
+                  + command_line(args))
+        identify.write_damper_file(args.out, result, source, command_line(args), date)
+    if args.plot:
+        identify.draw_loops(args.plot, result.records, {"fitted": result.evaluation.predicted}, result.damper,
+                            args.holdout, title=f"{args.model} fitted to {', '.join(Path(p).name for p in args.data)}")
+    if args.json:
+        print_json(result.to_json())
+        return 0
+    print(_table(result))
+    if args.out:
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _table(result: identify.Identification) -> str:
+    evaluation = result.evaluation
+    lines = [f"{result.model}: {sum(len(r) for r in result.records)} samples at {result.rate:.0f} Hz, "
+             f"{result.iterations} IPOPT iterations, {result.seconds:.1f} s",
+             f"{'parameter':>16} {'value':>14} {'std error':>12}  unit"]
+    for name, value in result.parameters.items():
+        unit = identify.parameter_unit(result.damper, name)
+        error = f"{result.standard_errors[name]:>12.4g}" if name in result.fitted else f"{'held':>12}"
+        lines.append(f"{name:>16} {value:>14.6g} {error}  {unit}")
+    lines.append(f"{'':>16} {'rmse [N]':>14} {'nrmse':>12}")
+    for label, errors in (("fit", evaluation.fit), ("holdout", evaluation.holdout),
+                          (f"pre-yield (<{identify.PREYIELD_VELOCITY:g} m/s)", evaluation.preyield)):
+        lines.append(f"{label:>16} {errors.rmse:>14.2f} {errors.nrmse:>12.4f}")
+    return "\n".join(lines)
