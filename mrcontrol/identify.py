@@ -184,8 +184,8 @@ class Record:
 
     @property
     def sample_time(self) -> float:
-        """The median time step (s)."""
-        return float(np.median(np.diff(self.time)))
+        """The mean time step (s): robust to times printed rounded (Dyke's record: to 0.1 ms)."""
+        return float((self.time[-1] - self.time[0]) / (len(self.time) - 1))
 
     def decimated(self, factor: int) -> Record:
         """Every ``factor``-th sample (the record must already be band-limited below the new Nyquist rate)."""
@@ -198,7 +198,8 @@ def read_record(path: str | Path, columns: dict[str, Column], command_unit: str)
 
     Columns that ``columns`` does not name are ignored (they may be blank or text), as is
     an empty last header cell (a trailing comma). The named columns must be finite
-    numbers on every row; the time must increase; the record must have at least
+    numbers on every row; the time must increase in even steps (within half a step:
+    times printed rounded are fine); the record must have at least
     :data:`MIN_ROWS` rows and a command that varies.
 
     Raises
@@ -244,6 +245,12 @@ def read_record(path: str | Path, columns: dict[str, Column], command_unit: str)
     if np.any(np.diff(time) <= 0):
         line = rows[1 + int(np.argmax(np.diff(time) <= 0)) + 1][0]
         raise UserError(f"{path}: line {line}, column '{columns['time'].name}' (time): expected increasing times")
+    steps = np.diff(time)
+    mean = (time[-1] - time[0]) / (len(time) - 1)
+    if np.max(np.abs(steps - mean)) > 0.5 * mean:
+        line = rows[1 + int(np.argmax(np.abs(steps - mean))) + 1][0]
+        raise UserError(f"{path}: line {line}, column '{columns['time'].name}' (time): expected evenly spaced "
+                        f"samples (mean step {mean:.6g} s), got a step of {steps[np.argmax(np.abs(steps - mean))]:.6g} s")
     command = values["command"]
     if np.ptp(command) <= 1e-9 * max(1.0, float(np.max(np.abs(command)))):
         raise UserError(f"{path}: column '{columns['command'].name}' (command) is constant ({command[0]:g} "

@@ -1,0 +1,224 @@
+"""mrcontrol.identify and `mrcontrol identify`: recovery of known dampers from simulated records, bad input.
+
+The synthetic records are simulated with the damper of a parameter file (Lai & Liao's, seed 001 Table 2, and
+the Spencer et al. 1997 Bingham set) at 5 kHz, with 1 % force noise (standard deviation 1 % of the clean
+force's), and fitted at 1 kHz: the records' own sampling is not the fit's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mrcontrol import identify
+from mrcontrol.cli import main
+from mrcontrol.dampers import load_damper
+from mrcontrol.errors import UserError
+
+ROOT = Path(__file__).resolve().parents[1]
+LAI_LIAO = ROOT / "models/dampers/lai_liao2002.toml"
+BINGHAM = ROOT / "models/dampers/spencer1997_bingham.toml"
+DYKE = ROOT / "data/dyke_mr_damper_white_noise_0-50Hz.csv"
+NOISE = 0.01
+RATE = 5000.0
+
+
+def stroke(kind: str, time: np.ndarray, generator) -> tuple[np.ndarray, np.ndarray]:
+    """A sine (1.5 cm, 2 Hz) or band-limited white noise (40 sines 0.5-15 Hz, random phases), and its rate."""
+    if kind == "sine":
+        omega = 2 * np.pi * 2.0
+        return 0.015 * np.sin(omega * time), 0.015 * omega * np.cos(omega * time)
+    frequencies = np.linspace(0.5, 15.0, 40)
+    phases = generator.uniform(0, 2 * np.pi, len(frequencies))
+    amplitude = 0.0015 / np.sqrt(len(frequencies) / 2)      # 1.5 mm rms
+    angles = 2 * np.pi * np.outer(time, frequencies) + phases
+    return (amplitude * np.sin(angles).sum(axis=1),
+            (amplitude * 2 * np.pi * frequencies * np.cos(angles)).sum(axis=1))
+
+
+def synthetic(damper, kind: str, seed: int, duration: float, levels=(0.0, 1.0, 2.0), hold=0.25):
+    """A record of ``damper`` under ``stroke(kind)``, the command stepping through ``levels`` every ``hold`` s.
+
+    Returns the record (noisy force) and the noise added.
+    """
+    generator = np.random.default_rng(seed)
+    time = np.arange(int(duration * RATE)) / RATE
+    displacement, velocity = stroke(kind, time, generator)
+    steps = int(round(duration / hold))
+    sequence = generator.permutation(np.tile(levels, steps // len(levels) + 1))[:steps]
+    command = sequence[np.minimum((time / hold).astype(int), steps - 1)]
+    clean = identify.Record(f"{kind}.csv", time, displacement, velocity, command, np.zeros_like(time))
+    force = identify.simulate(damper, clean)
+    noise = NOISE * np.std(force) * generator.standard_normal(len(force))
+    return dataclasses.replace(clean, force=force + noise), noise
+
+
+def noise_floor(records, noises, holdout):
+    """rms of the noise over std(measured force), on the held-out samples at the fit's rate."""
+    held_noise, held_force = [], []
+    for record, noise in zip(records, noises):
+        factor = int(RATE / identify.FIT_RATE)
+        start = identify.holdout_start(record.decimated(factor), holdout)
+        held_noise.append(noise[::factor][start:])
+        held_force.append(record.force[::factor][start:])
+    return float(np.sqrt(np.mean(np.concatenate(held_noise) ** 2)) / np.std(np.concatenate(held_force)))
+
+
+def test_lai_liao_parameters_recovered_from_sine_and_white_noise_records():
+    """Seed 001's damper (Lai & Liao, Table 2): two 8 s records, commands 0, 1 and 2 V, 1 % noise.
+
+    The start is the truth with every fitted value off by a factor 1.4 or 1/1.4 (A, n, x0, force_scale held at
+    their values: mrcontrol.identify's docstring says why they cannot be fitted). Identifiable: the parameters
+    whose standard error from the Jacobian is under 0.5 % (a 2 % error is then 4 standard errors); on these
+    records the accumulator stiffness k1 (1.3 N at 1.5 cm against 1 N of noise), k0, c1a, c1b and f0 are not,
+    and are held to 4 standard errors instead.
+    """
+    truth = load_damper(LAI_LIAO)
+    pairs = [synthetic(truth, "sine", 1, 8.0), synthetic(truth, "noise", 2, 8.0)]
+    records = [record for record, _ in pairs]
+    values = identify.parameter_values(truth)
+    names = identify.FITTED["modified_bouc_wen_voltage"]
+    factors = {name: 1.4 if index % 2 == 0 else 1 / 1.4 for index, name in enumerate(names)}
+    start = identify._with_parameters(truth, {name: values[name] * factors[name] for name in names})
+    result = identify.identify(records, "modified_bouc_wen_voltage", start=start, holdout=0.3)
+    fitted = result.parameters
+    identifiable = [name for name in names if result.standard_errors[name] < 0.005 * abs(values[name])]
+    assert {"c0a", "c0b", "alpha_a", "alpha_b", "beta", "time_constant"} <= set(identifiable)
+    for name in identifiable:
+        assert fitted[name] == pytest.approx(values[name], rel=0.02), name
+    for name in names:
+        assert abs(fitted[name] - values[name]) <= 4 * result.standard_errors[name] + 0.005 * abs(values[name]), name
+    for name in ("A", "n", "x0", "force_scale"):
+        assert fitted[name] == values[name]
+    floor = noise_floor(records, [noise for _, noise in pairs], 0.3)
+    # 1 % of the whole record's force spread, against the held-out part's spread (not quite the same)
+    assert floor == pytest.approx(NOISE, rel=0.2)
+    assert floor * 0.9 <= result.evaluation.holdout.nrmse <= floor * 1.1
+    assert result.evaluation.fit.nrmse <= NOISE * 1.1
+    assert result.substep_check < 0.1 * NOISE
+
+
+def test_bingham_parameters_recovered():
+    """Spencer et al.'s Bingham set, with a field-dependent damping added (c0b): all six parameters within 2 %."""
+    truth = dataclasses.replace(load_damper(BINGHAM), c0b=800.0, fca=60.0, smoothing_velocity=0.02)
+    pairs = [synthetic(truth, "noise", 3, 6.0, levels=(0.0, 0.75, 1.5, 2.25))]
+    values = identify.parameter_values(truth)
+    result = identify.identify([pairs[0][0]], "bingham", holdout=0.3)
+    for name in identify.FITTED["bingham"]:
+        assert result.parameters[name] == pytest.approx(values[name], rel=0.02), name
+    floor = noise_floor([pairs[0][0]], [pairs[0][1]], 0.3)
+    assert floor * 0.9 <= result.evaluation.holdout.nrmse <= floor * 1.1
+
+
+def write_csv(path: Path, record: identify.Record, *, displacement_unit_factor=100.0, trailing_comma=True):
+    """The record as a CSV in the layout of Dyke's file: t, D in cm, Y, an fs column filled once, F."""
+    tail = "," if trailing_comma else ""
+    lines = ['"t","D","Y","fs","F"' + tail]
+    for index, (t, x, u, f) in enumerate(zip(record.time, record.displacement, record.command, record.force)):
+        rate = f"{RATE:g}" if index == 0 else ""
+        lines.append(f"{t:.6f},{x * displacement_unit_factor:.8g},{u:g},{rate},{f:.6f}{tail}")
+    path.write_text("\n".join(lines) + "\n")
+
+
+COLUMNS = "time=t,displacement=D:cm,command=Y,force=F"
+
+
+@pytest.fixture(scope="module")
+def bingham_csv(tmp_path_factory):
+    truth = load_damper(BINGHAM)
+    record, _ = synthetic(truth, "noise", 4, 3.0, levels=(0.0, 1.0, 2.0))
+    path = tmp_path_factory.mktemp("records") / "rig.csv"
+    write_csv(path, record)
+    return path, truth
+
+
+def test_cli_fits_writes_a_damper_file_that_the_toolbox_reads(bingham_csv, tmp_path, capsys):
+    path, truth = bingham_csv
+    out = tmp_path / "fitted.toml"
+    assert main(["identify", str(path), "--model", "bingham", "--columns", COLUMNS, "--out", str(out),
+                 "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert set(result) >= {"model", "parameters", "fit", "holdout", "seconds"}
+    assert result["model"] == "bingham" and set(result["fit"]) == {"rmse", "nrmse"}
+    assert result["parameters"]["fcb"] == pytest.approx(truth.fcb, rel=0.02)
+    damper = load_damper(out)          # the reader of every damper file, unchanged
+    assert damper.fcb == pytest.approx(result["parameters"]["fcb"], rel=1e-12)
+    text = out.read_text()
+    assert str(path) in text and "standard error" in text and "bounds [" in text
+    assert main(["damper", str(out), "--amplitude", "0.01", "--frequency", "2", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["results"][0]["force_max"] > 0
+
+
+def test_the_measured_record_reads_in_si():
+    columns = identify.parse_columns(COLUMNS, velocity="V:cm/s")
+    record = identify.read_record(DYKE, columns, "V")
+    assert len(record) == 74068                                  # data/README.md
+    assert 1 / record.sample_time == pytest.approx(3004.8, rel=1e-4)         # its fs column
+    assert record.displacement.max() == pytest.approx(0.00667, rel=1e-6)   # 0.667 cm, data/README.md
+    assert record.force.min() == pytest.approx(-1909.9439)
+
+
+def bad(tmp_path, rows, header='"t","D","Y","F"'):
+    path = tmp_path / "bad.csv"
+    path.write_text("\n".join([header, *rows]) + "\n")
+    return path
+
+
+def rows_of(count, command=lambda i: i % 2, force=lambda i: float(i)):
+    return [f"{i * 1e-3:.4f},{np.sin(i / 10):.5f},{command(i)},{force(i)}" for i in range(count)]
+
+
+@pytest.mark.parametrize("case, columns, message", [
+    ("few", COLUMNS, "bad.csv: 20 rows of data, expected at least 100 (column 't')"),
+    ("constant", COLUMNS, "bad.csv: column 'Y' (command) is constant"),
+    ("missing", "time=t,displacement=D:cm,command=Y,force=G", "bad.csv: no column 'G' for force"),
+    ("nan", COLUMNS, "bad.csv: line 52, column 'F' (force): expected a finite number, got 'nan'"),
+    ("blank", COLUMNS, "bad.csv: line 52, column 'F' (force): expected a finite number, got ''"),
+    ("uneven", COLUMNS, "bad.csv: line 102, column 't' (time): expected evenly spaced samples"),
+    ("unit", "time=t,displacement=D:furlong,command=Y,force=F",
+     "--columns: displacement column 'D': unit 'furlong' does not convert to m"),
+    ("command_unit", "time=t,displacement=D:cm,command=Y:A,force=F",
+     "bad.csv: command column 'Y': unit 'A' does not convert to V"),
+    ("no_force", "time=t,displacement=D:cm,command=Y", "--columns: no column for force"),
+])
+def test_bad_records_exit_2_with_one_line_naming_file_and_column(tmp_path, capsys, case, columns, message):
+    if case == "few":
+        rows = rows_of(20)
+    elif case == "constant":
+        rows = rows_of(200, command=lambda i: 1.5)
+    elif case == "uneven":
+        rows = rows_of(200)
+        rows[100] = rows[100].replace("0.1000", "0.1009", 1)
+    elif case in ("nan", "blank"):
+        rows = rows_of(200, force=lambda i: ("nan" if case == "nan" else "") if i == 50 else float(i))
+    else:
+        rows = rows_of(200)
+    path = bad(tmp_path, rows)
+    out = tmp_path / "fitted.toml"
+    status = main(["identify", str(path), "--model", "bingham", "--columns", columns, "--out", str(out)])
+    error = capsys.readouterr().err
+    assert status == 2
+    assert error.count("\n") == 1 and "Traceback" not in error
+    assert message in error
+    assert not out.exists()
+
+
+def test_bad_options_exit_2(tmp_path, capsys, bingham_csv):
+    path, _ = bingham_csv
+    for options, message in ((["--holdout", "1.5"], "--holdout: expected a fraction within 0..0.9"),
+                             (["--out", str(tmp_path / "none" / "x.toml")], "--out: folder"),
+                             (["--start", str(LAI_LIAO)], "is a 'modified_bouc_wen_voltage' damper")):
+        assert main(["identify", str(path), "--model", "bingham", "--columns", COLUMNS, *options]) == 2
+        assert message in capsys.readouterr().err
+
+
+def test_parse_columns_rejects_unknown_and_repeated_quantities():
+    with pytest.raises(UserError, match="unknown quantity 'speed'"):
+        identify.parse_columns(COLUMNS + ",speed=V")
+    with pytest.raises(UserError, match="quantity 'time' given twice"):
+        identify.parse_columns(COLUMNS + ",time=t2")
+    assert identify.parse_columns(COLUMNS)["displacement"].factor == 0.01
