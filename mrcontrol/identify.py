@@ -61,6 +61,10 @@ MIN_ROWS = 100
 STEP_RATE = 2.5
 #: Upper bound of sub-steps per sample.
 MAX_SUBSTEPS = 64
+#: Largest :attr:`Identification.substep_check` accepted: above it (the fit moved to
+#: stiffer dynamics than its start's) the fit is repeated from its result with twice
+#: the sub-steps, up to MAX_SUBSTEPS.
+SUBSTEP_TOLERANCE = 1e-3
 #: Stroke velocity below which a sample counts as pre-yield (m/s): CHOICE, 2 cm/s, where
 #: the force-velocity loops of Spencer et al. (1997, Fig. 2) leave their steep
 #: (pre-yield, hysteretic) branch at the voltages of the test.
@@ -446,6 +450,12 @@ def evaluate(damper: Damper, records: list[Record], holdout: float = 0.3, subste
     substeps = substeps or substeps_for(damper, records)
     offsets = offsets or (0.0,) * len(records)
     predicted = tuple(simulate(damper, record, substeps, offset) for record, offset in zip(records, offsets))
+    return score(records, predicted, holdout, preyield_velocity)
+
+
+def score(records: list[Record], predicted, holdout: float = 0.3,
+          preyield_velocity: float = PREYIELD_VELOCITY) -> Evaluation:
+    """The errors of ``predicted`` (one force array per record) on the fitted, held-out and pre-yield samples."""
     fit, held, pre = ([], []), ([], []), ([], [])
     for record, force in zip(records, predicted):
         split = holdout_start(record, holdout)
@@ -559,55 +569,80 @@ def _scales(names, start_values, bounds, records) -> np.ndarray:
     return np.array(scales)
 
 
-def _scaled_start(damper: Damper, records: list[Record], substeps: int) -> Damper:
-    """The start with its force coefficients scaled, and its offset set, by linear least squares.
+class _Cached(casadi.Callback):
+    """A CasADi function of one input, evaluated once per distinct input.
 
-    Scaling every force coefficient of a model by ``lambda`` (and its offset) scales the
-    force by ``lambda`` and leaves its internal dynamics alone; ``lambda`` and the
-    offset come from one least-squares fit of the start's simulated force to the
-    measured one. For the Bingham model, a linear least-squares fit of its five
-    coefficients (the smoothing velocity held).
+    IPOPT asks for the gradient and the Gauss-Newton Hessian at the same point: both
+    come from one pass of the sensitivities.
     """
-    values = parameter_values(damper)
-    if damper.name == "bingham":
-        rows, forces = [], []
-        for record in records:
-            u = np.clip(record.command, *damper.command_range)
-            sign = np.tanh(record.velocity / damper.smoothing_velocity)
-            rows.append(np.column_stack([record.velocity, u * record.velocity, sign, u * sign,
-                                         np.ones(len(record))]))
-            forces.append(record.force)
-        from scipy.optimize import lsq_linear
 
-        bounds = ([0, 0, 0, 0, -np.inf], [np.inf] * 5)
-        solution = lsq_linear(np.vstack(rows), np.concatenate(forces), bounds=bounds).x
-        return _with_parameters(damper, dict(zip(("c0a", "c0b", "fca", "fcb", "f0"), solution)))
-    offset_name = "f0" if "f0" in values else None
-    base = []
-    for record in records:
-        base.append(simulate(damper, record, substeps))
-    base = np.concatenate(base)
-    measured = np.concatenate([record.force for record in records])
-    static = damper.static_force() if offset_name else 0.0
-    matrix = np.column_stack([base - static, np.ones_like(base)]) if offset_name else base[:, None]
-    solution = np.linalg.lstsq(matrix, measured, rcond=None)[0]
-    factor = float(solution[0]) if solution[0] > 0 else 1.0
-    scaled = {name: values[name] * factor for name in
-              ("c0a", "c0b", "c1a", "c1b", "alpha_a", "alpha_b", "k0", "k1", "f0") if name in values}
-    if offset_name:
-        # the force at rest, k1 (0 - x0) + f0, becomes the fitted offset f0, with x0 = 0
-        scaled["f0"] = float(solution[1])
-        if "x0" in values:
-            scaled["x0"] = 0.0
-    return _with_parameters(damper, scaled)
+    def __init__(self, name: str, function: casadi.Function):
+        casadi.Callback.__init__(self)
+        self.function, self.key, self.value = function, None, None
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return self.function.n_out()
+
+    def get_sparsity_in(self, index):
+        return self.function.sparsity_in(0)
+
+    def get_sparsity_out(self, index):
+        return self.function.sparsity_out(index)
+
+    def eval(self, arguments):
+        key = np.asarray(arguments[0]).tobytes()
+        if key != self.key:
+            self.key, self.value = key, self.function.call([arguments[0]])
+        return list(self.value)
+
+
+class _Objective(casadi.Callback):
+    """The objective as a black box with a given gradient, so that nlpsol does not differentiate the record."""
+
+    def __init__(self, objective: casadi.Function, gradient: casadi.Function):
+        casadi.Callback.__init__(self)
+        self.objective, self.gradient = objective, gradient
+        self.construct("objective", {})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, index):
+        return self.objective.sparsity_in(0)
+
+    def get_sparsity_out(self, index):
+        return casadi.Sparsity.dense(1, 1)
+
+    def eval(self, arguments):
+        return self.objective.call([arguments[0]])
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        z = casadi.MX.sym("z", self.objective.sparsity_in(0))
+        nominal = casadi.MX.sym("nominal", 1, 1)
+        return casadi.Function(name, [z, nominal], [self.gradient(z).T], inames, onames, opts)
 
 
 class _Problem:
-    """The least-squares problem over the decision vector ``(scaled parameters, offsets)``."""
+    """The least-squares problem over the decision vector ``(scaled parameters, offsets)``.
+
+    ``residual(z)``, ``jacobian(z) -> (residual, d residual / dz)`` over the fitted
+    samples (weighted by 1 / std of the measured force), ``forces(z)`` over each whole
+    record, and the IPOPT problem with its Gauss-Newton Hessian.
+    """
 
     def __init__(self, damper: Damper, names: tuple[str, ...], scales: np.ndarray, records: list[Record],
                  holdout: float, substeps: int, compiled: bool):
-        self.names, self.scales, self.records = names, scales, records
+        self.names, self.scales, self.records, self.holdout = names, scales, records, holdout
         self.has_offset = "y" in damper.state_names
         count = len(names) + (len(records) if self.has_offset else 0)
         self.count = count
@@ -626,8 +661,12 @@ class _Problem:
         plain = casadi.Function("sample", plain.sx_in(), plain.call(plain.sx_in()), options)
         sensitive = casadi.Function("sample_sensitivity", sensitive.sx_in(), sensitive.call(sensitive.sx_in()),
                                     options)
+        state_symbol = casadi.SX.sym("state", len(damper.state_names))
+        motion = casadi.SX.sym("motion", 3)
+        last = casadi.Function("last", [state_symbol, motion, theta],
+                               [symbolic.equations(state_symbol, motion[0], motion[1], motion[2])[1]])
         z = casadi.MX.sym("z", count)
-        residuals, sensitive_residuals, jacobians = [], [], []
+        residuals, sensitive_residuals, jacobians, forces_full = [], [], [], []
         measured = np.concatenate([record.force[:holdout_start(record, holdout)] for record in records])
         self.weight = 1.0 / float(np.std(measured))
         self.samples = len(measured)
@@ -642,33 +681,88 @@ class _Problem:
             sensitivity = casadi.DM.zeros(len(damper.state_names), count)
             if self.has_offset:
                 sensitivity[damper.state_names.index("y"), offset_index] = offset_scale
-            inputs = _inputs(record)[:, :stop]
-            theta_columns = casadi.repmat(z, 1, stop)
-            _, forces = plain.mapaccum("fit_record", stop, [0], [0])(state, inputs, theta_columns)
+            inputs = _inputs(record)
+            states, forces = plain.mapaccum("record", len(record) - 1, [0], [0])(state, inputs, z)
+            final = last(states[:, -1] if states.numel() else casadi.MX(0, 1),
+                         [record.displacement[-1], record.velocity[-1], record.command[-1]], z)
+            forces_full.append(casadi.horzcat(forces, final).T)
             _, _, forces_s, gradients = sensitive.mapaccum("fit_sensitivity", stop, [0, 1], [0, 1])(
-                state, sensitivity, inputs, theta_columns)
-            residuals.append((forces.T - record.force[:stop]) * self.weight)
+                state, sensitivity, inputs[:, :stop], z)
+            residuals.append((forces[0, :stop].T - record.force[:stop]) * self.weight)
             sensitive_residuals.append((forces_s.T - record.force[:stop]) * self.weight)
             jacobians.append(casadi.reshape(gradients, count, stop).T * self.weight)
         residual = casadi.vertcat(*residuals)
+        self.forces = casadi.Function("forces", [z], forces_full)
         self.residual = casadi.Function("residual", [z], [residual])
         self.jacobian = casadi.Function("residual_jacobian", [z], [casadi.vertcat(*sensitive_residuals),
                                                                    casadi.vertcat(*jacobians)])
         scale = 1.0 / self.samples
-        objective = 0.5 * scale * casadi.sumsqr(residual)
+        self._cached = _Cached("sensitivities", self.jacobian)
         p = casadi.MX.sym("p", 0)
         lam_f, lam_g = casadi.MX.sym("lam_f"), casadi.MX.sym("lam_g", 0)
-        r_s, j_s = self.jacobian(z)
-        self.grad_f = casadi.Function("nlp_grad_f", [z, p], [0.5 * scale * casadi.sumsqr(r_s), scale * (j_s.T @ r_s)])
+        r_s, j_s = self._cached(z)
+        gradient = scale * (j_s.T @ r_s)
+        self.grad_f = casadi.Function("nlp_grad_f", [z, p], [0.5 * scale * casadi.sumsqr(r_s), gradient])
         self.hess_lag = casadi.Function("nlp_hess_l", [z, p, lam_f, lam_g],
                                         [casadi.triu(lam_f * scale * (j_s.T @ j_s))])
-        self.nlp = {"x": z, "f": objective}
+        self._objective = _Objective(casadi.Function("objective", [z], [0.5 * scale * casadi.sumsqr(residual)]),
+                                     casadi.Function("gradient", [z], [gradient]))
+        self.nlp = {"x": z, "f": self._objective(z)}
+
+    def predictions(self, z) -> tuple[np.ndarray, ...]:
+        """The force over each whole record at the decision vector ``z`` (N)."""
+        return tuple(np.asarray(force).ravel() for force in self.forces.call([z]))
 
     def solver(self, max_iterations: int):
         options = {"grad_f": self.grad_f, "hess_lag": self.hess_lag, "print_time": False,
+                   "show_eval_warnings": False,      # a trial step that overflows is cut back by IPOPT
                    "ipopt": {"print_level": 0, "max_iter": max_iterations, "tol": 1e-10,
                              "acceptable_tol": 1e-6, "sb": "yes", "mu_strategy": "adaptive"}}
         return casadi.nlpsol("identify", "ipopt", self.nlp, options)
+
+
+#: The coefficients that scale a model's force together (its internal dynamics unchanged).
+FORCE_COEFFICIENTS = ("c0a", "c0b", "c1a", "c1b", "alpha_a", "alpha_b", "k0", "k1", "f0")
+
+
+def _linear_start(problem: _Problem, start_values: dict, names, first: np.ndarray) -> np.ndarray:
+    """The start with its force coefficients scaled by ``lambda`` and its offset set, by least squares.
+
+    Scaling every force coefficient by ``lambda`` scales the force by ``lambda`` and
+    leaves the internal dynamics alone; ``lambda`` and the offset ``f0`` come from one
+    linear least-squares fit of the start's simulated force to the measured one.
+    """
+    stops = [holdout_start(record, problem.holdout) for record in problem.records]
+    predicted = np.concatenate([force[:stop] for force, stop in zip(problem.predictions(first), stops)])
+    measured = np.concatenate([record.force[:stop] for record, stop in zip(problem.records, stops)])
+    offset = "f0" in names
+    base = predicted - (start_values["f0"] if offset else 0.0)
+    matrix = np.column_stack([base, np.ones_like(base)]) if offset else base[:, None]
+    solution = np.linalg.lstsq(matrix, measured, rcond=None)[0]
+    factor = float(solution[0]) if np.isfinite(solution[0]) and solution[0] > 0 else 1.0
+    guess = first.copy()
+    for i, name in enumerate(names):
+        if name in FORCE_COEFFICIENTS:
+            guess[i] *= factor
+        if name == "f0":
+            guess[i] = float(solution[1]) / problem.scales[i]
+    return guess
+
+
+def _bingham_start(damper: Damper, records: list[Record]) -> Damper:
+    """The Bingham model's five coefficients by linear least squares (its smoothing velocity held)."""
+    from scipy.optimize import lsq_linear
+
+    rows, forces = [], []
+    for record in records:
+        command = np.clip(record.command, *damper.command_range)
+        sign = np.tanh(record.velocity / damper.smoothing_velocity)
+        rows.append(np.column_stack([record.velocity, command * record.velocity, sign, command * sign,
+                                     np.ones(len(record))]))
+        forces.append(record.force)
+    bounds = ([0, 0, 0, 0, -np.inf], [np.inf] * 5)
+    solution = lsq_linear(np.vstack(rows), np.concatenate(forces), bounds=bounds).x
+    return _with_parameters(damper, dict(zip(("c0a", "c0b", "fca", "fcb", "f0"), solution)))
 
 
 def identify(records: list[Record], model: str, start: Damper | None = None, holdout: float = 0.3,
@@ -686,6 +780,8 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
     start : Damper, optional
         The damper to start from (default: the file :func:`default_start`); its
         parameters not in ``FITTED[model]`` are kept, the command range is the records'.
+        Its force coefficients are first scaled (and its offset set) by linear least
+        squares; the Bingham model's by a linear least-squares fit of all five.
     holdout : float
         Fraction of each record (its end) not fitted, in [0, 0.9].
     rate : float
@@ -711,14 +807,22 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
     low = max(0.0, min(float(np.min(record.command)) for record in records))
     high = max(float(np.percentile(record.command, 99.5)) for record in records)
     start = _with_command_range(start, (low, high))
+    names = FITTED[model]
+    values = parameter_values(start)
+    if "x0" in values and "x0" not in names and "f0" in names:
+        # only f0 - k1 x0 is seen: the same force with x0 = 0
+        start = _with_parameters(start, {"x0": 0.0, "f0": values["f0"] - values["k1"] * values["x0"]})
     decimated = []
     for record in records:
         factor = max(1, int(math.floor(1.0 / (record.sample_time * rate) + 1e-9)))
         decimated.append(record.decimated(factor))
     fit_rate = 1.0 / max(record.sample_time for record in decimated)
+    fitted_part = [dataclasses.replace(record, **{key: getattr(record, key)[:holdout_start(record, holdout)]
+                                                  for key in ("time", "displacement", "velocity", "command",
+                                                              "force")}) for record in decimated]
+    if model == "bingham":
+        start = _bingham_start(start, fitted_part)
     substeps = substeps_for(start, decimated)
-    start = _scaled_start(start, decimated, substeps)
-    names = FITTED[model]
     start_values = parameter_values(start)
     bounds = {name: _bounds(start, name, start_values[name], decimated) for name in names}
     for name in names:      # a start outside its bounds is moved in
@@ -731,6 +835,8 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
     lower = np.r_[[bounds[n][0] / s for n, s in zip(names, scales)], np.full(extra, -10.0)]
     upper = np.r_[[bounds[n][1] / s for n, s in zip(names, scales)], np.full(extra, 10.0)]
     first = np.r_[[start_values[n] / s for n, s in zip(names, scales)], np.zeros(extra)]
+    if model != "bingham":
+        first = np.clip(_linear_start(problem, start_values, names, first), lower, upper)
     generator = np.random.default_rng(seed)
     best = None
     for attempt in range(max(1, starts)):
@@ -746,28 +852,46 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
     if best is None:
         raise UserError(f"the fit of {model} failed from every start (non-finite force): try another --start")
     _, z, iterations = best
-    values = {name: float(z[i] * scales[i]) for i, name in enumerate(names)}
-    damper = _with_parameters(start, values)
-    offsets = tuple(float(z[len(names) + i] * max(float(np.ptp(r.displacement)), 1e-6))
-                    for i, r in enumerate(decimated)) if extra else (0.0,) * len(decimated)
+
+    def fitted(z):
+        damper = _with_parameters(start, {name: float(z[i] * scales[i]) for i, name in enumerate(names)})
+        offsets = tuple(float(z[len(names) + i] * max(float(np.ptp(r.displacement)), 1e-6))
+                        for i, r in enumerate(decimated)) if extra else (0.0,) * len(decimated)
+        return damper, offsets
+
+    damper, offsets = fitted(z)
+    check = _substep_check(damper, decimated, substeps, offsets)
+    while check > SUBSTEP_TOLERANCE and substeps < MAX_SUBSTEPS:
+        substeps = min(MAX_SUBSTEPS, 2 * substeps)
+        problem = _Problem(start, names, scales, decimated, holdout, substeps, compiled and _has_compiler())
+        solver = problem.solver(max_iterations)
+        solution = solver(x0=z, lbx=lower, ubx=upper)
+        if not math.isfinite(float(solution["f"])):
+            break
+        z = np.asarray(solution["x"]).ravel()
+        iterations += int(solver.stats()["iter_count"])
+        damper, offsets = fitted(z)
+        check = _substep_check(damper, decimated, substeps, offsets)
     residual, jacobian = (np.asarray(item) for item in problem.jacobian(z))
     residual = residual.ravel()
-    dof = max(1, len(residual) - problem.count)
-    variance = float(residual @ residual) / dof
-    try:
-        covariance = variance * np.linalg.pinv(jacobian.T @ jacobian)
-    except np.linalg.LinAlgError:
-        covariance = np.full((problem.count, problem.count), np.nan)
-    errors = {name: float(np.sqrt(max(covariance[i, i], 0.0)) * scales[i])
-              for i, name in enumerate(names)}
-    evaluation = evaluate(damper, decimated, holdout, substeps, offsets)
+    variance = float(residual @ residual) / max(1, len(residual) - problem.count)
+    covariance = variance * np.linalg.pinv(jacobian.T @ jacobian)
+    errors = {name: float(np.sqrt(max(covariance[i, i], 0.0)) * scales[i]) for i, name in enumerate(names)}
+    evaluation = score(decimated, problem.predictions(z), holdout)
     seconds = clock.perf_counter() - began
-    finer = evaluate(damper, decimated, holdout, 2 * substeps, offsets).predicted
-    spread = float(np.std(np.concatenate([record.force for record in decimated])))
-    check = float(np.sqrt(np.mean(np.concatenate([a - b for a, b in zip(finer, evaluation.predicted)]) ** 2)))
     return Identification(model, damper, start, names, bounds, errors, offsets, evaluation, seconds,
-                          substeps, fit_rate, iterations, max(1, starts), tuple(decimated), holdout,
-                          check / spread)
+                          substeps, fit_rate, iterations, max(1, starts), tuple(decimated), holdout, check)
+
+
+def _substep_check(damper: Damper, records: list[Record], substeps: int, offsets, samples: int = 2000) -> float:
+    """rms change of the force with twice the sub-steps over the first ``samples`` of each record, / std(force)."""
+    changes, forces = [], []
+    for record, offset in zip(records, offsets):
+        part = Record(record.file, *(getattr(record, key)[:samples] for key in
+                                     ("time", "displacement", "velocity", "command", "force")))
+        changes.append(simulate(damper, part, 2 * substeps, offset) - simulate(damper, part, substeps, offset))
+        forces.append(part.force)
+    return float(np.sqrt(np.mean(np.concatenate(changes) ** 2)) / np.std(np.concatenate(forces)))
 
 
 def _with_command_range(damper: Damper, command_range: tuple[float, float]) -> Damper:
