@@ -971,23 +971,31 @@ def damper_file_text(result: Identification, source: str, command_line: str, dat
     damper = result.damper
     values = parameter_values(damper)
     low, high = damper.command_range
+    def line(key, value, comment):
+        return f"{f'{key} = {value!r}':<40} # {comment}"
+
     lines = [f"# {result.model} damper identified by mrcontrol identify from measured records; SI units.",
              f"# Command line: {command_line}",
              f'model = "{result.model}"', "",
-             f"command_min = {low!r:<24} # {damper.command_unit}, the records' lowest command (at least 0)",
-             f"command_max = {high!r:<24} # {damper.command_unit}, 99.5th percentile of the records' command"]
+             line("command_min", low, f"{damper.command_unit}, the records' lowest command (at least 0)"),
+             line("command_max", high, f"{damper.command_unit}, 99.5th percentile of the records' command")]
     notes = []
     for name, value in values.items():
         unit = parameter_unit(damper, name)
         if name in result.fitted:
             low_bound, high_bound = result.bounds[name]
             error = result.standard_errors[name]
-            comment = f"{unit or '-'}, fitted: bounds [{low_bound:.6g}, {high_bound:.6g}], standard error {error:.3g}"
-            notes.append(f"FIT: {name} = {value:.8g} {unit}, bounds [{low_bound:.6g}, {high_bound:.6g}], "
-                         f"standard error {error:.3g}")
+            at_bound = ""
+            if abs(value - low_bound) <= 1e-6 * max(abs(high_bound), 1.0):
+                at_bound = " (at its lower bound)"
+            elif abs(value - high_bound) <= 1e-6 * max(abs(high_bound), 1.0):
+                at_bound = " (at its upper bound)"
+            text = f"bounds [{low_bound:.6g}, {high_bound:.6g}]{at_bound}, standard error {error:.3g}"
+            comment = f"{unit or '-'}, fitted: {text}"
+            notes.append(f"FIT: {name} = {value:.8g} {unit}, {text}")
         else:
             comment = f"{unit or '-'}, held at the start's value (not fitted)"
-        lines.append(f"{name} = {value!r:<24} # {comment}")
+        lines.append(line(name, value, comment))
     evaluation = result.evaluation
     notes += [
         f"FIT: errors: fit rmse {evaluation.fit.rmse:.4g} N (nrmse {evaluation.fit.nrmse:.4g}), held-out rmse "

@@ -222,3 +222,21 @@ def test_parse_columns_rejects_unknown_and_repeated_quantities():
     with pytest.raises(UserError, match="quantity 'time' given twice"):
         identify.parse_columns(COLUMNS + ",time=t2")
     assert identify.parse_columns(COLUMNS)["displacement"].factor == 0.01
+
+
+def test_simulate_agrees_with_the_cycle_integrator():
+    """identify.simulate (Hermite inputs at 1 kHz) against steady_cycle (checked against scipy in test_dampers)."""
+    from mrcontrol.dampers import steady_cycle
+
+    damper = load_damper(LAI_LIAO)
+    periods, frequency, amplitude = 3, 2.0, 0.01
+    cycle = steady_cycle(damper, amplitude, frequency, 0.0, min_periods=periods, max_periods=periods)
+    time = np.arange(int(periods / frequency * 1000) + 1) / 1000.0
+    omega = 2 * np.pi * frequency
+    record = identify.Record("sine", time, amplitude * np.sin(omega * time), amplitude * omega * np.cos(omega * time),
+                             np.zeros_like(time), np.zeros_like(time))
+    force = identify.simulate(damper, record)
+    last = time >= (periods - 1) / frequency - 1e-12
+    reference = np.interp(time[last] - (periods - 1) / frequency, cycle.time, cycle.force, period=1 / frequency)
+    # agrees to 2.4e-5 of the peak (the cycle has 5356 samples a period, interpolated linearly); allow 1e-4
+    assert np.max(np.abs(force[last][:-1] - reference[:-1])) <= 1e-4 * np.max(np.abs(reference))
