@@ -9,6 +9,7 @@ from .controllers import BuildContext, ControlLaw, Controller
 from .dampers import Damper, inverse_model, load_damper, steady_cycle
 from .designs import Study, load_study
 from .errors import UserError
+from .identify import Identification, parse_columns, read_record
 from .indices import comfort, index_ratios, signal_indices
 from .params import ParameterError
 from .roads import RoadProfile, read_csv, road_from_section, write_csv
@@ -24,6 +25,7 @@ __all__ = [
     "Controller",
     "Damper",
     "FlexibleBody",
+    "Identification",
     "Mode",
     "ParameterError",
     "Response",
@@ -39,7 +41,9 @@ __all__ = [
     "load_study",
     "load_vehicle",
     "modes",
+    "parse_columns",
     "read_csv",
+    "read_record",
     "road_from_section",
     "signal_indices",
     "steady_cycle",

@@ -240,3 +240,16 @@ def test_simulate_agrees_with_the_cycle_integrator():
     reference = np.interp(time[last] - (periods - 1) / frequency, cycle.time, cycle.force, period=1 / frequency)
     # agrees to 2.4e-5 of the peak (the cycle has 5356 samples a period, interpolated linearly); allow 1e-4
     assert np.max(np.abs(force[last][:-1] - reference[:-1])) <= 1e-4 * np.max(np.abs(reference))
+
+
+def test_the_identified_damper_drives_the_quarter_car_design(capsys):
+    """designs/identified_quarter.toml: the file identify wrote, on seed 002's quarter car, through simulate."""
+    design = ROOT / "designs/identified_quarter.toml"
+    assert main(["simulate", str(design), "--duration", "0.3", "--json"]) == 0
+    results = json.loads(capsys.readouterr().out)
+    designs = results["scenarios"][0]["designs"]
+    assert [item["name"] for item in designs] == ["passive", "skyhook", "mpc_mr"]
+    # the MR designs move: their scores differ from the passive car's
+    passive, skyhook = (item["indices"]["body_acceleration"]["rms"] for item in designs[:2])
+    assert np.isfinite(skyhook) and abs(skyhook / passive - 1) > 1e-3
+    assert "mrcontrol identify" in (ROOT / "models/dampers/dyke_identified.toml").read_text()
