@@ -43,16 +43,18 @@ import casadi
 import numpy as np
 
 from . import params
-from .dampers import MODELS, CommandLag, Damper, load_damper
+from .dampers import CommandLag, Damper, load_damper
 from .errors import UserError
 from .fileio import atomic_write, read_csv_rows
 
 #: Sample rate the records are decimated to before the fit (Hz): CHOICE, ten times the
 #: 100 Hz anti-aliasing filter of Dyke's record; a record sampled slower is used as it is.
 FIT_RATE = 1000.0
-#: Fewest rows a record must have (after nothing is dropped): 50 in the held-out part and
-#: 50 in the fitted part would be a bare minimum for a 12-parameter model.
+#: Fewest rows a record must have: CHOICE, a bare minimum for a model of up to 12
+#: parameters with a held-out part.
 MIN_ROWS = 100
+#: Fewest fitted samples of a record after decimation.
+MIN_FITTED_SAMPLES = 50
 #: Upper bound of ``rate * step`` for the RK4 sub-step, ``rate`` the model's fastest
 #: internal dynamics at the start (Damper.fastest_rate over the record's range, a
 #: worst case over its grid): within RK4's stability limit on the real axis (2.78).
@@ -65,9 +67,9 @@ MAX_SUBSTEPS = 64
 #: stiffer dynamics than its start's) the fit is repeated from its result with twice
 #: the sub-steps, up to MAX_SUBSTEPS.
 SUBSTEP_TOLERANCE = 1e-3
-#: Stroke velocity below which a sample counts as pre-yield (m/s): CHOICE, 2 cm/s, where
-#: the force-velocity loops of Spencer et al. (1997, Fig. 2) leave their steep
-#: (pre-yield, hysteretic) branch at the voltages of the test.
+#: Stroke velocity below which a sample counts as pre-yield (m/s): CHOICE, 2 cm/s, within
+#: the steep (pre-yield, hysteretic) branch of the force-velocity loops of Dyke's record
+#: (docs/figures/identify_dyke_loops.png; the Bingham fit's smoothing velocity is 4.4 cm/s).
 PREYIELD_VELOCITY = 0.02
 
 #: The quantities ``--columns`` maps, their SI units (``command``: the model's unit).
@@ -88,7 +90,7 @@ FITTED: dict[str, tuple[str, ...]] = {
 #: units, by parameter name. CHOICE: coefficients, stiffnesses and the Bouc-Wen shape
 #: between 0 and 100 times their start (never negative: a damper dissipates); the
 #: driver's time constant 0.1 to 100 ms; the smoothing velocity of the Bingham sign
-#: 0.1 mm/s to 10 cm/s; offsets (``f0``, ``x0``) within the record's range.
+#: 0.1 mm/s to 10 cm/s; ``f0`` within the records' force range, ``x0`` within +-1 m.
 BOUNDS: dict[str, tuple[float, float]] = {
     "time_constant": (1e-4, 0.1),
     "smoothing_velocity": (1e-4, 0.1),
@@ -425,8 +427,9 @@ class Errors:
         return Errors(rmse, rmse / spread if spread > 0 else math.nan, len(measured))
 
     def to_json(self) -> dict:
-        """``{"rmse", "nrmse"}``."""
-        return {"rmse": self.rmse, "nrmse": self.nrmse}
+        """``{"rmse", "nrmse"}`` (``None`` where there are no samples, e.g. no held-out part)."""
+        return {key: value if math.isfinite(value) else None
+                for key, value in (("rmse", self.rmse), ("nrmse", self.nrmse))}
 
 
 def holdout_start(record: Record, holdout: float) -> int:
@@ -477,7 +480,9 @@ class Identification:
     damper : Damper
         The fitted damper (numbers), ready for simulations.
     start : Damper
-        The damper the fit started from (after the linear scaling of the start file).
+        The damper the fit started from: the start file with the records' command range
+        (``x0`` folded into ``f0``; for the Bingham model, its linear least-squares fit);
+        the fit then scales its force coefficients by least squares.
     fitted : tuple of str
         The fitted parameters; the others were held at the start's values.
     bounds, standard_errors : dict
@@ -496,8 +501,9 @@ class Identification:
         The records as fitted (decimated).
     holdout : float
     substep_check : float
-        rms change of the fitted damper's force with twice the RK4 sub-steps, over
-        std(measured force): the integration error, small against the nrmse.
+        rms change of the fitted damper's force with twice the RK4 sub-steps over the
+        first 2000 samples of each record, over std(measured force): the integration
+        error, small against the nrmse.
     """
 
     model: str
@@ -667,11 +673,13 @@ class _Problem:
                                [symbolic.equations(state_symbol, motion[0], motion[1], motion[2])[1]])
         z = casadi.MX.sym("z", count)
         residuals, sensitive_residuals, jacobians, forces_full = [], [], [], []
-        measured = np.concatenate([record.force[:holdout_start(record, holdout)] for record in records])
+        # the samples fitted: all but the held-out ones (and the very last, whose interval is not simulated)
+        stops = [min(holdout_start(record, holdout), len(record) - 1) for record in records]
+        measured = np.concatenate([record.force[:stop] for record, stop in zip(records, stops)])
         self.weight = 1.0 / float(np.std(measured))
         self.samples = len(measured)
         for index, record in enumerate(records):
-            stop = holdout_start(record, holdout)
+            stop = stops[index]
             offset_index = len(names) + index
             offset_scale = max(float(np.ptp(record.displacement)), 1e-6)
             offset = z[offset_index] * offset_scale if self.has_offset else 0.0
@@ -817,6 +825,10 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
         factor = max(1, int(math.floor(1.0 / (record.sample_time * rate) + 1e-9)))
         decimated.append(record.decimated(factor))
     fit_rate = 1.0 / max(record.sample_time for record in decimated)
+    for record in decimated:
+        if holdout_start(record, holdout) < MIN_FITTED_SAMPLES:
+            raise UserError(f"{record.file}: {holdout_start(record, holdout)} samples to fit at {fit_rate:.0f} Hz "
+                            f"after the held-out {holdout:g}, expected at least {MIN_FITTED_SAMPLES}")
     fitted_part = [dataclasses.replace(record, **{key: getattr(record, key)[:holdout_start(record, holdout)]
                                                   for key in ("time", "displacement", "velocity", "command",
                                                               "force")}) for record in decimated]

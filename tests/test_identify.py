@@ -153,6 +153,17 @@ def test_cli_fits_writes_a_damper_file_that_the_toolbox_reads(bingham_csv, tmp_p
     assert json.loads(capsys.readouterr().out)["results"][0]["force_max"] > 0
 
 
+def test_cli_plot_and_no_holdout(bingham_csv, tmp_path, capsys):
+    path, _ = bingham_csv
+    plot = tmp_path / "fit.png"
+    assert main(["identify", str(path), str(path), "--model", "bingham", "--columns", COLUMNS, "--holdout", "0",
+                 "--plot", str(plot), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["holdout"] == {"rmse": None, "nrmse": None}        # nothing held out
+    assert result["fit"]["nrmse"] < 0.02
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_the_measured_record_reads_in_si():
     columns = identify.parse_columns(COLUMNS, velocity="V:cm/s")
     record = identify.read_record(DYKE, columns, "V")
@@ -174,6 +185,7 @@ def rows_of(count, command=lambda i: i % 2, force=lambda i: float(i)):
 
 @pytest.mark.parametrize("case, columns, message", [
     ("few", COLUMNS, "bad.csv: 20 rows of data, expected at least 100 (column 't')"),
+    ("few_fitted", COLUMNS, "bad.csv: 21 samples to fit at 200 Hz after the held-out 0.3, expected at least 50"),
     ("constant", COLUMNS, "bad.csv: column 'Y' (command) is constant"),
     ("missing", "time=t,displacement=D:cm,command=Y,force=G", "bad.csv: no column 'G' for force"),
     ("nan", COLUMNS, "bad.csv: line 52, column 'F' (force): expected a finite number, got 'nan'"),
@@ -188,6 +200,8 @@ def rows_of(count, command=lambda i: i % 2, force=lambda i: float(i)):
 def test_bad_records_exit_2_with_one_line_naming_file_and_column(tmp_path, capsys, case, columns, message):
     if case == "few":
         rows = rows_of(20)
+    elif case == "few_fitted":           # 150 rows at 1 kHz, decimated to 200 Hz by --rate
+        rows = rows_of(150)
     elif case == "constant":
         rows = rows_of(200, command=lambda i: 1.5)
     elif case == "uneven":
@@ -199,7 +213,8 @@ def test_bad_records_exit_2_with_one_line_naming_file_and_column(tmp_path, capsy
         rows = rows_of(200)
     path = bad(tmp_path, rows)
     out = tmp_path / "fitted.toml"
-    status = main(["identify", str(path), "--model", "bingham", "--columns", columns, "--out", str(out)])
+    rate = ["--rate", "200"] if case == "few_fitted" else []
+    status = main(["identify", str(path), "--model", "bingham", "--columns", columns, "--out", str(out), *rate])
     error = capsys.readouterr().err
     assert status == 2
     assert error.count("\n") == 1 and "Traceback" not in error
