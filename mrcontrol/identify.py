@@ -33,8 +33,10 @@ Column(quantity='velocity', name='V', unit='cm/s', factor=0.01)
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
+import os
 import time as clock
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -656,12 +658,13 @@ class _Problem:
         symbolic = _with_parameters(damper, {name: theta[i] * scales[i] for i, name in enumerate(names)})
         sample_time = max(record.sample_time for record in records)
         options = {}
+        self.folder = None
         if compiled:
             import tempfile
 
+            self.folder = tempfile.mkdtemp(prefix="mrcontrol-jit-")
             options = {"jit": True, "compiler": "shell",
-                       "jit_options": {"flags": ["-O1"], "verbose": False,
-                                       "directory": tempfile.mkdtemp(prefix="mrcontrol-jit-")}}
+                       "jit_options": {"flags": ["-O1"], "verbose": False, "directory": self.folder}}
         plain = _step_function(symbolic, sample_time, substeps, theta)
         sensitive = _step_function(symbolic, sample_time, substeps, theta, sensitivities=True)
         plain = casadi.Function("sample", plain.sx_in(), plain.call(plain.sx_in()), options)
@@ -842,6 +845,7 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
         start_values[name] = min(max(start_values[name], low_bound), high_bound)
     scales = _scales(names, start_values, bounds, decimated)
     problem = _Problem(start, names, scales, decimated, holdout, substeps, compiled and _has_compiler())
+    folders = [problem.folder]
     solver = problem.solver(max_iterations)
     extra = problem.count - len(names)
     lower = np.r_[[bounds[n][0] / s for n, s in zip(names, scales)], np.full(extra, -10.0)]
@@ -876,6 +880,7 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
     while check > SUBSTEP_TOLERANCE and substeps < MAX_SUBSTEPS:
         substeps = min(MAX_SUBSTEPS, 2 * substeps)
         problem = _Problem(start, names, scales, decimated, holdout, substeps, compiled and _has_compiler())
+        folders.append(problem.folder)
         solver = problem.solver(max_iterations)
         solution = solver(x0=z, lbx=lower, ubx=upper)
         if not math.isfinite(float(solution["f"])):
@@ -890,6 +895,10 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
     covariance = variance * np.linalg.pinv(jacobian.T @ jacobian)
     errors = {name: float(np.sqrt(max(covariance[i, i], 0.0)) * scales[i]) for i, name in enumerate(names)}
     evaluation = score(decimated, problem.predictions(z), holdout)
+    del problem, solver         # CasADi removes its compiled files with the functions; then their folder goes
+    for folder in set(folders) - {None}:
+        with contextlib.suppress(OSError):
+            os.rmdir(folder)
     seconds = clock.perf_counter() - began
     return Identification(model, damper, start, names, bounds, errors, offsets, evaluation, seconds,
                           substeps, fit_rate, iterations, max(1, starts), tuple(decimated), holdout, check)
