@@ -88,9 +88,10 @@ FITTED: dict[str, tuple[str, ...]] = {
                                   "gamma", "beta", "time_constant"),
 }
 
-#: Physical bounds, ``(lower, upper)`` as multiples of the start value (``"x"``) or in SI
-#: units, by parameter name. CHOICE: coefficients, stiffnesses and the Bouc-Wen shape
-#: between 0 and 100 times their start (never negative: a damper dissipates); the
+#: Physical bounds ``(lower, upper)`` in SI of the parameters named here; the others get
+#: theirs from :func:`_bounds`. CHOICE: coefficients, stiffnesses and the Bouc-Wen shape
+#: between 0 (a thousandth of the start for those the files require positive) and
+#: :data:`RELATIVE_UPPER` times their start (never negative: a damper dissipates); the
 #: driver's time constant 0.1 to 100 ms; the smoothing velocity of the Bingham sign
 #: 0.1 mm/s to 10 cm/s; ``f0`` within the records' force range, ``x0`` within +-1 m.
 BOUNDS: dict[str, tuple[float, float]] = {
@@ -548,7 +549,8 @@ def default_start(model: str) -> Path:
     return DAMPER_FOLDER / STARTS[model]
 
 
-def _bounds(damper: Damper, name: str, start: float, records: list[Record]) -> tuple[float, float]:
+def _bounds(damper: Damper, name: str, scale: float, records: list[Record]) -> tuple[float, float]:
+    """The bounds of a fitted parameter (SI), ``scale`` its typical magnitude (:func:`_scales`)."""
     if name in BOUNDS:
         return BOUNDS[name]
     if name == "f0":
@@ -558,12 +560,13 @@ def _bounds(damper: Damper, name: str, start: float, records: list[Record]) -> t
         return (-1.0, 1.0)
     inner = damper.inner if isinstance(damper, CommandLag) else damper
     check = next(item for item in dataclasses.fields(inner) if item.name == name).metadata["check"]
-    # a parameter the files require positive (c0a, c1a, A) keeps a thousandth of its start
-    return (1e-3 * abs(start) if check == "positive" else 0.0, RELATIVE_UPPER * abs(start))
+    # a parameter the files require positive (c0a, c1a) keeps a thousandth of its start
+    return (1e-3 * scale if check == "positive" else 0.0, RELATIVE_UPPER * scale)
 
 
-def _scales(names, start_values, bounds, records) -> np.ndarray:
-    """A typical magnitude of each parameter (its start, or a tenth of its range if the start is 0)."""
+def _scales(names, start_values, records) -> np.ndarray:
+    """A typical magnitude of each parameter: its start; if that is 0, its partner's (``c0a`` for ``c0b``,
+    ``alpha_b`` for ``alpha_a``), a hundredth of the force's spread for ``f0``, else 1."""
     scales = []
     for name in names:
         value = abs(start_values[name])
@@ -571,8 +574,8 @@ def _scales(names, start_values, bounds, records) -> np.ndarray:
             if name == "f0":
                 value = 0.01 * max(float(np.std(record.force)) for record in records)
             else:
-                partner = start_values.get(name[:-1] + "a", 0.0) if name.endswith("b") else 0.0
-                value = abs(partner) or 1.0
+                other = {"a": "b", "b": "a"}.get(name[-1], "")
+                value = abs(start_values.get(name[:-1] + other, 0.0)) or 1.0
         scales.append(value)
     return np.array(scales)
 
@@ -839,11 +842,11 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
         start = _bingham_start(start, fitted_part)
     substeps = substeps_for(start, decimated)
     start_values = parameter_values(start)
-    bounds = {name: _bounds(start, name, start_values[name], decimated) for name in names}
+    scales = _scales(names, start_values, decimated)
+    bounds = {name: _bounds(start, name, scale, decimated) for name, scale in zip(names, scales)}
     for name in names:      # a start outside its bounds is moved in
         low_bound, high_bound = bounds[name]
         start_values[name] = min(max(start_values[name], low_bound), high_bound)
-    scales = _scales(names, start_values, bounds, decimated)
     problem = _Problem(start, names, scales, decimated, holdout, substeps, compiled and _has_compiler())
     folders = [problem.folder]
     solver = problem.solver(max_iterations)
