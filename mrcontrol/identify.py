@@ -129,11 +129,8 @@ def _column(quantity: str, text: str, si_unit: str | None) -> Column:
     if si_unit is None:        # the command: converted once the model's unit is known
         return Column(quantity, name, unit, math.nan)
     unit = unit or si_unit
-    factor = params.unit_factor(unit, si_unit)
-    if factor is None:
-        raise UserError(f"--columns: {quantity} column '{name}': unit '{unit}' does not convert to {si_unit} "
-                        f"(expected one of {', '.join(params.convertible_units(si_unit))})")
-    return Column(quantity, name, unit, factor)
+    factor = params.unit_factor(unit, si_unit)   # None: read_record names the file and the column
+    return Column(quantity, name, unit, math.nan if factor is None else factor)
 
 
 def parse_columns(text: str, velocity: str | None = None) -> dict[str, Column]:
@@ -146,7 +143,8 @@ def parse_columns(text: str, velocity: str | None = None) -> dict[str, Column]:
     Raises
     ------
     mrcontrol.errors.UserError
-        An unknown, repeated or missing quantity, or a unit that does not convert.
+        An unknown, repeated or missing quantity (a unit that does not convert is
+        :func:`read_record`'s error, which names the file too).
     """
     columns: dict[str, Column] = {}
     entries = [entry for entry in text.split(",") if entry.strip()]
@@ -215,8 +213,8 @@ def read_record(path: str | Path, columns: dict[str, Column], command_unit: str)
     ------
     mrcontrol.errors.UserError
         One line naming the file and the column: a missing column, a non-finite value,
-        too few rows, a constant command, a time that does not increase, a command unit
-        that does not convert to ``command_unit``.
+        too few rows, a constant command, times that do not increase evenly, a unit that
+        does not convert to the quantity's SI unit (the command: to ``command_unit``).
     """
     rows = read_csv_rows(path)
     if not rows:
@@ -227,13 +225,12 @@ def read_record(path: str | Path, columns: dict[str, Column], command_unit: str)
         if column.name not in header:
             raise UserError(f"{path}: no column '{column.name}' for {quantity} "
                             f"(columns: {', '.join(name for name in header if name)})")
-        factor = column.factor
-        if quantity == "command":
-            unit = column.unit or command_unit
-            factor = params.unit_factor(unit, command_unit)
-            if factor is None:
-                raise UserError(f"{path}: command column '{column.name}': unit '{unit}' does not convert to "
-                                f"{command_unit} (expected one of {', '.join(params.convertible_units(command_unit))})")
+        si_unit = QUANTITIES[quantity] or command_unit
+        unit = column.unit or si_unit
+        factor = params.unit_factor(unit, si_unit)
+        if factor is None:
+            raise UserError(f"{path}: {quantity} column '{column.name}': unit '{unit}' does not convert to "
+                            f"{si_unit} (expected one of {', '.join(params.convertible_units(si_unit))})")
         index = header.index(column.name)
         data = np.empty(len(rows) - 1)
         for row_index, (line, row) in enumerate(rows[1:]):

@@ -192,7 +192,7 @@ def rows_of(count, command=lambda i: i % 2, force=lambda i: float(i)):
     ("blank", COLUMNS, "bad.csv: line 52, column 'F' (force): expected a finite number, got ''"),
     ("uneven", COLUMNS, "bad.csv: line 102, column 't' (time): expected evenly spaced samples"),
     ("unit", "time=t,displacement=D:furlong,command=Y,force=F",
-     "--columns: displacement column 'D': unit 'furlong' does not convert to m"),
+     "bad.csv: displacement column 'D': unit 'furlong' does not convert to m (expected one of m, cm, mm)"),
     ("command_unit", "time=t,displacement=D:cm,command=Y:A,force=F",
      "bad.csv: command column 'Y': unit 'A' does not convert to V"),
     ("no_force", "time=t,displacement=D:cm,command=Y", "--columns: no column for force"),
