@@ -74,7 +74,7 @@ def test_lai_liao_parameters_recovered_from_sine_and_white_noise_records():
     The start is the truth with every fitted value off by a factor 1.4 or 1/1.4 (A, n, x0, force_scale held at
     their values: mrcontrol.identify's docstring says why they cannot be fitted). Identifiable: the parameters
     whose standard error from the Jacobian is under 0.5 % (a 2 % error is then 4 standard errors); on these
-    records the accumulator stiffness k1 (1.3 N at 1.5 cm against 1 N of noise), k0, c1a, c1b and f0 are not,
+    records the accumulator stiffness k1 (2.5 N at 1.5 cm against 1-1.3 N of noise), k0, c1a, c1b and f0 are not,
     and are held to 4 standard errors instead.
     """
     truth = load_damper(LAI_LIAO)
@@ -100,6 +100,31 @@ def test_lai_liao_parameters_recovered_from_sine_and_white_noise_records():
     assert floor * 0.9 <= result.evaluation.holdout.nrmse <= floor * 1.1
     assert result.evaluation.fit.nrmse <= NOISE * 1.1
     assert result.substep_check < 0.1 * NOISE
+
+
+def test_lai_liao_damper_recovered_from_the_default_start_in_its_equivalent_form():
+    """The same records fitted from the default start, Spencer et al.'s 1997 parameters (A = 301, force_scale 1).
+
+    The force is the same for ``(alpha, A, gamma, beta)`` and ``(s alpha, A/s, s gamma, s beta)`` (n = 2) and for
+    ``force_scale`` 0.2 with every force coefficient, or 1 with each times 0.2 (mrcontrol.identify's docstring):
+    with A held at 301, the fit must find Lai & Liao's damper in that form, s = 58/301.
+    """
+    truth = load_damper(LAI_LIAO)
+    pairs = [synthetic(truth, "sine", 1, 8.0), synthetic(truth, "noise", 2, 8.0)]
+    result = identify.identify([record for record, _ in pairs], "modified_bouc_wen_voltage")
+    values = identify.parameter_values(truth)
+    scale = 58.0 / 301.0
+    expected = {name: values[name] * values["force_scale"] for name in identify.FORCE_COEFFICIENTS}
+    expected.update(alpha_a=expected["alpha_a"] * scale, alpha_b=expected["alpha_b"] * scale,
+                    gamma=values["gamma"] * scale, beta=values["beta"] * scale, time_constant=values["time_constant"])
+    assert (result.parameters["A"], result.parameters["force_scale"]) == (301.0, 1.0)
+    for name in identify.FITTED["modified_bouc_wen_voltage"]:
+        error = result.standard_errors[name]
+        if error < 0.005 * abs(expected[name]):
+            assert result.parameters[name] == pytest.approx(expected[name], rel=0.02), name
+        assert abs(result.parameters[name] - expected[name]) <= 4 * error + 0.005 * abs(expected[name]), name
+    floor = noise_floor([record for record, _ in pairs], [noise for _, noise in pairs], 0.3)
+    assert floor * 0.9 <= result.evaluation.holdout.nrmse <= floor * 1.1
 
 
 def test_bingham_parameters_recovered():
