@@ -256,6 +256,12 @@ def test_bad_options_exit_2(tmp_path, capsys, bingham_csv):
         assert message in capsys.readouterr().err
 
 
+def test_the_command_line_knows_the_models_and_rate_of_identify():
+    from mrcontrol.cli import identify as command
+
+    assert command.MODELS == tuple(identify.FITTED) and command.FIT_RATE == identify.FIT_RATE
+
+
 def test_parse_columns_rejects_unknown_and_repeated_quantities():
     with pytest.raises(UserError, match="unknown quantity 'speed'"):
         identify.parse_columns(COLUMNS + ",speed=V")

@@ -14,9 +14,12 @@ import shlex
 from pathlib import Path
 
 from . import print_json
-from .. import identify
-from ..dampers import MODELS, load_damper
 from ..errors import UserError
+
+# The parser is built without CasADi (`mrcontrol --help` stays light): these mirror mrcontrol.identify's
+# FITTED and FIT_RATE (tests/test_identify.py checks that they agree).
+MODELS = ("bingham", "bouc_wen", "modified_bouc_wen_current", "modified_bouc_wen_voltage")
+FIT_RATE = 1000.0
 
 
 def add_parser(subparsers) -> None:
@@ -27,7 +30,7 @@ def add_parser(subparsers) -> None:
                     "Prints the parameters, the fit and held-out errors (rmse in N, nrmse = rmse / std of the "
                     "measured force) and the time taken.")
     parser.add_argument("data", nargs="+", help="CSV record(s): a header row of column names, then numbers")
-    parser.add_argument("--model", required=True, choices=tuple(identify.FITTED),
+    parser.add_argument("--model", required=True, choices=MODELS,
                         help="the damper model to fit (a 'model =' of the damper files)")
     parser.add_argument("--columns", required=True, metavar="SPEC",
                         help="QUANTITY=COLUMN[:UNIT],... for time, displacement, command and force, e.g. "
@@ -37,13 +40,13 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--holdout", type=float, default=0.3, metavar="FRACTION",
                         help="the last fraction of each record, not fitted, scored apart (default 0.3)")
     parser.add_argument("--start", metavar="DAMPER.toml",
-                        help="damper file to start from (default: models/dampers/ "
-                             + ", ".join(f"{name} for {model}" for model, name in identify.STARTS.items()) + ")")
+                        help="damper file to start from (default: the model's file in models/dampers/, "
+                             "spencer1997.toml for modified_bouc_wen_voltage; docs/dampers.md)")
     parser.add_argument("--starts", type=int, default=1, metavar="N",
                         help="starts tried (the start, then N-1 with the Bouc-Wen shape and time constant drawn "
                              "within a factor 3); the best fit is kept (default 1)")
-    parser.add_argument("--rate", type=float, default=identify.FIT_RATE, metavar="HZ",
-                        help=f"sample rate the records are decimated to (default {identify.FIT_RATE:g} Hz)")
+    parser.add_argument("--rate", type=float, default=FIT_RATE, metavar="HZ",
+                        help=f"sample rate the records are decimated to (default {FIT_RATE:g} Hz)")
     parser.add_argument("--out", metavar="DAMPER.toml", help="write the fitted damper parameter file")
     parser.add_argument("--plot", metavar="FIT.png",
                         help="draw the measured and fitted force against displacement and velocity (held-out part)")
@@ -62,7 +65,7 @@ def command_line(args) -> str:
             words += [f"--{option}", getattr(args, option)]
     if args.starts != 1:
         words += ["--starts", str(args.starts)]
-    if args.rate != identify.FIT_RATE:
+    if args.rate != FIT_RATE:
         words += ["--rate", f"{args.rate:g}"]
     return shlex.join(words)
 
@@ -73,6 +76,9 @@ def _check_folder(option: str, path: str | None) -> None:
 
 
 def run(args) -> int:
+    from .. import identify
+    from ..dampers import MODELS as DAMPER_MODELS, load_damper
+
     if not (math.isfinite(args.holdout) and 0.0 <= args.holdout <= 0.9):
         raise UserError(f"--holdout: expected a fraction within 0..0.9, got {args.holdout!r}")
     if args.starts < 1:
@@ -82,7 +88,7 @@ def run(args) -> int:
     _check_folder("out", args.out)
     _check_folder("plot", args.plot)
     columns = identify.parse_columns(args.columns, args.velocity)
-    command_unit = MODELS[args.model][2]
+    command_unit = DAMPER_MODELS[args.model][2]
     records = [identify.read_record(path, columns, command_unit) for path in args.data]
     start = load_damper(args.start) if args.start else None
     if start is not None and start.name != args.model:
@@ -107,7 +113,9 @@ def run(args) -> int:
     return 0
 
 
-def _table(result: identify.Identification) -> str:
+def _table(result) -> str:
+    from .. import identify
+
     evaluation = result.evaluation
     lines = [f"{result.model}: {sum(len(r) for r in result.records)} samples at {result.rate:.0f} Hz, "
              f"{result.iterations} IPOPT iterations, {result.seconds:.1f} s",
