@@ -69,7 +69,7 @@ from .closedloop import STARTS, ClosedLoop, Response
 from .controllers import FORCE_MAPS, REGISTRY, Controller
 from .dampers import Damper, load_damper
 from .errors import UserError
-from .indices import comfort, index_ratios, signal_indices
+from .indices import comfort, high_command_fraction, index_ratios, peak, settling_time, signal_indices
 from .params import ParameterError, Section
 from .roads import CsvRoad, engine_force_from_section, road_from_section
 from .vehicles import Vehicle, read_parameters
@@ -219,9 +219,9 @@ class Study:
         results = []
         for name in scenarios or list(self.scenarios):
             scenario = self.scenarios[name]
-            scored, comforts, warnings, roads = {}, {}, [], {}
+            scored, comforts, warnings, roads, responses_of = {}, {}, [], {}, {}
             for design in self.designs:
-                response = self.run(scenario, design, cache, roads)
+                response = responses_of[design] = self.run(scenario, design, cache, roads)
                 warnings += [f"design '{design}', scenario '{name}': {note}" for note in response.notes]
                 if responses is not None:
                     responses[(name, design)] = response
@@ -242,9 +242,24 @@ class Study:
                 entry = {"name": design, "indices": indices, "relative": index_ratios(indices, baseline)}
                 if self.comfort:
                     entry["comfort"] = comforts[design]
+                entry.update(self._response_figures(design, scenario, responses_of[design], cache))
                 entries.append(entry)
             results.append({"name": name, "designs": entries, **({"warnings": warnings} if warnings else {})})
         return {"file": str(self.file), "baseline": self.baseline, "scenarios": results}
+
+    def _response_figures(self, design: str, scenario: Scenario, response: Response, cache) -> dict:
+        """A run's settling times (:func:`~mrcontrol.indices.settling_time`) of the scored
+        signals, and each MR damper's peak force and fraction of the time at its highest command."""
+        dt = response.time[1] - response.time[0]
+        figures = {"settling_time": {s: settling_time(response[s], dt) for s in self.signals}}
+        loop = self.closed_loop(design, scenario.model, cache, scenario.start)
+        dampers = {site: {"peak_force": peak(response[loop.vehicle.signal(site, "damper_force")]),
+                          "high_command_fraction": high_command_fraction(
+                              response[loop.vehicle.signal(site, "command")], model.command_range[1])}
+                   for site, model in loop.actuator_models.items() if model is not None}
+        if dampers:
+            figures["dampers"] = dampers
+        return figures
 
     # -- overrides from the command line ----------------------------------------
     def with_overrides(self, duration: float | None = None, seed: int | None = None,
@@ -421,6 +436,34 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
     return Study(path, meta, model, dampers, designs, scenarios, signals, baseline,
                  comfort_signals, weighting, model_overrides, damper_overrides, damper_models,
                  published.data if published else {}, report.data if report else {}, compile_loops)
+
+
+def results_frame(results: dict):
+    """An evaluation (:meth:`Study.evaluate`) in long form, as a ``pandas.DataFrame`` (needs pandas).
+
+    One row per scenario, design, signal (or damper site) and figure: columns ``scenario``,
+    ``design``, ``signal``, ``index`` (``rms``, ``max``, ``d_rms``, the comfort figures,
+    ``settling_time``, ``peak_force``, ``high_command_fraction``), ``value`` and ``ratio``
+    (to the baseline, where there is one).
+    """
+    import pandas
+
+    rows = []
+    for scenario in results["scenarios"]:
+        for design in scenario["designs"]:
+            key = {"scenario": scenario["name"], "design": design["name"]}
+            for signal, values in design["indices"].items():
+                rows += [{**key, "signal": signal, "index": index, "value": value,
+                          "ratio": design["relative"][signal][index]} for index, value in values.items()]
+            for signal, values in design.get("comfort", {}).items():
+                rows += [{**key, "signal": signal, "index": index, "value": value, "ratio": None}
+                         for index, value in values.items() if index != "band"]
+            for signal, value in design.get("settling_time", {}).items():
+                rows.append({**key, "signal": signal, "index": "settling_time", "value": value, "ratio": None})
+            for site, values in design.get("dampers", {}).items():
+                rows += [{**key, "signal": site, "index": index, "value": value, "ratio": None}
+                         for index, value in values.items()]
+    return pandas.DataFrame(rows, columns=["scenario", "design", "signal", "index", "value", "ratio"])
 
 
 def pick_scenarios(study: Study, names: list[str] | None) -> list[str]:

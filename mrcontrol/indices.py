@@ -342,6 +342,41 @@ class GridError(ValueError):
         self.index = index
 
 
+#: The settling band of :func:`settling_time`: a fraction of the signal's peak.
+SETTLING_BAND = 0.02
+
+
+def settling_time(signal, dt: float, band: float = SETTLING_BAND) -> float:
+    """The time from the start of the record after which ``|signal|`` stays within ``band``
+    times its peak (s): the 2 % settling time of a transient about 0, as after a bump.
+
+    0 for a signal that is zero throughout; the record's length where it never settles
+    (its last sample is outside the band), so a stationary response reads as unsettled.
+
+    Examples
+    --------
+    >>> t = np.arange(0.0, 10.0, 0.01)
+    >>> round(settling_time(np.exp(-t) * np.cos(10 * t), 0.01), 2)  # its envelope is 0.02 at 3.91 s
+    3.82
+    """
+    values = np.abs(_samples(signal))
+    top = values.max() if values.size else 0.0
+    if top == 0:
+        return 0.0
+    outside = np.flatnonzero(values > band * top)
+    return float((outside[-1] + 1) * _positive(dt, "dt"))
+
+
+def high_command_fraction(command, command_max: float) -> float:
+    """The fraction of the samples at which ``command`` is at its highest, ``command_max``.
+
+    >>> high_command_fraction([0.0, 2.5, 2.5, 1.0], 2.5)
+    0.5
+    """
+    values = _samples(command, "command")
+    return float(np.mean(values >= command_max)) if values.size else 0.0
+
+
 def uniform_sample_time(time, rtol: float = 0.01) -> float:
     """The step of a uniform, increasing time grid.
 

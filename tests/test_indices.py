@@ -358,3 +358,39 @@ def test_cli_executable_prints_no_traceback(tmp_path):
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
     assert "Traceback" not in done.stderr and done.stdout == ""
+
+
+# -- the figures a peer's users expect (issue 13) ---------------------------------------------------------
+def test_settling_time_of_a_decaying_oscillation():
+    from mrcontrol.indices import settling_time
+
+    dt, zeta, omega = 1e-3, 0.1, 2 * np.pi
+    t = np.arange(0.0, 20.0, dt)
+    response = np.exp(-zeta * omega * t) * np.cos(omega * np.sqrt(1 - zeta ** 2) * t)
+    # the envelope e^(-zeta omega t) reaches 2 % at ln(50) / (zeta omega) = 6.226 s; the last crossing of
+    # the band by the oscillation comes within one half period (0.5 s) before it
+    found = settling_time(response, dt)
+    assert np.log(50) / (zeta * omega) - 0.51 < found <= np.log(50) / (zeta * omega)
+    assert settling_time(np.zeros(10), dt) == 0.0
+    assert settling_time(np.sin(t), dt) == pytest.approx(t[-1] + dt, abs=dt)   # never settles: the record
+
+
+def test_high_command_fraction_and_the_evaluated_figures_in_long_form():
+    pandas = pytest.importorskip("pandas")
+    from mrcontrol.designs import load_study, results_frame
+    from mrcontrol.indices import high_command_fraction
+
+    assert high_command_fraction([0.0, 2.5, 1.0, 2.5, 2.5], 2.5) == 0.6
+    study = load_study("designs/benchmark_quarter_skyhook.toml").with_overrides(duration=1.0)
+    results = study.evaluate()
+    skyhook = results["scenarios"][0]["designs"][1]
+    response = study.run(study.scenarios["iso_c_20"], "skyhook")
+    assert skyhook["dampers"]["wheel"]["peak_force"] == np.abs(response["damper_force"]).max()
+    assert skyhook["dampers"]["wheel"]["high_command_fraction"] == np.mean(response["command"] == 2.5)
+    frame = results_frame(results)
+    assert isinstance(frame, pandas.DataFrame)
+    row = frame[(frame.design == "skyhook") & (frame.signal == "body_acceleration") & (frame["index"] == "rms")]
+    assert row.value.item() == skyhook["indices"]["body_acceleration"]["rms"]
+    assert row.ratio.item() == skyhook["relative"]["body_acceleration"]["rms"]
+    assert set(frame["index"]) >= {"rms", "max", "d_rms", "settling_time", "peak_force", "high_command_fraction"}
+    assert response.to_pandas()["damper_force"].to_numpy().tolist() == response["damper_force"].tolist()
