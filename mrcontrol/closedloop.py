@@ -284,6 +284,8 @@ class ClosedLoop:
         self._substep_functions: dict[int, ca.Function] = {}
         self._built: dict[tuple[int, int], ca.Function] = {}
         self._rate_checks = self._trajectory_rates()
+        # each damper's rate bound at every sample, recorded beside the signals (rates_along)
+        self.signal_names += tuple(self.vehicle.signal(site, "damper_rate_bound") for site, *_ in self._rate_checks)
 
     # -- sizes ----------------------------------------------------------------
     def _fastest_rate(self, stroke_velocity: float) -> float:
@@ -309,10 +311,11 @@ class ClosedLoop:
         self._rates[stroke_velocity] = max(rates + [self._rate_at_rest])
         return self._rates[stroke_velocity]
 
-    def _trajectory_rates(self) -> list[tuple[ca.Function, list[int]]]:
-        """For each damper with internal states: the Jacobian of its state derivative with
-        respect to its state, as a function of ``[state; stroke; velocity; command]``, and
-        the rows of the recorded signals that hold them."""
+    def _trajectory_rates(self) -> list[tuple[str, ca.Function, ca.Function, list[int]]]:
+        """For each damper with internal states: its site, the Jacobian of its state derivative
+        with respect to its state and a bound of that Jacobian's spectral radius (its largest
+        absolute row sum), as functions of ``[state; stroke; velocity; command]``, and the rows
+        of the recorded signals that hold those."""
         checks = []
         for site, model in self.actuator_models.items():
             if model is None or not model.state_names:
@@ -320,30 +323,33 @@ class ClosedLoop:
             state, stroke, velocity, command = model._symbols()
             derivative, _ = model.equations(state, stroke, velocity, command)
             arguments = ca.vertcat(state, stroke, velocity, command)
-            jacobian = ca.Function("jacobian", [arguments], [ca.vec(ca.jacobian(ca.vec(derivative), state))])
+            matrix = ca.jacobian(ca.vec(derivative), state)
+            jacobian = ca.Function("jacobian", [arguments], [ca.vec(matrix)])
+            bound = ca.Function("rate_bound", [arguments], [ca.mmax(ca.sum2(ca.fabs(matrix)))])
             _, stroke_name, velocity_name = self.sites[site]
             names = [self.vehicle.signal(site, f"damper_{name}") for name in model.state_names]
             names += [stroke_name, velocity_name, self.vehicle.signal(site, "command")]
-            checks.append((jacobian, [self.signal_names.index(name) for name in names]))
+            checks.append((site, jacobian, bound, [self.signal_names.index(name) for name in names]))
         return checks
 
     def rates_along(self, recorded: np.ndarray, floor: float = 0.0) -> np.ndarray:
         """The fastest damper dynamics (1/s) at each recorded sample: the largest modulus of the
         eigenvalues of the dampers' state Jacobians there (``recorded``: signals x samples).
 
-        Where a row-sum bound of that modulus is at most ``floor``, the bound is given instead
-        (it is then at most ``floor`` too): the eigenvalues are computed where they matter.
+        Each run records a bound of that modulus (``<site>_damper_rate_bound``, the largest
+        absolute row sum of the Jacobian); where the bound is at most ``floor`` it is given
+        instead (it is then at most ``floor`` too): the eigenvalues are computed where they matter.
         """
         rates = np.zeros(recorded.shape[1])
-        for jacobian, rows in self._rate_checks:
-            count = len(rows) - 3
-            values = np.asarray(jacobian.map(recorded.shape[1])(recorded[rows])).T.reshape(-1, count, count)
-            values = values.transpose(0, 2, 1)  # CasADi's column-major blocks
-            found = np.abs(values).sum(axis=2).max(axis=1)  # >= the spectral radius
+        for site, jacobian, _, rows in self._rate_checks:
+            found = recorded[self.signal_names.index(self.vehicle.signal(site, "damper_rate_bound"))].copy()
             fast = np.flatnonzero(found > floor)
+            count = len(rows) - 3
             for start in range(0, len(fast), 4096):
                 chosen = fast[start: start + 4096]
-                found[chosen] = np.abs(np.linalg.eigvals(values[chosen])).max(axis=1)
+                values = np.asarray(jacobian.map(len(chosen))(recorded[np.ix_(rows, chosen)]))
+                values = values.T.reshape(-1, count, count).transpose(0, 2, 1)  # CasADi's column-major blocks
+                found[chosen] = np.abs(np.linalg.eigvals(values)).max(axis=1)
             rates = np.maximum(rates, found)
         return rates
 
@@ -530,6 +536,7 @@ class ClosedLoop:
         recorded = signals(state, command, disturbance_now, parameters)
         if law.desired is not None:
             recorded = ca.vertcat(recorded, law.desired(law_state, measured, time))
+        recorded = ca.vertcat(recorded, *[bound(recorded[rows]) for _, _, bound, rows in self._rate_checks])
         # dense: the loop's buffers hold every signal of every sample, structural zeros too
         sample = ca.Function("sample", [loop_state, disturbance_now, time, noise, parameters],
                              [ca.densify(next_law_state), ca.densify(command), ca.densify(recorded)], {"cse": True})
@@ -738,6 +745,8 @@ class ClosedLoop:
             now = [np.asarray(signals(state, command, table[:, k], parameters)).ravel()]
             if law.desired is not None:
                 now.append(np.asarray(law.desired(previous_law_state, measured, time[k])).ravel())
+            values = np.concatenate(now)
+            now += [np.asarray(bound(values[rows])).ravel() for _, _, bound, rows in self._rate_checks]
             recorded.append(np.concatenate(now))
             slope = (table[:, k + 1] - table[:, k]) / self.sample_time
 
