@@ -22,6 +22,7 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import os
+import signal
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Iterator, Mapping, Sequence
 
@@ -48,7 +49,21 @@ def local_executor(workers: int | None = None) -> concurrent.futures.Executor:
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise UserError(f"workers: expected a whole number >= 1, got {workers}")
-    return SerialExecutor() if workers == 1 else concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+    if workers == 1:
+        return SerialExecutor()
+    return concurrent.futures.ProcessPoolExecutor(max_workers=workers, initializer=_worker_signals)
+
+
+def _worker_signals() -> None:
+    """A worker leaves Ctrl-C to the process that started it (which stops the workers) and ends on SIGTERM."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _stop_workers(executor: concurrent.futures.Executor) -> None:
+    """End a process pool's workers at once (the tasks they run are abandoned)."""
+    for process in list((getattr(executor, "_processes", None) or {}).values()):
+        process.terminate()
 
 
 #: what ``--executor`` takes: here, a local process pool, a local Dask cluster, a Dask scheduler
@@ -119,9 +134,11 @@ def run_tasks(function: Callable, arguments: Sequence[tuple], executor: concurre
             results[futures[future]] = future.result()
             if progress:
                 progress(done, total)
-    except BaseException:
+    except BaseException as error:
         for future in futures:
             future.cancel()
+        if not isinstance(error, Exception):  # an interrupt: the running tasks are not waited for
+            _stop_workers(executor)
         raise
     return results
 

@@ -67,7 +67,8 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
     """
     path = Path(path).resolve()
     path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part"))
+    _remove_stale(path)
+    temporary = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.{os.getpid()}.", suffix=".part"))
     try:
         yield temporary
         if path.exists():
@@ -80,6 +81,24 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(temporary, ignore_errors=True)
         raise
+
+
+def _remove_stale(path: Path) -> None:
+    """Remove the temporary folders of earlier writes of ``path`` whose process is gone (a crash)."""
+    for stale in path.parent.glob(f".{path.name}.*.part"):
+        owner = stale.name[len(path.name) + 2:].split(".", 1)[0]
+        if owner.isdigit() and not _alive(int(owner)) and stale.is_dir():
+            shutil.rmtree(stale, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def read_csv_rows(path: str | os.PathLike) -> list[tuple[int, list[str]]]:

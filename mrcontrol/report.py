@@ -978,16 +978,26 @@ def _jsonable(value):
     return value
 
 
+def check_report_folder(out_dir: str | os.PathLike) -> Path:
+    """``out_dir`` if a report may be written there (checked before anything runs): a new folder
+    in a writable folder, an empty folder or a previous report (a ``results.json``)."""
+    out = Path(out_dir)
+    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / "results.json").is_file())):
+        raise UserError(f"--out {out}: exists and is not a report folder (no results.json); "
+                        "give a new folder or remove it")
+    parent = out.resolve().parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise UserError(f"--out {out}: cannot write into {parent}")
+    return out
+
+
 def write_report(report: Report, out_dir: str | os.PathLike) -> Path:
     """Write ``report`` into ``out_dir`` whole or not at all; returns the folder.
 
     An existing ``out_dir`` is replaced only if it holds a previous report (a ``results.json``)
     or nothing; on any failure it is left as it was.
     """
-    out = Path(out_dir)
-    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / "results.json").is_file())):
-        raise UserError(f"--out {out}: exists and is not a report folder (no results.json); "
-                        "give a new folder or remove it")
+    out = check_report_folder(out_dir)
     blocks = report.blocks()
     with atomic_directory(out) as folder:
         for plan in report.figures:

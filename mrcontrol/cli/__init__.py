@@ -11,7 +11,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import signal
 import sys
+import threading
 
 from ..errors import UserError
 
@@ -69,9 +71,19 @@ def print_json(data) -> None:
     sys.stdout.write("\n")
 
 
+class _Terminated(BaseException):
+    """SIGTERM, raised where the main thread is, so that the workers and temporary files go."""
+
+
+def _terminate(signum, frame):
+    raise _Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status (130 after Ctrl-C, 143 after SIGTERM)."""
     args = build_parser().parse_args(argv)
+    handled = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if handled else None
     try:
         return args.run(args) or 0
     except UserError as error:
@@ -79,6 +91,15 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except BrokenPipeError:
         return 0
+    except KeyboardInterrupt:
+        print(f"mrcontrol {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except _Terminated:
+        print(f"mrcontrol {args.command}: interrupted (terminated)", file=sys.stderr)
+        return 143
+    finally:
+        if handled:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

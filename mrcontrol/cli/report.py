@@ -53,9 +53,10 @@ def command_line(args) -> str:
 def run(args) -> int:
     from ..designs import load_study
     from ..execution import executor_from
-    from ..report import build_report, write_report
+    from ..report import build_report, check_report_folder, write_report
 
     start = time.monotonic()
+    check_report_folder(args.out)  # before anything runs
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers: expected a whole number >= 1, got {args.workers}")
     study = load_study(args.design).with_overrides(args.duration, compile=compile_choice(args))
