@@ -1,7 +1,7 @@
 """Controllers: each becomes a sampled CasADi law (:class:`ControlLaw`)."""
 
 from .base import FORCE_MAPS, BuildContext, ControlLaw, Controller
-from .skyhook import Groundhook, Hybrid, Passive, Skyhook, SkyhookOnOff
+from .skyhook import ADD, PDD, Groundhook, Hybrid, Passive, Skyhook, SkyhookADD, SkyhookOnOff
 from .sliding_mode import DynamicSlidingMode, SlidingMode
 from .fuzzy import Fuzzy
 from .pid import PID
@@ -12,13 +12,14 @@ from .vsc import ModelFollowingVSC
 
 #: design-file name -> controller class
 REGISTRY: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (Passive, SkyhookOnOff, Skyhook, Groundhook, Hybrid, Fuzzy, PID, DynamicSlidingMode,
+    cls.name: cls for cls in (Passive, SkyhookOnOff, Skyhook, Groundhook, Hybrid, ADD, SkyhookADD, PDD,
+                              Fuzzy, PID, DynamicSlidingMode,
                               SlidingMode, ReferenceLQR, ModelFollowingVSC, LQG, MPC)
 }
 
 __all__ = [
     "FORCE_MAPS", "REGISTRY", "BuildContext", "ControlLaw", "Controller",
-    "Groundhook", "Hybrid", "Passive", "Skyhook", "SkyhookOnOff",
+    "ADD", "PDD", "Groundhook", "Hybrid", "Passive", "Skyhook", "SkyhookADD", "SkyhookOnOff",
     "Fuzzy", "PID",
     "LQG", "MPC", "ModelFollowingVSC", "ReferenceLQR",
     "DynamicSlidingMode", "SlidingMode",

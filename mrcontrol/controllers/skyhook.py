@@ -13,12 +13,41 @@ body, ``-c v_s``, is a tension ``c v_s``.
   actuator (``force_map = "active"``) the force is applied everywhere: the ideal skyhook.
 - ``groundhook``: desired force ``-c_ground v_u`` where ``-v_u (v_s - v_u) > 0``.
 - ``hybrid``: ``alpha`` skyhook plus ``1 - alpha`` groundhook (Ahmadian & Pare 2000).
+
+The two-state laws of Savaresi's group (Savaresi, Poussot-Vassal, Spelta, Sename &
+Dugard 2010, "Semi-Active Suspension Control Design for Vehicles", ch. 6), highest
+command ``c_max`` or lowest ``c_min``, with ``a_s`` the body acceleration above the corner:
+
+- ``add``: acceleration-driven damper, ``c_max`` when ``a_s (v_s - v_u) > 0``
+  (Savaresi, Silani & Bittanti 2005);
+- ``sh_add``: skyhook where ``a_s^2 <= alpha^2 v_s^2``, ADD where ``a_s^2 > alpha^2 v_s^2``,
+  ``alpha`` the crossover in rad/s (Savaresi & Spelta 2007);
+- ``pdd``: power-driven damper, the two-state version of the coefficient
+  ``c = -k x / (v_s - v_u)`` that cancels the spring force ``k x`` of the corner
+  (``x`` the suspension deflection; Morselli & Zanasi 2008): ``c_max`` where that
+  coefficient is nearer ``c_max`` than ``c_min``, i.e. ``k x v + c_mid v^2 < 0`` with
+  ``c_mid = (c_min + c_max) / 2``.
+
+The damper's command is the coefficient for a variable viscous damper; for any other
+MR damper the laws switch between its lowest and highest command all the same.
+
+Examples
+--------
+>>> from mrcontrol.closedloop import ClosedLoop
+>>> from mrcontrol.dampers import load_damper
+>>> from mrcontrol.vehicles import load_vehicle
+>>> damper = load_damper("models/dampers/savaresi2010_variable.toml")
+>>> loop = ClosedLoop(load_vehicle("models/savaresi2010_quarter.toml"), dampers={"wheel": damper},
+...                   controller=SkyhookADD(alpha=2 * 3.1416 * 2.0))
+>>> loop.law.measurements
+('body_acceleration', 'body_velocity', 'suspension_velocity')
 """
 
 from __future__ import annotations
 
 import casadi as ca
 
+from ..errors import UserError
 from .base import BuildContext, ControlLaw, Controller
 
 
@@ -114,3 +143,95 @@ class Hybrid(Skyhook):
     def desired_force(self, context: BuildContext, corner: str):
         return (self.alpha * self.sky.desired_force(context, corner)
                 + (1 - self.alpha) * self.ground.desired_force(context, corner))
+
+
+def _two_state(context: BuildContext, name: str, corner: str, on) -> ca.SX:
+    """The damper's highest command where ``on`` holds, else its lowest."""
+    damper = context.actuators[corner]
+    if damper is None:
+        raise UserError(f"{name} is a two-state semi-active law: corner '{corner}' needs an MR (or variable) "
+                        "damper, not an ideal actuator (actuation = 'mr')")
+    low, high = damper.command_range
+    return ca.if_else(on, high, low)
+
+
+class ADD(Controller):
+    """Acceleration-driven damper: highest command when ``a_s (v_s - v_u) > 0``, else lowest.
+
+    Savaresi, Silani & Bittanti (2005), "Acceleration-Driven-Damper (ADD): an optimal control
+    algorithm for comfort-oriented semiactive suspensions", ASME J. Dyn. Syst. Meas. Control
+    127(2), 218-229: the two-state law minimises the body acceleration's instantaneous
+    growth; Savaresi et al. (2010) show it quasi-optimal above the body resonance.
+    """
+
+    name = "add"
+
+    def build(self, context: BuildContext) -> ControlLaw:
+        commands = []
+        for corner in context.actuators:
+            acceleration = context.signal(corner, "body_acceleration")
+            stroke = context.signal(corner, "suspension_velocity")
+            commands.append(_two_state(context, self.name, corner, acceleration * stroke > 0))
+        return self._stateless(context, commands)
+
+
+class SkyhookADD(Controller):
+    """Mixed SH-ADD with crossover ``alpha`` (rad/s): Savaresi & Spelta (2007).
+
+    "Mixed sky-hook and ADD: approaching the filtering limits of a semi-active suspension",
+    ASME J. Dyn. Syst. Meas. Control 129(4), 382-392: highest command when
+    ``a_s^2 <= alpha^2 v_s^2`` and ``v_s (v_s - v_u) > 0`` (skyhook, low frequencies), or
+    ``a_s^2 > alpha^2 v_s^2`` and ``a_s (v_s - v_u) > 0`` (ADD, high frequencies).
+    """
+
+    name = "sh_add"
+    units = {"alpha": "rad/s"}
+    ranges = {"alpha": (0.0, None)}
+
+    def __init__(self, alpha: float):
+        if not alpha > 0:
+            raise UserError(f"sh_add: alpha (the crossover, rad/s) must be positive, got {alpha!r}")
+        self.alpha = alpha
+
+    def build(self, context: BuildContext) -> ControlLaw:
+        commands = []
+        for corner in context.actuators:
+            acceleration = context.signal(corner, "body_acceleration")
+            body = context.signal(corner, "body_velocity")
+            stroke = context.signal(corner, "suspension_velocity")
+            use_skyhook = acceleration ** 2 <= self.alpha ** 2 * body ** 2
+            on = ca.if_else(use_skyhook, body * stroke > 0, acceleration * stroke > 0)
+            commands.append(_two_state(context, self.name, corner, on))
+        return self._stateless(context, commands)
+
+
+class PDD(Controller):
+    """Power-driven damper, two-state: Morselli & Zanasi (2008).
+
+    "Control of port Hamiltonian systems by dissipative devices and its application to
+    improve the semi-active suspension behaviour", Mechatronics 18(7), 364-369. The
+    continuous law sets ``c = -k x / v`` (``k`` the corner's suspension stiffness, ``x``
+    its deflection, ``v`` its velocity), clipped to the damper's range, so that the damper
+    cancels the spring's force on the body; the two-state law takes the nearer of the two
+    commands: highest when ``k x v + c_mid v^2 < 0``, ``c_mid`` the mean of the range.
+    For a damper whose command is not a coefficient, ``c_mid`` is still read from its
+    command range (the law is then only a switching rule).
+    """
+
+    name = "pdd"
+
+    def build(self, context: BuildContext) -> ControlLaw:
+        stiffness = {c.name: c.suspension_stiffness for c in context.vehicle.parameters.corners}
+        commands = []
+        for corner, damper in context.actuators.items():
+            if corner not in stiffness:
+                raise UserError(f"pdd drives suspension corners; '{corner}' is not a corner of the vehicle")
+            if damper is None:
+                _two_state(context, self.name, corner, 0)  # raises the ideal-actuator error
+            low, high = damper.command_range
+            deflection = context.signal(corner, "suspension_deflection")
+            stroke = context.signal(corner, "suspension_velocity")
+            middle = 0.5 * (low + high)
+            on = stiffness[corner] * deflection * stroke + middle * stroke ** 2 < 0
+            commands.append(_two_state(context, self.name, corner, on))
+        return self._stateless(context, commands)
