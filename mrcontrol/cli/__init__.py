@@ -16,7 +16,7 @@ import sys
 from ..errors import UserError
 
 #: The command modules, in the order ``mrcontrol --help`` lists them.
-COMMANDS = ("modes", "simulate", "bench", "comfort", "road", "damper", "report", "sweep")
+COMMANDS = ("modes", "simulate", "gain", "bench", "comfort", "road", "damper", "report", "sweep")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -9,6 +9,7 @@ Road kinds (small frozen dataclasses in SI units, each with
 - :class:`PowerLawRoad` -- ``C_r / n^w`` of seed 004 (:data:`SMOOTH_HIGHWAY`, :data:`GRAVEL`, :data:`SUBURBAN`);
 - :class:`Bump` -- the half-sine bump of seed 001 (:data:`BUMP_001`), the bump of seed 002 (:data:`BUMP_002`);
 - :class:`DeterministicRoad` -- the road of seed 000 (Eq. 3.10);
+- :class:`SineRoad` -- a sine under every wheel (the frequency-domain benchmark);
 - :class:`CsvRoad` -- a road read from a CSV file (:func:`read_csv`, :func:`write_csv`).
 
 Other disturbances: :class:`EngineUnbalance`, :class:`EnginePulse` (forces on the engine,
@@ -26,7 +27,7 @@ Examples
 (('front', 'rear'), (2, 401))
 """
 
-from .analytic import BUMP_001, BUMP_002, BUMP_PRESETS, Bump, DeterministicRoad, delayed_profile
+from .analytic import BUMP_001, BUMP_002, BUMP_PRESETS, Bump, DeterministicRoad, SineRoad, delayed_profile
 from .forces import EnginePulse, EngineUnbalance, measurement_noise
 from .profile import (
     CsvRoad,
@@ -66,6 +67,7 @@ __all__ = [
     "CsvRoad",
     "DEFAULT_BAND",
     "DeterministicRoad",
+    "SineRoad",
     "ENGINE_FORCE_KINDS",
     "EnginePulse",
     "EngineUnbalance",

@@ -110,6 +110,32 @@ BUMP_PRESETS = {"seed_001": BUMP_001, "seed_002": BUMP_002}
 
 
 @dataclass(frozen=True)
+class SineRoad:
+    """A sine of time under every wheel, each lagging by its delay: ``z = amplitude sin(2 pi f t)``.
+
+    The input of the frequency-domain benchmark (:mod:`mrcontrol.frequency`).
+
+    Examples
+    --------
+    >>> SineRoad(amplitude=0.01, frequency=2.0).realise([0.125], speed=20.0).displacement.round(6)
+    array([[0.01]])
+    """
+
+    amplitude: float
+    frequency: float
+
+    def realise(self, time, *, speed: float = 0.0, wheel_delays=(0.0,), seed: int = 0,
+                wheel_names=None) -> RoadProfile:
+        """The sine under each wheel (``speed`` and ``seed`` are not used: the delays carry the speed)."""
+        w = 2 * math.pi * self.frequency
+
+        def shape(t):
+            return self.amplitude * np.sin(w * t), self.amplitude * w * np.cos(w * t)
+
+        return delayed_profile(shape, time, wheel_delays, wheel_names)
+
+
+@dataclass(frozen=True)
 class DeterministicRoad:
     """The road of seed 000 (Eq. 3.10), a function of time only.
 
