@@ -336,6 +336,25 @@ class ClosedLoop:
         high = np.array([m.command_range[1] if m is not None else np.inf for m in models])
         return low, high
 
+    def advance(self, state, command, disturbance_now, disturbance_next, parameters):
+        """The state one sample later: ``substeps`` RK4 steps with ``command`` held and the
+        disturbance interpolated linearly from ``disturbance_now`` to ``disturbance_next``.
+
+        Symbolic (CasADi SX or MX) or numeric; the evaluator's step and the clairvoyant bound's
+        multiple shooting (:mod:`mrcontrol.bound`) both integrate with it.
+        """
+        rates, _ = self.equations()
+        h = self.sample_time / self.substeps
+        for k in range(self.substeps):
+            def at(fraction):
+                return disturbance_now + (disturbance_next - disturbance_now) * ((k + fraction) / self.substeps)
+            k1 = rates(state, command, at(0.0), parameters)
+            k2 = rates(state + h / 2 * k1, command, at(0.5), parameters)
+            k3 = rates(state + h / 2 * k2, command, at(0.5), parameters)
+            k4 = rates(state + h * k3, command, at(1.0), parameters)
+            state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return state
+
     def _step(self) -> ca.Function:
         """One controller sample: measure, update the command, record, integrate (RK4)."""
         rates, signals = self.equations()
@@ -359,15 +378,7 @@ class ClosedLoop:
         if law.desired is not None:
             recorded = ca.vertcat(recorded, law.desired(law_state, measured, time))
 
-        h = self.sample_time / self.substeps
-        for k in range(self.substeps):
-            def at(fraction):
-                return disturbance_now + (disturbance_next - disturbance_now) * ((k + fraction) / self.substeps)
-            k1 = rates(state, command, at(0.0), parameters)
-            k2 = rates(state + h / 2 * k1, command, at(0.5), parameters)
-            k3 = rates(state + h / 2 * k2, command, at(0.5), parameters)
-            k4 = rates(state + h * k3, command, at(1.0), parameters)
-            state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        state = self.advance(state, command, disturbance_now, disturbance_next, parameters)
 
         # the law and its desired forces, the signals before and after the command, the
         # stages of RK4: each call copies its body into the step; "cse" evaluates what they

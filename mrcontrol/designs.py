@@ -172,7 +172,17 @@ class Study:
 
     def run(self, scenario: Scenario, design: str, cache: dict | None = None) -> Response:
         """Simulate ``design`` over ``scenario``."""
+        if self.designs[design].controller.name == "clairvoyant":
+            from .bound import run_bound  # solved on this scenario's road, then replayed
+
+            return run_bound(self, scenario, design, cache)
         loop = self.closed_loop(design, scenario.model, cache)
+        time, disturbances, parameters = self.inputs(scenario, loop)
+        # the disturbances (road displacement and velocity at each wheel) are recorded signals too
+        return loop.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed, parameters=parameters)
+
+    def inputs(self, scenario: Scenario, loop: ClosedLoop) -> tuple:
+        """``(time, disturbances, parameters)`` of ``scenario`` on ``loop`` (what :meth:`run` simulates)."""
         time = loop.time_grid(scenario.duration)
         disturbances = road_inputs(loop.vehicle, scenario.road, time, scenario.speed, scenario.seed)
         for mass, force in scenario.forces.items():
@@ -184,8 +194,7 @@ class Study:
         parameters = None
         if scenario.perturb:
             parameters = loop.parameters(self.vehicle(scenario.model, scenario.perturb))
-        # the disturbances (road displacement and velocity at each wheel) are recorded signals too
-        return loop.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed, parameters=parameters)
+        return time, disturbances, parameters
 
     def evaluate(self, scenarios: list[str] | None = None, cache: dict | None = None,
                  responses: dict | None = None) -> dict:

@@ -8,19 +8,20 @@ from .pid import PID
 from .lqg import LQG
 from .lqr import ReferenceLQR
 from .mpc import MPC
+from .clairvoyant import Clairvoyant, Playback
 from .vsc import ModelFollowingVSC
 
 #: design-file name -> controller class
 REGISTRY: dict[str, type[Controller]] = {
     cls.name: cls for cls in (Passive, SkyhookOnOff, Skyhook, Groundhook, Hybrid, ADD, SkyhookADD, PDD,
                               Fuzzy, PID, DynamicSlidingMode,
-                              SlidingMode, ReferenceLQR, ModelFollowingVSC, LQG, MPC)
+                              SlidingMode, ReferenceLQR, ModelFollowingVSC, LQG, MPC, Clairvoyant)
 }
 
 __all__ = [
     "FORCE_MAPS", "REGISTRY", "BuildContext", "ControlLaw", "Controller",
     "ADD", "PDD", "Groundhook", "Hybrid", "Passive", "Skyhook", "SkyhookADD", "SkyhookOnOff",
     "Fuzzy", "PID",
-    "LQG", "MPC", "ModelFollowingVSC", "ReferenceLQR",
+    "LQG", "MPC", "ModelFollowingVSC", "ReferenceLQR", "Clairvoyant", "Playback",
     "DynamicSlidingMode", "SlidingMode",
 ]

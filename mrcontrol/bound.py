@@ -1,0 +1,336 @@
+"""The clairvoyant optimal bound: the best command sequence on a known road, by multiple shooting.
+
+With the whole road known in advance, the command at every sample is a decision variable:
+
+``min_U  sum_i w_i mean_k s_i(x_k, u_k, d_k)^2``  subject to  ``x_{k+1} = F(x_k, u_k, d_k, d_{k+1})``,
+``x_0`` the loop's initial state and ``u_k`` within the damper's command range (``mr``), within
+``+-force_max`` or free (``active``),
+
+where ``F`` is the evaluator's own step (:meth:`ClosedLoop.advance`: the command held over the
+sample, ``substeps`` RK4 steps, the disturbance interpolated linearly) and ``s_i`` the
+evaluator's recorded signals (:meth:`ClosedLoop.equations`), so that the bound is the lowest
+objective any command sequence reaches *in the evaluator*; no causal law can go below it. It is
+solved with CasADi's ``Opti`` and IPOPT (multiple shooting: the states at every sample are
+variables too, one shooting interval per sample), warm-started from a causal design's commands
+and the states they produce, and then replayed through the evaluator
+(:class:`~mrcontrol.controllers.clairvoyant.Playback`), whose indices are those of every other
+design. Savaresi et al. (2010), ch. 5; Poussot-Vassal et al., CDC 2010.
+
+A long record may be solved in overlapping windows (``window``, ``overlap`` of the design):
+each window starts from the state the previous one reached at its start and keeps its commands
+up to the next window's start; the windowed sequence is a feasible one, so its cost is an upper
+bound of the full solve's (``benchmarks/clairvoyant_bound.py`` measures the loss).
+
+Examples
+--------
+The quarter car with an ideal actuator that may only push up to 50 N, on a 0.2-s bump:
+
+>>> import numpy as np
+>>> from mrcontrol.closedloop import ClosedLoop
+>>> from mrcontrol.controllers import Passive
+>>> from mrcontrol.vehicles import load_vehicle
+>>> loop = ClosedLoop(load_vehicle("models/sosthene2018_quarter.toml"), actuators=("wheel",),
+...                   controller=Passive(), force_map="active")
+>>> time = loop.time_grid(0.2)
+>>> road = {"road": np.where(time > 0.05, 0.01, 0.0)}
+>>> solution = solve_bound(loop, time, road, {"body_acceleration": 1.0}, limits=(-50.0, 50.0))
+>>> passive = objective_value(loop.simulate(time, road), {"body_acceleration": 1.0})
+>>> bool(solution.objective < passive), bool(np.abs(solution.commands).max() <= 50.0 + 1e-6)
+(True, True)
+"""
+
+from __future__ import annotations
+
+import time as clock
+from dataclasses import dataclass, replace
+
+import casadi as ca
+import numpy as np
+
+from .closedloop import ClosedLoop, Response
+from .controllers.clairvoyant import FORCE, Clairvoyant, Playback
+from .controllers.skyhook import Passive
+from .errors import UserError
+
+
+@dataclass(frozen=True)
+class BoundSolution:
+    """The solved command sequence.
+
+    Attributes
+    ----------
+    commands : ndarray
+        ``(actuators, samples)``: the command at each sample.
+    objective : float
+        The objective at the solution, from the shooting states (the replay gives the same).
+    status : str
+        IPOPT's return status (of the last window).
+    iterations : int
+        IPOPT iterations, summed over the windows.
+    seconds : float
+        Wall time of building and solving.
+    """
+
+    commands: np.ndarray
+    objective: float
+    status: str
+    iterations: int
+    seconds: float
+
+
+def objective_rows(signal_names, sites, objective: dict, where: str = "objective") -> list[tuple[int, float]]:
+    """``(row, weight)`` of each objective term among ``signal_names``; ``force`` is every site's
+    ``damper_force`` (the actuator's force, tension)."""
+    rows = []
+    for key, weight in objective.items():
+        if key == FORCE:
+            names = [name for name in signal_names if name.endswith("damper_force")]
+            names = [n for n in names if n == "damper_force" or n[: -len("_damper_force")] in sites]
+        else:
+            if key not in signal_names:
+                raise UserError(f"{where}: key '{key}': no signal of that name; signals: {', '.join(signal_names)}")
+            names = [key]
+        rows += [(list(signal_names).index(name), float(weight)) for name in names]
+    return rows
+
+
+def objective_value(response: Response, objective: dict) -> float:
+    """``sum_i w_i mean(s_i^2)`` over the samples of ``response`` (the bound's objective)."""
+    sites = {name[: -len("_damper_force")] for name in response.signals if name.endswith("_damper_force")}
+    names = list(response.signals)
+    total = 0.0
+    for row, weight in objective_rows(names, sites, objective):
+        total += weight * float(np.mean(np.square(response.signals[names[row]])))
+    return total
+
+
+def _shooting(loop: ClosedLoop, steps: int):
+    """``(advance_map, signals_map)`` over ``steps`` samples: the evaluator's step and its recorded
+    signals, mapped over columns."""
+    rates, signals = loop.equations()
+    state = ca.SX.sym("state", rates.size1_in(0))
+    command = ca.SX.sym("command", rates.size1_in(1))
+    now = ca.SX.sym("now", rates.size1_in(2))
+    after = ca.SX.sym("after", rates.size1_in(2))
+    parameters = ca.SX.sym("parameters", rates.size1_in(3))
+    advance = ca.Function("advance", [state, command, now, after, parameters],
+                          [loop.advance(state, command, now, after, parameters)], {"cse": True})
+    return advance.map(steps), signals.map(steps), advance
+
+
+def _trajectory(advance: ca.Function, start_state, commands, table, parameters) -> np.ndarray:
+    """The states ``(n, samples + 1)`` that ``commands`` produce from ``start_state``."""
+    steps = commands.shape[1]
+    states = advance.mapaccum(steps)(start_state, commands, table[:, :steps], table[:, 1:steps + 1],
+                                     np.tile(np.reshape(parameters, (-1, 1)), steps))
+    return np.hstack([np.reshape(start_state, (-1, 1)), np.asarray(states)])
+
+
+def _solve_window(loop, start_state, commands, table, parameters, rows, limits, max_iterations, total_steps):
+    """One IPOPT solve over the samples of ``commands`` (its warm start)."""
+    n_act, steps = commands.shape
+    advance_map, signals_map, advance = _shooting(loop, steps)
+    guess = _trajectory(advance, start_state, commands, table, parameters)
+    # scaled variables: commands on [0, 1] over a finite range (else in units of the warm start's
+    # largest force, at least 100 N), states in units of their largest value along the warm start
+    low, high = limits
+    finite = np.isfinite(low) & np.isfinite(high)
+    offset = np.where(finite, low, 0.0)
+    typical = np.maximum(np.abs(commands).max(axis=1) if steps else 0.0, 100.0)
+    # (a range collapsed to one value is a fixed command: span 1, v fixed at 0)
+    span = np.where(finite, np.where(high > low, high - low, 1.0), typical)
+    state_scale = np.maximum(np.abs(guess).max(axis=1), 1e-6)
+    opti = ca.Opti()
+    xi = opti.variable(len(start_state), steps + 1)
+    v = opti.variable(n_act, steps)
+    x = ca.diag(ca.DM(state_scale)) @ xi
+    u = ca.repmat(ca.DM(offset), 1, steps) + ca.diag(ca.DM(span)) @ v
+    p = ca.repmat(ca.DM(parameters), 1, steps)
+    opti.subject_to(xi[:, 0] == ca.DM(np.asarray(start_state) / state_scale))
+    step = advance_map(x[:, :-1], u, ca.DM(table[:, :-1]), ca.DM(table[:, 1:]), p)
+    opti.subject_to(xi[:, 1:] == ca.diag(ca.DM(1.0 / state_scale)) @ step)
+    for i in range(n_act):
+        if finite[i]:
+            opti.subject_to(opti.bounded(0.0, v[i, :], 1.0 if high[i] > low[i] else 0.0))
+        elif np.isfinite(low[i]):
+            opti.subject_to(v[i, :] >= low[i] / span[i])
+        elif np.isfinite(high[i]):
+            opti.subject_to(v[i, :] <= high[i] / span[i])
+    recorded = signals_map(x[:, :-1], u, ca.DM(table[:, :-1]), p)
+    # the mean over the whole record (not the window): window costs add up to the run's
+    cost = sum(weight * ca.sumsqr(recorded[row, :]) for row, weight in rows) / total_steps
+    opti.minimize(cost)
+    opti.set_initial(xi, guess / state_scale[:, None])
+    opti.set_initial(v, (commands - offset[:, None]) / span[:, None])
+    opti.solver("ipopt", {"print_time": False},
+                {"print_level": 0, "sb": "yes",
+                 "max_iter": max_iterations, "tol": 1e-9, "acceptable_tol": 1e-6, "acceptable_iter": 5,
+                 "bound_relax_factor": 0.0})
+    try:
+        solution = opti.solve()
+        stats = solution.stats()
+        values, states = np.atleast_2d(solution.value(u)), solution.value(x)
+    except RuntimeError:
+        stats = opti.stats()
+        if stats.get("return_status") not in ("Maximum_Iterations_Exceeded", "Solved_To_Acceptable_Level"):
+            raise UserError(f"clairvoyant bound: IPOPT failed ({stats.get('return_status')}) on a window of "
+                            f"{steps} samples") from None
+        values, states = np.atleast_2d(opti.debug.value(u)), opti.debug.value(x)
+    values = np.reshape(values, (n_act, steps))
+    return values, np.reshape(states, (len(start_state), steps + 1)), stats
+
+
+def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, warm_commands=None,
+                parameters=None, limits=None, window: float | None = None, overlap: float = 0.0,
+                max_iterations: int = 300) -> BoundSolution:
+    """The command sequence of ``loop``'s actuators that minimises ``objective`` on a known road.
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        The loop whose plant, dampers, sample time and sub-steps the bound uses (its law is not used).
+    time, disturbances
+        As :meth:`ClosedLoop.simulate`.
+    objective : dict
+        Signal name (or ``force``) -> weight of its mean square.
+    warm_commands : ndarray, optional
+        ``(actuators, samples)`` starting sequence (default: the lowest commands, or no force).
+    parameters : ndarray, optional
+        The loop's parameters (a perturbed vehicle).
+    limits : tuple of ndarray, optional
+        ``(low, high)`` per actuator; default the dampers' command ranges (unlimited actuators).
+    window, overlap : float, optional
+        Solve in windows of ``window`` s overlapping by ``overlap`` s (module docstring).
+    max_iterations : int
+        IPOPT's limit per window.
+    """
+    started = clock.perf_counter()
+    time, table, _ = loop._inputs(time, disturbances, None, 0)
+    parameters = loop.parameters() if parameters is None else np.asarray(parameters, float)
+    steps = len(time) - 1
+    rates, _ = loop.equations()
+    n_state, n_act = rates.size1_in(0), rates.size1_in(1)
+    low, high = loop._limits() if limits is None else (np.broadcast_to(np.asarray(limits[0], float), (n_act,)),
+                                                        np.broadcast_to(np.asarray(limits[1], float), (n_act,)))
+    if warm_commands is None:
+        warm_commands = np.tile(np.where(np.isfinite(low), low, 0.0)[:, None], steps)
+    warm_commands = np.clip(np.atleast_2d(np.asarray(warm_commands, float))[:, :steps], low[:, None], high[:, None])
+    if warm_commands.shape != (n_act, steps):
+        raise UserError(f"clairvoyant bound: the warm start has shape {warm_commands.shape}, expected {(n_act, steps)}")
+    rows = objective_rows(loop.signal_names, set(loop.sites), objective)
+    state = loop.initial_state()[:n_state]
+    length = steps if window is None else max(1, int(round(window / loop.sample_time)))
+    keep = steps if window is None else max(1, length - int(round(overlap / loop.sample_time)))
+    commands, iterations, cost, start = np.empty((n_act, steps)), 0, 0.0, 0
+    while start < steps:
+        stop = min(start + length, steps)
+        values, states, stats = _solve_window(loop, state, warm_commands[:, start:stop], table[:, start:stop + 1],
+                                              parameters, rows, (low, high), max_iterations, steps)
+        last = stop if stop == steps else min(start + keep, stop)
+        commands[:, start:last] = values[:, : last - start]
+        state = states[:, last - start]
+        iterations += int(stats.get("iter_count", 0))
+        status = str(stats.get("return_status", ""))
+        start = last
+    # the objective of the whole sequence, evaluated on the shooting model
+    _, signals_map, advance = _shooting(loop, steps)
+    x = _trajectory(advance, loop.initial_state()[:n_state], commands, table, parameters)
+    recorded = np.asarray(signals_map(x[:, :-1], commands, table[:, :-1], np.tile(parameters[:, None], steps)))
+    cost = sum(weight * float(np.sum(np.square(recorded[row]))) for row, weight in rows) / steps
+    return BoundSolution(commands, cost, status, iterations, clock.perf_counter() - started)
+
+
+def _with_controller(study, design: str, controller):
+    spec = study.designs[design]
+    return replace(study, designs={**study.designs, design: replace(spec, controller=controller)})
+
+
+def bound_loop(study, design: str, model=None) -> ClosedLoop:
+    """The loop of clairvoyant ``design`` (plant, dampers, sample time, sub-steps), its law unused."""
+    return _with_controller(study, design, Passive()).closed_loop(design, model)
+
+
+def bound_limits(study, design: str, loop: ClosedLoop) -> tuple[np.ndarray, np.ndarray]:
+    """The command limits of ``design``: the dampers' ranges, or ``+-force_max`` of ideal actuators."""
+    low, high = loop._limits()
+    force_max = study.designs[design].controller.force_max
+    if force_max is not None:
+        if study.designs[design].actuation != "active":
+            raise UserError(f"{study.file}: key 'designs.{design}.force_max': only with actuation = 'active'")
+        low, high = np.full_like(low, -force_max), np.full_like(high, force_max)
+    return low, high
+
+
+def _warm_commands(study, scenario, design: str, loop: ClosedLoop, cache) -> np.ndarray | None:
+    spec = study.designs[design]
+    name = spec.controller.warm_start
+    if name is None:
+        return None
+    where = f"{study.file}: key 'designs.{design}.warm_start'"
+    if name not in study.designs or study.designs[name].controller.name == Clairvoyant.name:
+        causal = [n for n, d in study.designs.items() if d.controller.name != Clairvoyant.name]
+        raise UserError(f"{where}: expected a causal design of this file ({', '.join(causal)}), got {name!r}")
+    other = study.designs[name]
+    if (other.actuation, other.keep_passive, other.sample_time) != (spec.actuation, spec.keep_passive, spec.sample_time):
+        raise UserError(f"{where}: design '{name}' must have the bound's actuation, keep_passive and sample rate")
+    response = study.run(scenario, name, cache)
+    return np.vstack([response[loop.vehicle.signal(site, "command")] for site in loop.sites])
+
+
+def replay(study, design: str, commands: np.ndarray, model, time, disturbances, parameters=None,
+           noise=0.0, seed=0) -> Response:
+    """``commands`` played back through the evaluator on the loop of ``design``."""
+    loop = _with_controller(study, design, Playback(commands)).closed_loop(design, model)
+    return loop.simulate(time, disturbances, noise=noise, seed=seed, parameters=parameters)
+
+
+def run_bound(study, scenario, design: str, cache: dict | None = None) -> Response:
+    """Solve clairvoyant ``design`` on ``scenario``'s road and replay it (:meth:`Study.run`'s path).
+
+    The solution is kept in ``cache`` (by design and scenario) for later runs of the same study.
+    """
+    spec = study.designs[design]
+    controller = spec.controller
+    key = ("clairvoyant", design, scenario)
+    try:
+        if cache is not None and key in cache:
+            return cache[key]
+    except TypeError:  # a scenario that cannot be hashed (a measured road): not cached
+        key = None
+    loop = bound_loop(study, design, scenario.model)
+    time, disturbances, parameters = study.inputs(scenario, loop)
+    try:
+        objective_rows(loop.signal_names, set(loop.sites), controller.objective)
+    except UserError as error:
+        raise UserError(f"{study.file}: design '{design}': {error}") from None
+    warm = _warm_commands(study, scenario, design, loop, cache)
+    solution = solve_bound(loop, time, disturbances, controller.objective, warm, parameters,
+                           bound_limits(study, design, loop), controller.window, controller.overlap,
+                           controller.max_iterations)
+    response = replay(study, design, solution.commands, scenario.model, time, disturbances, parameters,
+                      scenario.noise, scenario.seed)
+    if cache is not None and key is not None:
+        cache[key] = response
+    return response
+
+
+def gain_responder(study):
+    """For :func:`mrcontrol.frequency.gain_benchmark`: the bound of ``design`` on each sine road
+    (warm-started from its causal design driven by the same road)."""
+    from .frequency import sine_run
+
+    def respond(design, scenario, frequency):
+        controller = study.designs[design].controller
+        loop = bound_loop(study, design, scenario.model)
+        time, disturbances = sine_run(loop, frequency, scenario.speed)
+        warm = None
+        if controller.warm_start is not None:
+            causal = study.closed_loop(controller.warm_start, scenario.model)
+            response = causal.simulate(time, disturbances)
+            warm = np.vstack([response[loop.vehicle.signal(site, "command")] for site in loop.sites])
+        solution = solve_bound(loop, time, disturbances, controller.objective, warm,
+                               limits=bound_limits(study, design, loop), window=controller.window,
+                               overlap=controller.overlap, max_iterations=controller.max_iterations)
+        return replay(study, design, solution.commands, scenario.model, time, disturbances)
+
+    return respond

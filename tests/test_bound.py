@@ -1,0 +1,151 @@
+"""The clairvoyant optimal bound: its checks (collapsed range, exact LQ, warm starts, causal designs)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+import scipy.sparse
+import scipy.sparse.linalg
+
+from mrcontrol.closedloop import ClosedLoop
+from mrcontrol.bound import objective_rows, objective_value, solve_bound
+from mrcontrol.controllers import Passive
+from mrcontrol.dampers import load_damper
+from mrcontrol.designs import load_study, road_inputs
+from mrcontrol.errors import UserError
+from mrcontrol.roads import ISO8608Road
+from mrcontrol.vehicles import load_vehicle
+
+ROOT = Path(__file__).resolve().parents[1]
+SOSTHENE = load_vehicle(ROOT / "models/sosthene2018_quarter.toml")
+SHEN = load_damper(ROOT / "models/dampers/shen2005.toml")
+SAVARESI = ROOT / "designs/savaresi2010.toml"
+RIDE = {"body_acceleration": 1.0, "suspension_deflection": 1e4, "tyre_deflection": 1e5, "force": 1e-6}
+
+
+def iso_road(loop, duration, seed=4):
+    time = loop.time_grid(duration)
+    return time, road_inputs(loop.vehicle, ISO8608Road("C"), time, 20.0, seed)
+
+
+def test_a_collapsed_command_range_gives_the_passive_damper():
+    # a range of one value leaves one sequence: the bound must be that passive damper, run by the evaluator
+    damper = dataclasses.replace(SHEN, command_range=(1.0, 1.0))
+    loop = ClosedLoop(SOSTHENE, dampers={"wheel": damper}, controller=Passive())
+    time, road = iso_road(loop, 0.5)
+    solution = solve_bound(loop, time, road, {"body_acceleration": 1.0, "tyre_deflection": 1e5})
+    passive = objective_value(loop.simulate(time, road), {"body_acceleration": 1.0, "tyre_deflection": 1e5})
+    assert np.all(solution.commands == 1.0)
+    assert solution.objective == pytest.approx(passive, rel=1e-9)
+
+
+def exact_lq(loop, time, road, objective):
+    """The finite-horizon LQ optimum on the known road by one sparse KKT solve (scipy, no IPOPT).
+
+    The evaluator's step with an unlimited ideal actuator is affine, x+ = Phi x + Gamma u + Psi0 d + Psi1 d+,
+    and its signals s = C x + D u + E d: the objective is a least-squares problem in (x_1..x_N, u_0..u_N-1)
+    under the step's equality constraints.
+    """
+    time, table, _ = loop._inputs(time, road, None, 0)
+    rates, signals = loop.equations()
+    n, m, q = rates.size1_in(0), rates.size1_in(1), rates.size1_in(2)
+    p = loop.parameters()
+    x, u, d0, d1 = (ca.SX.sym(name, size) for name, size in (("x", n), ("u", m), ("d0", q), ("d1", q)))
+    step = loop.advance(x, u, d0, d1, p)
+    jac = ca.Function("step_jacobians", [x, u, d0, d1], [ca.jacobian(step, v) for v in (x, u, d0, d1)])
+    phi, gamma, psi0, psi1 = (np.asarray(j) for j in jac(np.zeros(n), np.zeros(m), np.zeros(q), np.zeros(q)))
+    recorded = signals(x, u, d0, p)
+    out = ca.Function("out", [x, u, d0], [ca.jacobian(recorded, v) for v in (x, u, d0)])
+    c, dd, e = (np.asarray(j) for j in out(np.zeros(n), np.zeros(m), np.zeros(q)))
+    rows = objective_rows(loop.signal_names, set(loop.sites), objective)
+    w = np.sqrt(np.array([weight for _, weight in rows]))
+    idx = [row for row, _ in rows]
+    c, dd, e = w[:, None] * c[idx], w[:, None] * dd[idx], w[:, None] * e[idx]
+    steps = len(time) - 1
+    x0 = loop.initial_state()[:n]
+    # unknowns z = [x_1 .. x_N, u_0 .. u_{N-1}]; residual r_k = C x_k + D u_k + E d_k (k = 0..N-1)
+    nx, nu = n * steps, m * steps
+    eye = scipy.sparse.eye(steps, format="csr")
+    shift = scipy.sparse.eye(steps, k=-1, format="csr")       # x_k from x_1..x_N (k >= 1)
+    residual_x = scipy.sparse.kron(shift, scipy.sparse.csr_matrix(c))
+    residual_u = scipy.sparse.kron(eye, scipy.sparse.csr_matrix(dd))
+    residual = scipy.sparse.hstack([residual_x, residual_u]).tocsr()
+    offset = (e @ table[:, :-1]).T.ravel()
+    offset[: len(idx)] += c @ x0
+    # constraints x_{k+1} - Phi x_k - Gamma u_k = Psi0 d_k + Psi1 d_{k+1}
+    dynamics_x = scipy.sparse.eye(nx) - scipy.sparse.kron(shift, scipy.sparse.csr_matrix(phi))
+    dynamics_u = -scipy.sparse.kron(eye, scipy.sparse.csr_matrix(gamma))
+    dynamics = scipy.sparse.hstack([dynamics_x, dynamics_u]).tocsr()
+    right = (psi0 @ table[:, :-1] + psi1 @ table[:, 1:]).T.ravel()
+    right[:n] += phi @ x0
+    hessian = 2 * residual.T @ residual / steps
+    gradient = 2 * residual.T @ offset / steps
+    kkt = scipy.sparse.bmat([[hessian, dynamics.T], [dynamics, None]], format="csc")
+    solution = scipy.sparse.linalg.spsolve(kkt, np.concatenate([-gradient, right]))
+    z = solution[: nx + nu]
+    cost = float(np.sum(np.square(residual @ z + offset)) / steps)
+    return cost, z[nx:].reshape(steps, m).T
+
+
+def test_unlimited_active_is_the_exact_finite_horizon_lq():
+    loop = ClosedLoop(SOSTHENE, actuators=("wheel",), controller=Passive(), force_map="active")
+    time, road = iso_road(loop, 1.0)
+    solution = solve_bound(loop, time, road, RIDE)
+    cost, forces = exact_lq(loop, time, road, RIDE)
+    assert solution.objective == pytest.approx(cost, rel=1e-2)
+    assert np.abs(solution.commands - forces).max() < 1e-2 * np.abs(forces).max()
+    replayed = objective_value(_replay(loop, solution.commands, time, road), RIDE)
+    assert replayed == pytest.approx(solution.objective, rel=1e-9)
+
+
+def _replay(loop, commands, time, road):
+    from mrcontrol.controllers import Playback
+
+    again = ClosedLoop(loop.vehicle, actuators=tuple(loop.sites), controller=Playback(commands), force_map="active")
+    return again.simulate(time, road)
+
+
+@pytest.fixture(scope="module")
+def short_study():
+    return load_study(SAVARESI).with_overrides(duration=1.0)
+
+
+def test_three_warm_starts_agree(short_study):
+    from mrcontrol.bound import bound_loop
+
+    scenario = short_study.scenarios["iso_c_20"]
+    loop = bound_loop(short_study, "clairvoyant")
+    time, road, _ = short_study.inputs(scenario, loop)
+    costs = []
+    for warm in ("passive_soft", "skyhook", "add"):
+        commands = short_study.run(scenario, warm)["command"][None, :]
+        costs.append(solve_bound(loop, time, road, {"body_acceleration": 1.0}, commands).objective)
+    assert max(costs) <= 1.01 * min(costs)
+
+
+def test_no_causal_design_beats_the_bound(short_study):
+    scenario = short_study.scenarios["iso_c_20"]
+    objective = short_study.designs["clairvoyant"].controller.objective
+    cache: dict = {}
+    bound = objective_value(short_study.run(scenario, "clairvoyant", cache), objective)
+    for name, design in short_study.designs.items():
+        if name != "clairvoyant":
+            assert objective_value(short_study.run(scenario, name, cache), objective) > bound, name
+
+
+def test_objective_keys_must_be_signals():
+    loop = ClosedLoop(SOSTHENE, actuators=("wheel",), controller=Passive(), force_map="active")
+    with pytest.raises(UserError, match="key 'body_jerk'"):
+        objective_rows(loop.signal_names, set(loop.sites), {"body_jerk": 1.0})
+
+
+def test_a_clairvoyant_design_cannot_be_simulated_as_a_causal_law():
+    from mrcontrol.controllers import Clairvoyant
+
+    with pytest.raises(UserError, match="solved on each road"):
+        ClosedLoop(SOSTHENE, actuators=("wheel",), controller=Clairvoyant({"body_acceleration": 1.0}),
+                   force_map="active")
