@@ -334,3 +334,35 @@ def gain_responder(study):
         return replay(study, design, solution.commands, scenario.model, time, disturbances)
 
     return respond
+
+
+def bound_of(study, design: str) -> str | None:
+    """The clairvoyant design that ``design`` is measured against: the bound of the same actuation
+    (and ``keep_passive``), else the study's first bound; ``None`` without one."""
+    bounds = [n for n, d in study.designs.items() if d.controller.name == Clairvoyant.name]
+    spec = study.designs[design]
+    same = [n for n in bounds if (study.designs[n].actuation, study.designs[n].keep_passive)
+            == (spec.actuation, spec.keep_passive)]
+    return (same or bounds or [None])[0]
+
+
+def achieved_fractions(study, responses: dict) -> dict:
+    """``design -> {"bound", "objective", "achieved_fraction"}`` over one scenario's ``responses``
+    (design -> Response), for a study with a clairvoyant design (else empty).
+
+    ``achieved_fraction = (J_baseline - J_design) / (J_baseline - J_bound)``, each ``J`` the bound's
+    objective on that design's run: 0 for the baseline, 1 for the bound; ``None`` when the bound
+    does no better than the baseline.
+    """
+    result = {}
+    for design, response in responses.items():
+        bound = bound_of(study, design)
+        if bound is None:
+            return {}
+        objective = study.designs[bound].controller.objective
+        value = objective_value(response, objective)
+        baseline = objective_value(responses[study.baseline], objective)
+        best = objective_value(responses[bound], objective)
+        fraction = (baseline - value) / (baseline - best) if baseline - best > 1e-12 * abs(baseline) else None
+        result[design] = {"bound": bound, "objective": value, "achieved_fraction": fraction}
+    return result

@@ -207,9 +207,9 @@ class Study:
         results = []
         for name in scenarios or list(self.scenarios):
             scenario = self.scenarios[name]
-            scored, comforts = {}, {}
+            scored, comforts, runs = {}, {}, {}
             for design in self.designs:
-                response = self.run(scenario, design, cache)
+                response = runs[design] = self.run(scenario, design, cache)
                 if responses is not None:
                     responses[(name, design)] = response
                 dt = response.time[1] - response.time[0]
@@ -225,10 +225,16 @@ class Study:
                                 f"'{still[0]}' at zero over the run ({scenario.duration:g} s), so no ratio to it "
                                 f"exists; does the run end before the road reaches the car?")
             entries = []
+            # where the study has a clairvoyant bound: each design's objective and the fraction of
+            # the achievable improvement it reaches (mrcontrol.bound.achieved_fractions)
+            from .bound import achieved_fractions
+
+            fractions = achieved_fractions(self, runs)
             for design, indices in scored.items():
                 entry = {"name": design, "indices": indices, "relative": index_ratios(indices, baseline)}
                 if self.comfort:
                     entry["comfort"] = comforts[design]
+                entry.update(fractions.get(design, {}))
                 entries.append(entry)
             results.append({"name": name, "designs": entries})
         return {"file": str(self.file), "baseline": self.baseline, "scenarios": results}
@@ -426,6 +432,11 @@ def format_table(results: dict) -> str:
                 ratio = design["relative"][signal]
                 lines.append(f"{design['name']:<16} {signal:<30} {values['rms']:>11.4g} {values['max']:>11.4g} "
                              f"{values['d_rms']:>11.4g}   {ratio['rms']:.3f} / {ratio['max']:.3f} / {ratio['d_rms']:.3f}")
+        for design in scenario["designs"]:
+            if "achieved_fraction" in design:
+                fraction = design["achieved_fraction"]
+                lines.append(f"{design['name']:<16} objective of bound '{design['bound']}' {design['objective']:.4g}, "
+                             f"achieved fraction {'-' if fraction is None else format(fraction, '.3f')}")
         lines.append("")
     return "\n".join(lines)
 

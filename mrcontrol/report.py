@@ -708,6 +708,15 @@ class Report:
                                      f"{found['a_w'] / baseline['comfort'][signal]['a_w']:.3f}"))
                 blocks.append(Table(("design", "signal", "a_w (m/s²)", "VDV (m/s^1.75)", "MTVV (m/s²)",
                                      "crest factor", "band", "a_w ratio"), tuple(rows)))
+            if any("achieved_fraction" in scored for scored in entry["designs"]):
+                blocks.append(Heading(4, "How far each design is from the clairvoyant bound"))
+                rows = tuple((scored["name"], scored["bound"], _g(scored["objective"]),
+                              "-" if scored["achieved_fraction"] is None else f"{scored['achieved_fraction']:.3f}")
+                             for scored in entry["designs"])
+                blocks.append(Table(("design", "bound", "objective J", "achieved fraction"), rows))
+                blocks.append(Paragraph(f"J is the bound's objective (weighted mean squares) on each design's run; "
+                                        f"the achieved fraction is (J_{study.baseline} - J) / (J_{study.baseline} "
+                                        f"- J_bound): 0 for the baseline, 1 for the bound."))
         return blocks
 
     def _published_blocks(self) -> list:

@@ -149,3 +149,23 @@ def test_a_clairvoyant_design_cannot_be_simulated_as_a_causal_law():
     with pytest.raises(UserError, match="solved on each road"):
         ClosedLoop(SOSTHENE, actuators=("wheel",), controller=Clairvoyant({"body_acceleration": 1.0}),
                    force_map="active")
+
+
+def test_simulate_json_gives_each_designs_achieved_fraction(capsys):
+    from mrcontrol.cli import main
+    import json
+
+    assert main(["simulate", str(SAVARESI), "--duration", "1", "--json"]) == 0
+    designs = {d["name"]: d for d in json.loads(capsys.readouterr().out)["scenarios"][0]["designs"]}
+    assert designs["passive_hard"]["achieved_fraction"] == 0.0          # the baseline
+    assert designs["clairvoyant"]["achieved_fraction"] == pytest.approx(1.0)
+    for name, entry in designs.items():
+        assert entry["bound"] == "clairvoyant"
+        assert entry["achieved_fraction"] <= 1.0, name
+    # the fraction from its definition, (J_baseline - J) / (J_baseline - J_bound)
+    j = {name: entry["objective"] for name, entry in designs.items()}
+    expected = (j["passive_hard"] - j["skyhook"]) / (j["passive_hard"] - j["clairvoyant"])
+    assert designs["skyhook"]["achieved_fraction"] == pytest.approx(expected, rel=1e-12)
+    # and the objective is the bound's: the mean square of the body acceleration
+    rms = designs["skyhook"]["indices"]["body_acceleration"]["rms"]
+    assert j["skyhook"] == pytest.approx(rms ** 2, rel=1e-9)
