@@ -1,0 +1,117 @@
+"""The clairvoyant bound: what it costs to solve, and what solving in windows loses.
+
+Cases (each one IPOPT solve on one two-core machine, multiple shooting on the evaluator's step):
+
+- ``quarter``: the MR bound of ``designs/savaresi2010.toml`` (the book's quarter car, ideal variable
+  damper), ISO 8608 class C at 20 m/s, 10 s at 1 kHz (10 000 samples), warm-started from the
+  two-state skyhook; the same record solved in windows of 2 s overlapping by 0.5 s, and the loss.
+- ``active``: the bound ``bound_active`` of ``designs/controllers_quarter.toml`` (ideal actuator,
+  +-600 N, no passive damper, the MPC weights), 10 s at 1 kHz, warm-started from ``mpc_active``;
+- ``half``: a bound on the rigid half car of seed 001 (``designs/stutz2011.toml``, scenario
+  ``paved_rigid``, the Lai & Liao dampers with their voltage lag), comfort objective on the driver
+  and seat accelerations, warm-started from MR-LQG: ``--half-duration`` seconds (default 10).
+
+    /work/main/.venv/bin/python benchmarks/clairvoyant_bound.py [--case quarter|active|half|all]
+                                                                [--half-duration S] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from mrcontrol.bound import bound_loop, bound_limits, objective_value, replay, solve_bound
+from mrcontrol.controllers import Clairvoyant
+from mrcontrol.designs import Design, load_study
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def quarter() -> dict:
+    study = load_study(ROOT / "designs/savaresi2010.toml")
+    scenario = study.scenarios["iso_c_20"]
+    loop = bound_loop(study, "clairvoyant")
+    time_grid, road, _ = study.inputs(scenario, loop)
+    objective = study.designs["clairvoyant"].controller.objective
+    warm = study.run(scenario, "skyhook")["command"][None, :]
+    result = {"samples": len(time_grid) - 1, "states": int(loop.equations()[0].size1_in(0)),
+              "substeps": loop.substeps}
+    full = solve_bound(loop, time_grid, road, objective, warm)
+    windowed = solve_bound(loop, time_grid, road, objective, warm, window=2.0, overlap=0.5)
+    replayed = objective_value(replay(study, "clairvoyant", full.commands, None, time_grid, road), objective)
+    result.update(full_seconds=full.seconds, full_iterations=full.iterations, full_status=full.status,
+                  full_objective=full.objective, replayed_objective=replayed,
+                  windowed_seconds=windowed.seconds, windowed_iterations=windowed.iterations,
+                  windowed_objective=windowed.objective,
+                  window_loss=windowed.objective / full.objective - 1,
+                  skyhook_objective=objective_value(study.run(scenario, "skyhook"), objective))
+    return result
+
+
+def active() -> dict:
+    study = load_study(ROOT / "designs/controllers_quarter.toml")
+    scenario = study.scenarios["iso_c_20"]
+    loop = bound_loop(study, "bound_active")
+    time_grid, road, _ = study.inputs(scenario, loop)
+    objective = study.designs["bound_active"].controller.objective
+    response = study.run(scenario, "mpc_active")
+    solution = solve_bound(loop, time_grid, road, objective, response["command"][None, :],
+                           limits=bound_limits(study, "bound_active", loop))
+    return {"samples": len(time_grid) - 1, "states": int(loop.equations()[0].size1_in(0)), "substeps": loop.substeps,
+            "seconds": solution.seconds, "iterations": solution.iterations, "status": solution.status,
+            "objective": solution.objective, "mpc_active_objective": objective_value(response, objective),
+            "passive_objective": objective_value(study.run(scenario, "passive"), objective)}
+
+
+def half(duration: float) -> dict:
+    study = load_study(ROOT / "designs/stutz2011.toml").with_overrides(duration=duration)
+    objective = {"driver_acceleration": 1.0, "seat_base_acceleration": 1.0}
+    bound = Design("bound", Clairvoyant(objective, warm_start="MR-LQG"), "mr", "clipped",
+                   study.designs["MR-LQG"].sample_time)
+    study = replace(study, designs={**study.designs, "bound": bound})
+    scenario = study.scenarios["paved_rigid"]
+    loop = bound_loop(study, "bound", scenario.model)
+    time_grid, road, _ = study.inputs(scenario, loop)
+    response = study.run(scenario, "MR-LQG")
+    warm = np.vstack([response[loop.vehicle.signal(site, "command")] for site in loop.sites])
+    solution = solve_bound(loop, time_grid, road, objective, warm, limits=bound_limits(study, "bound", loop))
+    return {"duration": duration, "samples": len(time_grid) - 1, "states": int(loop.equations()[0].size1_in(0)),
+            "substeps": loop.substeps, "seconds": solution.seconds, "iterations": solution.iterations,
+            "status": solution.status, "objective": solution.objective,
+            "mr_lqg_objective": objective_value(response, objective),
+            "passive_objective": objective_value(study.run(scenario, "passive"), objective)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--case", choices=("quarter", "active", "half", "all"), default="all")
+    parser.add_argument("--half-duration", type=float, default=10.0, metavar="S")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    arguments = parser.parse_args()
+    results = {}
+    started = time.perf_counter()
+    if arguments.case in ("quarter", "all"):
+        results["quarter"] = quarter()
+    if arguments.case in ("active", "all"):
+        results["active"] = active()
+    if arguments.case in ("half", "all"):
+        results["half"] = half(arguments.half_duration)
+    results["wall_seconds"] = time.perf_counter() - started
+    if arguments.json:
+        print(json.dumps(results, indent=2))
+        return
+    for case, values in results.items():
+        if isinstance(values, dict):
+            print(case)
+            for key, value in values.items():
+                print(f"  {key:<22} {value:.6g}" if isinstance(value, float) else f"  {key:<22} {value}")
+    print(f"wall {results['wall_seconds']:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
