@@ -126,8 +126,10 @@ def _trajectory(advance: ca.Function, start_state, commands, table, parameters) 
     return np.hstack([np.reshape(start_state, (-1, 1)), np.asarray(states)])
 
 
-def _solve_window(loop, start_state, commands, table, parameters, rows, limits, max_iterations, total_steps):
-    """One IPOPT solve over the samples of ``commands`` (its warm start)."""
+def _solve_window(loop, start_state, commands, table, parameters, rows, limits, max_iterations, total_steps,
+                  periodic=False):
+    """One IPOPT solve over the samples of ``commands`` (its warm start); ``periodic``: the state
+    at the end equals the (free) state at the start instead of ``start_state``."""
     n_act, steps = commands.shape
     advance_map, signals_map, advance = _shooting(loop, steps)
     guess = _trajectory(advance, start_state, commands, table, parameters)
@@ -146,7 +148,10 @@ def _solve_window(loop, start_state, commands, table, parameters, rows, limits, 
     x = ca.diag(ca.DM(state_scale)) @ xi
     u = ca.repmat(ca.DM(offset), 1, steps) + ca.diag(ca.DM(span)) @ v
     p = ca.repmat(ca.DM(parameters), 1, steps)
-    opti.subject_to(xi[:, 0] == ca.DM(np.asarray(start_state) / state_scale))
+    if periodic:
+        opti.subject_to(xi[:, -1] == xi[:, 0])
+    else:
+        opti.subject_to(xi[:, 0] == ca.DM(np.asarray(start_state) / state_scale))
     step = advance_map(x[:, :-1], u, ca.DM(table[:, :-1]), ca.DM(table[:, 1:]), p)
     opti.subject_to(xi[:, 1:] == ca.diag(ca.DM(1.0 / state_scale)) @ step)
     for i in range(n_act):
@@ -182,7 +187,7 @@ def _solve_window(loop, start_state, commands, table, parameters, rows, limits, 
 
 def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, warm_commands=None,
                 parameters=None, limits=None, window: float | None = None, overlap: float = 0.0,
-                max_iterations: int = 300) -> BoundSolution:
+                max_iterations: int = 300, periodic: bool = False) -> BoundSolution:
     """The command sequence of ``loop``'s actuators that minimises ``objective`` on a known road.
 
     Parameters
@@ -203,6 +208,9 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
         Solve in windows of ``window`` s overlapping by ``overlap`` s (module docstring).
     max_iterations : int
         IPOPT's limit per window.
+    periodic : bool
+        The periodic optimum of a periodic road whose period is the record (the frequency
+        benchmark): the state returns to its start, which is free. No windows.
     """
     started = clock.perf_counter()
     time, table, _ = loop._inputs(time, disturbances, None, 0)
@@ -225,7 +233,8 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
     while start < steps:
         stop = min(start + length, steps)
         values, states, stats = _solve_window(loop, state, warm_commands[:, start:stop], table[:, start:stop + 1],
-                                              parameters, rows, (low, high), max_iterations, steps)
+                                              parameters, rows, (low, high), max_iterations, steps,
+                                              periodic and window is None)
         last = stop if stop == steps else min(start + keep, stop)
         commands[:, start:last] = values[:, : last - start]
         state = states[:, last - start]
@@ -234,7 +243,8 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
         start = last
     # the objective of the whole sequence, evaluated on the shooting model
     _, signals_map, advance = _shooting(loop, steps)
-    x = _trajectory(advance, loop.initial_state()[:n_state], commands, table, parameters)
+    x = _trajectory(advance, states[:, 0] if periodic else loop.initial_state()[:n_state], commands, table,
+                    parameters)
     recorded = np.asarray(signals_map(x[:, :-1], commands, table[:, :-1], np.tile(parameters[:, None], steps)))
     cost = sum(weight * float(np.sum(np.square(recorded[row]))) for row, weight in rows) / steps
     return BoundSolution(commands, cost, status, iterations, clock.perf_counter() - started)
@@ -315,23 +325,38 @@ def run_bound(study, scenario, design: str, cache: dict | None = None) -> Respon
 
 
 def gain_responder(study):
-    """For :func:`mrcontrol.frequency.gain_benchmark`: the bound of ``design`` on each sine road
-    (warm-started from its causal design driven by the same road)."""
+    """For :func:`mrcontrol.frequency.gain_benchmark`: the bound of a design on each sine road.
+
+    The bound's steady state on a sine road is periodic: it is solved as the periodic optimum
+    over one period (``P = round(1 / (f T))`` samples; the state at its end equals the free state
+    at its start), warm-started from the design's causal ``warm_start`` over its last period, and
+    replayed from rest over the benchmark's settling time and window, each sample taking the
+    command of its phase in the period, so that the gain is measured as every design's. The period
+    rounded to whole samples puts the periodic constraint up to half a sample off the road's phase
+    (1 % of the period at 20 Hz and 1 kHz).
+    """
     from .frequency import sine_run
 
     def respond(design, scenario, frequency):
         controller = study.designs[design].controller
         loop = bound_loop(study, design, scenario.model)
         time, disturbances = sine_run(loop, frequency, scenario.speed)
+        samples = max(2, int(round(1.0 / (frequency * loop.sample_time))))
+        one = {name: values[: samples + 1] for name, values in disturbances.items()}
         warm = None
         if controller.warm_start is not None:
             causal = study.closed_loop(controller.warm_start, scenario.model)
             response = causal.simulate(time, disturbances)
-            warm = np.vstack([response[loop.vehicle.signal(site, "command")] for site in loop.sites])
-        solution = solve_bound(loop, time, disturbances, controller.objective, warm,
-                               limits=bound_limits(study, design, loop), window=controller.window,
-                               overlap=controller.overlap, max_iterations=controller.max_iterations)
-        return replay(study, design, solution.commands, scenario.model, time, disturbances)
+            periods = int((len(time) - 1) // samples) - 1
+            start = periods * samples
+            warm = np.vstack([response[loop.vehicle.signal(site, "command")][start: start + samples]
+                              for site in loop.sites])
+        solution = solve_bound(loop, time[: samples + 1], one, controller.objective, warm,
+                               limits=bound_limits(study, design, loop), max_iterations=controller.max_iterations,
+                               periodic=True)
+        phase = np.mod(time[:-1], 1.0 / frequency) / loop.sample_time
+        commands = solution.commands[:, np.clip(np.round(phase).astype(int), 0, samples - 1)]
+        return replay(study, design, commands, scenario.model, time, disturbances)
 
     return respond
 

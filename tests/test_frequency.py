@@ -62,7 +62,8 @@ def test_windows_cover_whole_periods_after_settling():
 def test_json_shape_and_baseline(benchmark, study):
     assert benchmark["frequencies_hz"] == [1.2, 1.38, 2.6, 3.4, 12.0]
     names = [d["name"] for d in benchmark["designs"]]
-    assert names == list(study.designs)
+    # without a responder the clairvoyant design is left out (it is no causal law)
+    assert names == [n for n, d in study.designs.items() if d.controller.name != "clairvoyant"]
     for entry in benchmark["designs"]:
         assert set(entry["gain"]) == set(study.signals)
         assert all(len(v) == 5 for v in entry["gain"].values())
@@ -92,6 +93,7 @@ def test_gain_command_json_and_plot(tmp_path, capsys):
     result = json.loads(capsys.readouterr().out)
     assert len(result["frequencies_hz"]) == 3 and result["frequencies_hz"][0] == pytest.approx(1.0)
     assert {"name", "gain", "indices"} <= set(result["designs"][0])
+    assert "clairvoyant" in [d["name"] for d in result["designs"]]      # the command draws the bound
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -104,3 +106,16 @@ def test_bad_options_are_one_line(capsys, arguments, words):
     assert main(["gain", str(DESIGN), *arguments]) == 2
     error = capsys.readouterr().err
     assert words in error and len(error.strip().splitlines()) == 1
+
+
+def test_the_bound_is_below_every_design_at_every_frequency(study):
+    # the periodic optimum on each sine road is below any design's steady state on it (its definition);
+    # 1 % for its period rounded to whole samples (mrcontrol.bound.gain_responder)
+    from mrcontrol.bound import gain_responder
+
+    result = gain_benchmark(study, frequencies=[1.38, 3.4, 12.0], responder=gain_responder(study))
+    gains = {d["name"]: np.array(d["gain"]["body_acceleration"]) for d in result["designs"]}
+    bound = gains.pop("clairvoyant")
+    lowest = np.min(np.vstack(list(gains.values())), axis=0)
+    assert np.all(bound <= 1.01 * lowest), (bound, lowest)
+    assert np.all(bound < gains["passive_hard"])

@@ -42,7 +42,9 @@ def format_gains(result: dict) -> str:
 def run(args) -> int:
     study = load_study(args.design)
     frequencies = parse_frequencies(args.frequencies)
-    result = gain_benchmark(study, args.scenario, frequencies)
+    from ..bound import gain_responder  # the bound's periodic optimum on each sine road
+
+    result = gain_benchmark(study, args.scenario, frequencies, responder=gain_responder(study))
     if args.plot:
         bound = next((name for name, d in study.designs.items() if d.controller.name == "clairvoyant"), None)
         plot_gains(result, args.plot, bound=bound, title=study.meta.name)
