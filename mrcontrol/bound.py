@@ -78,7 +78,8 @@ class BoundSolution:
     seconds: float
 
 
-def objective_rows(signal_names, sites, objective: dict, where: str = "objective") -> list[tuple[int, float]]:
+def objective_rows(signal_names, sites, objective: dict, where: str = "objective",
+                   prefix: str = "") -> list[tuple[int, float]]:
     """``(row, weight)`` of each objective term among ``signal_names``; ``force`` is every site's
     ``damper_force`` (the actuator's force, tension)."""
     rows = []
@@ -88,7 +89,8 @@ def objective_rows(signal_names, sites, objective: dict, where: str = "objective
             names = [n for n in names if n == "damper_force" or n[: -len("_damper_force")] in sites]
         else:
             if key not in signal_names:
-                raise UserError(f"{where}: key '{key}': no signal of that name; signals: {', '.join(signal_names)}")
+                raise UserError(f"{where}: key '{prefix}{key}': expected a signal name or '{FORCE}'; signals: "
+                                f"{', '.join(signal_names)}")
             names = [key]
         rows += [(list(signal_names).index(name), float(weight)) for name in names]
     return rows
@@ -309,10 +311,8 @@ def run_bound(study, scenario, design: str, cache: dict | None = None) -> Respon
         key = None
     loop = bound_loop(study, design, scenario.model)
     time, disturbances, parameters = study.inputs(scenario, loop)
-    try:
-        objective_rows(loop.signal_names, set(loop.sites), controller.objective)
-    except UserError as error:
-        raise UserError(f"{study.file}: design '{design}': {error}") from None
+    objective_rows(loop.signal_names, set(loop.sites), controller.objective, str(study.file),
+                   f"designs.{design}.objective.")
     warm = _warm_commands(study, scenario, design, loop, cache)
     solution = solve_bound(loop, time, disturbances, controller.objective, warm, parameters,
                            bound_limits(study, design, loop), controller.window, controller.overlap,

@@ -169,3 +169,21 @@ def test_simulate_json_gives_each_designs_achieved_fraction(capsys):
     # and the objective is the bound's: the mean square of the body acceleration
     rms = designs["skyhook"]["indices"]["body_acceleration"]["rms"]
     assert j["skyhook"] == pytest.approx(rms ** 2, rel=1e-9)
+
+
+@pytest.mark.parametrize("old, new, words", [
+    ("objective = { body_acceleration = 1.0 }", "objective = { body_jerk = 1.0 }",
+     "key 'designs.clairvoyant.objective.body_jerk': expected a signal name"),
+    ('warm_start = "skyhook"', 'warm_start = "clairvoyant"', "key 'designs.clairvoyant.warm_start'"),
+    ('warm_start = "skyhook"', 'warm_start = "skyhook"\nforce_max = 100.0', "designs.clairvoyant.force_max"),
+])
+def test_bad_bound_keys_give_one_line(tmp_path, capsys, old, new, words):
+    from mrcontrol.cli import main
+
+    text = SAVARESI.read_text().replace('"../models/', f'"{ROOT}/models/')
+    assert old in text
+    path = tmp_path / "study.toml"
+    path.write_text(text.replace(old, new, 1))
+    assert main(["simulate", str(path), "--duration", "0.1"]) == 2
+    error = capsys.readouterr().err
+    assert words in error and len(error.strip().splitlines()) == 1
