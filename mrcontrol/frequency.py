@@ -18,8 +18,8 @@ range a real road excites.
 in 6 s), ``measure`` the least whole number of periods covering ``max(2 s, 2 periods)``.
 
 The band indices (``indices`` of each design), ``comfort`` and ``road_holding``: the mean
-square of the comfort signal (the study's first ``comfort`` signal, else
-``body_acceleration``) and of the tyre deflection (the first scored signal whose name ends in
+square of the comfort signal (the study's first ``comfort`` signal, else its first scored
+signal whose name ends in ``acceleration``) and of the tyre deflection (the first scored signal whose name ends in
 ``tyre_deflection``) on the benchmark's own roads, ``(gain Z(f))^2``, integrated over the
 band (trapezoid rule in linear frequency), each divided by the baseline design's integral;
 below 1 where a design does better than the baseline. **CHOICE**: weighting the squared gain
@@ -130,7 +130,8 @@ def gain_benchmark(study: Study, scenario: str | None = None, frequencies=None, 
     chosen = study.scenarios[scenario]
     frequencies = parse_frequencies(DEFAULT_FREQUENCIES) if frequencies is None else np.asarray(frequencies, float)
     signals = list(dict.fromkeys(list(study.signals) + list(study.comfort)))
-    comfort_signal = study.comfort[0] if study.comfort else "body_acceleration"
+    comfort_signal = (study.comfort[0] if study.comfort
+                      else next((s for s in study.signals if s.endswith("acceleration")), None))
     tyre = _tyre_signal(study)
     vehicle = study.vehicle(chosen.model)
     road_name = vehicle.signal(vehicle.corner_names[0], "road")

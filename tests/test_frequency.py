@@ -119,3 +119,25 @@ def test_the_bound_is_below_every_design_at_every_frequency(study):
     lowest = np.min(np.vstack(list(gains.values())), axis=0)
     assert np.all(bound <= 1.01 * lowest), (bound, lowest)
     assert np.all(bound < gains["passive_hard"])
+
+
+@pytest.mark.parametrize("frequency", [1.2, 4.0])
+def test_the_rear_wheel_lags_by_the_wheelbase_over_the_speed(frequency):
+    # the rigid half car of seed 001, passive (linear): H = sum over wheels of exp(-j w tau) (G_road + j w G_vel),
+    # tau = (x_front - x_wheel) / v, the delays of designs.road_inputs (an analytic result)
+    vehicle = load_study(ROOT / "designs/stutz2011.toml").vehicle()
+    loop = ClosedLoop(vehicle)
+    response = loop.simulate(*sine_run(loop, frequency, 20.0))
+    window = settled(response, frequency)
+    plant = vehicle.plant()
+    w = 2 * np.pi * frequency
+    matrix = plant(1j * w)
+    corners = vehicle.parameters.corners
+    front = max(c.x for c in corners)
+    row = list(plant.output_labels).index("pitch_acceleration")
+    inputs = list(plant.input_labels)
+    h = sum(np.exp(-1j * w * (front - c.x) / 20.0)
+            * (matrix[row, inputs.index(f"{c.name}_road")] + 1j * w * matrix[row, inputs.index(f"{c.name}_road_velocity")])
+            for c in corners)
+    gain = rms(response["pitch_acceleration"][window]) / rms(response["front_road"][window])
+    assert gain == pytest.approx(abs(h), rel=5e-3)
