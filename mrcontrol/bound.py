@@ -253,8 +253,10 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
 
 
 def _with_controller(study, design: str, controller):
+    """``study`` with ``design``'s controller replaced, its loops on CasADi's virtual machine (a
+    replay's loop carries its own road's sequence: compiling it would compile once per road)."""
     spec = study.designs[design]
-    return replace(study, designs={**study.designs, design: replace(spec, controller=controller)})
+    return replace(study, designs={**study.designs, design: replace(spec, controller=controller)}, compile=False)
 
 
 def bound_loop(study, design: str, model=None) -> ClosedLoop:
@@ -273,7 +275,7 @@ def bound_limits(study, design: str, loop: ClosedLoop) -> tuple[np.ndarray, np.n
     return low, high
 
 
-def _warm_commands(study, scenario, design: str, loop: ClosedLoop, cache) -> np.ndarray | None:
+def _warm_commands(study, scenario, design: str, loop: ClosedLoop, cache, roads=None) -> np.ndarray | None:
     spec = study.designs[design]
     name = spec.controller.warm_start
     if name is None:
@@ -285,7 +287,7 @@ def _warm_commands(study, scenario, design: str, loop: ClosedLoop, cache) -> np.
     other = study.designs[name]
     if (other.actuation, other.keep_passive, other.sample_time) != (spec.actuation, spec.keep_passive, spec.sample_time):
         raise UserError(f"{where}: design '{name}' must have the bound's actuation, keep_passive and sample rate")
-    response = study.run(scenario, name, cache)
+    response = study.run(scenario, name, cache, roads)
     return np.vstack([response[loop.vehicle.signal(site, "command")] for site in loop.sites])
 
 
@@ -296,7 +298,7 @@ def replay(study, design: str, commands: np.ndarray, model, time, disturbances, 
     return loop.simulate(time, disturbances, noise=noise, seed=seed, parameters=parameters)
 
 
-def run_bound(study, scenario, design: str, cache: dict | None = None) -> Response:
+def run_bound(study, scenario, design: str, cache: dict | None = None, roads: dict | None = None) -> Response:
     """Solve clairvoyant ``design`` on ``scenario``'s road and replay it (:meth:`Study.run`'s path).
 
     The solution is kept in ``cache`` (by design and scenario) for later runs of the same study.
@@ -310,10 +312,10 @@ def run_bound(study, scenario, design: str, cache: dict | None = None) -> Respon
     except TypeError:  # a scenario that cannot be hashed (a measured road): not cached
         key = None
     loop = bound_loop(study, design, scenario.model)
-    time, disturbances, parameters = study.inputs(scenario, loop)
+    time, disturbances, parameters = study.inputs(scenario, loop, roads)
     objective_rows(loop.signal_names, set(loop.sites), controller.objective, str(study.file),
                    f"designs.{design}.objective.")
-    warm = _warm_commands(study, scenario, design, loop, cache)
+    warm = _warm_commands(study, scenario, design, loop, cache, roads)
     solution = solve_bound(loop, time, disturbances, controller.objective, warm, parameters,
                            bound_limits(study, design, loop), controller.window, controller.overlap,
                            controller.max_iterations)

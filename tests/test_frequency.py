@@ -51,6 +51,13 @@ def test_a_linear_car_gives_its_transfer_function(study, frequency):
         assert gain == pytest.approx(linear_gain(vehicle, frequency, output), rel=5e-3)
 
 
+def test_the_command_line_default_band_is_the_librarys():
+    from mrcontrol.cli import gain
+    from mrcontrol import frequency
+
+    assert gain.DEFAULT_FREQUENCIES == frequency.DEFAULT_FREQUENCIES
+
+
 def test_windows_cover_whole_periods_after_settling():
     for frequency in (0.3, 1.37, 7.0):
         settle, measure = windows(frequency)

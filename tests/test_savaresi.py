@@ -92,18 +92,17 @@ def test_sh_add_needs_a_positive_crossover():
         SkyhookADD(alpha=0.0)
 
 
-def test_on_the_books_car_the_comfort_laws_beat_both_passive_settings():
-    # Savaresi et al. (2010), ch. 6: the two-state skyhook filters the body acceleration better than the
-    # passive damper at either end of the range on a broadband road; ADD and SH-ADD beat the hard damper
-    # (on this 4-s record both lose to the soft one, 1.62 and 1.64 against 1.53 m/s^2: docs/controllers.md)
+def test_on_the_books_car_the_comfort_laws_beat_the_hard_damper():
+    # Savaresi et al. (2010), ch. 6: skyhook, ADD and SH-ADD filter the body acceleration better than the
+    # passive damper at the top of the range on a broadband road. Against the soft damper the outcome depends on
+    # how much the road's realisation excites the body resonance (docs/controllers.md: on the 10-s record of
+    # designs/savaresi2010.toml the soft damper is 15 % worse than the hard one; on this 4-s one, better)
     loop = ClosedLoop(QUARTER, dampers={"wheel": DAMPER})
     time = loop.time_grid(4.0)
     road = road_inputs(QUARTER, ISO8608Road("C"), time, 20.0, seed=3)
     comfort = {}
-    for name, controller in [("soft", Passive(command=LOW)), ("hard", Passive(command=HIGH)),
-                             ("skyhook", SkyhookOnOff()), ("add", ADD()), ("sh_add", SkyhookADD(alpha=ALPHA))]:
+    for name, controller in [("hard", Passive(command=HIGH)), ("skyhook", SkyhookOnOff()), ("add", ADD()),
+                             ("sh_add", SkyhookADD(alpha=ALPHA))]:
         comfort[name] = rms(loop_with(controller).simulate(time, road)["body_acceleration"])
-    best_passive = min(comfort["soft"], comfort["hard"])
-    assert comfort["skyhook"] < best_passive, comfort
-    for name in ("add", "sh_add"):
-        assert comfort[name] < comfort["hard"], (name, comfort)
+    for name in ("skyhook", "add", "sh_add"):
+        assert comfort[name] < 0.8 * comfort["hard"], (name, comfort)

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from . import print_json
-from ..designs import load_study
-from ..frequency import DEFAULT_FREQUENCIES, gain_benchmark, parse_frequencies, plot_gains
+
+#: the default band, START:STOP:COUNT in Hz: mrcontrol.frequency.DEFAULT_FREQUENCIES (written here too so that
+#: building the parser imports nothing heavy; tests/test_frequency.py checks that the two agree)
+DEFAULT_FREQUENCIES = "0.5:20:30"
 
 
 def add_parser(subparsers) -> None:
@@ -40,6 +42,9 @@ def format_gains(result: dict) -> str:
 
 
 def run(args) -> int:
+    from ..designs import load_study
+    from ..frequency import gain_benchmark, parse_frequencies, plot_gains
+
     study = load_study(args.design)
     frequencies = parse_frequencies(args.frequencies)
     from ..bound import gain_responder  # the bound's periodic optimum on each sine road

@@ -1,7 +1,7 @@
 """Controllers: each becomes a sampled CasADi law (:class:`ControlLaw`)."""
 
 from .base import FORCE_MAPS, BuildContext, ControlLaw, Controller
-from .skyhook import ADD, PDD, Groundhook, Hybrid, Passive, Skyhook, SkyhookADD, SkyhookOnOff
+from .skyhook import ADD, PDD, Groundhook, Hybrid, HybridOnOff, Passive, Skyhook, SkyhookADD, SkyhookCommand, SkyhookOnOff
 from .sliding_mode import DynamicSlidingMode, SlidingMode
 from .fuzzy import Fuzzy
 from .pid import PID
@@ -13,14 +13,15 @@ from .vsc import ModelFollowingVSC
 
 #: design-file name -> controller class
 REGISTRY: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (Passive, SkyhookOnOff, Skyhook, Groundhook, Hybrid, ADD, SkyhookADD, PDD,
-                              Fuzzy, PID, DynamicSlidingMode,
+    cls.name: cls for cls in (Passive, SkyhookOnOff, SkyhookCommand, Skyhook, Groundhook, Hybrid, HybridOnOff,
+                              ADD, SkyhookADD, PDD, Fuzzy, PID, DynamicSlidingMode,
                               SlidingMode, ReferenceLQR, ModelFollowingVSC, LQG, MPC, Clairvoyant)
 }
 
 __all__ = [
     "FORCE_MAPS", "REGISTRY", "BuildContext", "ControlLaw", "Controller",
-    "ADD", "PDD", "Groundhook", "Hybrid", "Passive", "Skyhook", "SkyhookADD", "SkyhookOnOff",
+    "ADD", "PDD", "Groundhook", "Hybrid", "HybridOnOff", "Passive", "Skyhook", "SkyhookADD", "SkyhookCommand",
+    "SkyhookOnOff",
     "Fuzzy", "PID",
     "LQG", "MPC", "ModelFollowingVSC", "ReferenceLQR", "Clairvoyant", "Playback",
     "DynamicSlidingMode", "SlidingMode",
