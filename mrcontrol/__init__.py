@@ -18,6 +18,7 @@ __version__ = "0.1.0"
 #: public name -> (module, name in that module)
 _PUBLIC = {
     "CONTROLLERS": ("controllers", "REGISTRY"),
+    "BoundSolution": ("bound", "BoundSolution"),
     "BuildContext": ("controllers", "BuildContext"),
     "ClosedLoop": ("closedloop", "ClosedLoop"),
     "ControlLaw": ("controllers", "ControlLaw"),
@@ -34,6 +35,7 @@ _PUBLIC = {
     "Vehicle": ("vehicles", "Vehicle"),
     "VehicleParameters": ("vehicles", "VehicleParameters"),
     "comfort": ("indices", "comfort"),
+    "gain_benchmark": ("frequency", "gain_benchmark"),
     "index_ratios": ("indices", "index_ratios"),
     "inverse_model": ("dampers", "inverse_model"),
     "load_damper": ("dampers", "load_damper"),
@@ -45,6 +47,7 @@ _PUBLIC = {
     "read_record": ("identify", "read_record"),
     "road_from_section": ("roads", "road_from_section"),
     "signal_indices": ("indices", "signal_indices"),
+    "solve_bound": ("bound", "solve_bound"),
     "steady_cycle": ("dampers", "steady_cycle"),
     "write_csv": ("roads", "write_csv"),
 }

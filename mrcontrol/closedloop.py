@@ -254,7 +254,7 @@ class ClosedLoop:
                 extra += [vehicle.signal(site, f"damper_{name}") for name in model.state_names]
         # a corner without an MR damper or actuator records its passive damper's force as its
         # damper_force, so that damper forces compare across every design of a study
-        self._passive_forces = [outputs.index(vehicle.signal(corner, "passive_damper_force"))
+        self._passive_forces = [outputs.index(vehicle.signal(corner, "passive_force"))
                                 for corner in vehicle.corner_names if corner not in self.sites]
         extra += [vehicle.signal(corner, "damper_force") for corner in vehicle.corner_names if corner not in self.sites]
         # the disturbances too (road displacement and velocity at each wheel, external

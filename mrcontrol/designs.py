@@ -183,7 +183,21 @@ class Study:
 
     def run(self, scenario: Scenario, design: str, cache: dict | None = None, roads: dict | None = None) -> Response:
         """Simulate ``design`` over ``scenario``; ``roads`` keeps realised roads by sample time."""
+        if self.designs[design].controller.name == "clairvoyant":
+            from .bound import run_bound  # solved on this scenario's road, then replayed
+
+            return run_bound(self, scenario, design, cache, roads)
         loop = self.closed_loop(design, scenario.model, cache, scenario.start)
+        time, disturbances, parameters = self.inputs(scenario, loop, roads)
+        # the disturbances (road displacement and velocity at each wheel) are recorded signals too
+        try:
+            return loop.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed, parameters=parameters)
+        except UserError as error:
+            raise UserError(f"{self.file}: design '{design}', scenario '{scenario.name}': {error}") from None
+
+    def inputs(self, scenario: Scenario, loop: ClosedLoop, roads: dict | None = None) -> tuple:
+        """``(time, disturbances, parameters)`` of ``scenario`` on ``loop`` (what :meth:`run` simulates);
+        ``roads`` keeps realised roads by sample time."""
         time = loop.time_grid(scenario.duration)
         roads = {} if roads is None else roads
         key = (scenario.name, scenario.model, loop.sample_time, len(time))
@@ -199,11 +213,7 @@ class Study:
         parameters = None
         if scenario.perturb:
             parameters = loop.parameters(self.vehicle(scenario.model, scenario.perturb))
-        # the disturbances (road displacement and velocity at each wheel) are recorded signals too
-        try:
-            return loop.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed, parameters=parameters)
-        except UserError as error:
-            raise UserError(f"{self.file}: design '{design}', scenario '{scenario.name}': {error}") from None
+        return time, disturbances, parameters
 
     def evaluate(self, scenarios: list[str] | None = None, cache: dict | None = None,
                  responses: dict | None = None) -> dict:
@@ -219,9 +229,9 @@ class Study:
         results = []
         for name in scenarios or list(self.scenarios):
             scenario = self.scenarios[name]
-            scored, comforts, warnings, roads, responses_of = {}, {}, [], {}, {}
+            scored, comforts, warnings, roads, runs = {}, {}, [], {}, {}
             for design in self.designs:
-                response = responses_of[design] = self.run(scenario, design, cache, roads)
+                response = runs[design] = self.run(scenario, design, cache, roads)
                 warnings += [f"design '{design}', scenario '{name}': {note}" for note in response.notes]
                 if responses is not None:
                     responses[(name, design)] = response
@@ -238,25 +248,32 @@ class Study:
                                 f"'{still[0]}' at zero over the run ({scenario.duration:g} s), so no ratio to it "
                                 f"exists; does the run end before the road reaches the car?")
             entries = []
+            # where the study has a clairvoyant bound: each design's objective and the fraction of
+            # the achievable improvement it reaches (mrcontrol.bound.achieved_fractions)
+            from .bound import achieved_fractions
+
+            fractions = achieved_fractions(self, runs)
             for design, indices in scored.items():
                 entry = {"name": design, "indices": indices, "relative": index_ratios(indices, baseline)}
                 if self.comfort:
                     entry["comfort"] = comforts[design]
-                entry.update(self._response_figures(design, scenario, responses_of[design], cache))
+                entry.update(self._response_figures(design, scenario, runs[design]))
+                entry.update(fractions.get(design, {}))
                 entries.append(entry)
             results.append({"name": name, "designs": entries, **({"warnings": warnings} if warnings else {})})
         return {"file": str(self.file), "baseline": self.baseline, "scenarios": results}
 
-    def _response_figures(self, design: str, scenario: Scenario, response: Response, cache) -> dict:
+    def _response_figures(self, design: str, scenario: Scenario, response: Response) -> dict:
         """A run's settling times (:func:`~mrcontrol.indices.settling_time`) of the scored
         signals, and each MR damper's peak force and fraction of the time at its highest command."""
         dt = response.time[1] - response.time[0]
         figures = {"settling_time": {s: settling_time(response[s], dt) for s in self.signals}}
-        loop = self.closed_loop(design, scenario.model, cache, scenario.start)
-        dampers = {site: {"peak_force": peak(response[loop.vehicle.signal(site, "damper_force")]),
+        vehicle = self.vehicle(scenario.model)
+        models = self.dampers_on(vehicle) if self.designs[design].actuation == "mr" else {}
+        dampers = {site: {"peak_force": peak(response[vehicle.signal(site, "damper_force")]),
                           "high_command_fraction": high_command_fraction(
-                              response[loop.vehicle.signal(site, "command")], model.command_range[1])}
-                   for site, model in loop.actuator_models.items() if model is not None}
+                              response[vehicle.signal(site, "command")], model.command_range[1])}
+                   for site, model in models.items()}
         if dampers:
             figures["dampers"] = dampers
         return figures
@@ -486,6 +503,11 @@ def format_table(results: dict) -> str:
                 ratio = design["relative"][signal]
                 lines.append(f"{design['name']:<16} {signal:<30} {values['rms']:>11.4g} {values['max']:>11.4g} "
                              f"{values['d_rms']:>11.4g}   {ratio['rms']:.3f} / {ratio['max']:.3f} / {ratio['d_rms']:.3f}")
+        for design in scenario["designs"]:
+            if "achieved_fraction" in design:
+                fraction = design["achieved_fraction"]
+                lines.append(f"{design['name']:<16} objective of bound '{design['bound']}' {design['objective']:.4g}, "
+                             f"achieved fraction {'-' if fraction is None else format(fraction, '.3f')}")
         lines.append("")
     return "\n".join(lines)
 

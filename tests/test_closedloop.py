@@ -221,5 +221,5 @@ def test_a_passive_design_records_its_damper_force():
     c = load_vehicle(QUARTER).parameters.corners[0].suspension_damping
     np.testing.assert_allclose(response["damper_force"], c * response["suspension_velocity"], rtol=1e-12, atol=1e-12)
     mr = study.run(study.scenarios["iso_c_20"], "skyhook")
-    assert np.all(mr["passive_damper_force"] == 0.0)          # replaced by the MR damper
+    assert np.all(mr["passive_force"] == 0.0)          # replaced by the MR damper
     assert np.abs(mr["damper_force"]).max() > 100.0

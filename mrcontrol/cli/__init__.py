@@ -18,8 +18,8 @@ import threading
 from ..errors import UserError
 
 #: The command modules, in the order ``mrcontrol --help`` lists them.
-COMMANDS = ("modes", "simulate", "bench", "comfort", "road", "damper", "report", "sweep", "cache", "check",
-            "identify")
+COMMANDS = ("modes", "simulate", "gain", "bench", "comfort", "road", "damper", "report", "sweep", "cache",
+            "check", "identify")
 
 
 class _Parser(argparse.ArgumentParser):

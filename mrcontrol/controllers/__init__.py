@@ -1,26 +1,28 @@
 """Controllers: each becomes a sampled CasADi law (:class:`ControlLaw`)."""
 
 from .base import FORCE_MAPS, BuildContext, ControlLaw, Controller
-from .skyhook import Groundhook, Hybrid, HybridOnOff, Passive, Skyhook, SkyhookCommand, SkyhookOnOff
+from .skyhook import ADD, PDD, Groundhook, Hybrid, HybridOnOff, Passive, Skyhook, SkyhookADD, SkyhookCommand, SkyhookOnOff
 from .sliding_mode import DynamicSlidingMode, SlidingMode
 from .fuzzy import Fuzzy
 from .pid import PID
 from .lqg import LQG
 from .lqr import ReferenceLQR
 from .mpc import MPC
+from .clairvoyant import Clairvoyant, Playback
 from .vsc import ModelFollowingVSC
 
 #: design-file name -> controller class
 REGISTRY: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (Passive, SkyhookOnOff, SkyhookCommand, Skyhook, Groundhook, Hybrid, HybridOnOff, Fuzzy,
-                              PID, DynamicSlidingMode,
-                              SlidingMode, ReferenceLQR, ModelFollowingVSC, LQG, MPC)
+    cls.name: cls for cls in (Passive, SkyhookOnOff, SkyhookCommand, Skyhook, Groundhook, Hybrid, HybridOnOff,
+                              ADD, SkyhookADD, PDD, Fuzzy, PID, DynamicSlidingMode,
+                              SlidingMode, ReferenceLQR, ModelFollowingVSC, LQG, MPC, Clairvoyant)
 }
 
 __all__ = [
     "FORCE_MAPS", "REGISTRY", "BuildContext", "ControlLaw", "Controller",
-    "Groundhook", "Hybrid", "HybridOnOff", "Passive", "Skyhook", "SkyhookCommand", "SkyhookOnOff",
+    "ADD", "PDD", "Groundhook", "Hybrid", "HybridOnOff", "Passive", "Skyhook", "SkyhookADD", "SkyhookCommand",
+    "SkyhookOnOff",
     "Fuzzy", "PID",
-    "LQG", "MPC", "ModelFollowingVSC", "ReferenceLQR",
+    "LQG", "MPC", "ModelFollowingVSC", "ReferenceLQR", "Clairvoyant", "Playback",
     "DynamicSlidingMode", "SlidingMode",
 ]

@@ -310,7 +310,7 @@ class Vehicle:
             block.add_output(self.signal(corner.name, "suspension_deflection"), deflection)
             block.add_output(self.signal(corner.name, "suspension_velocity"), deflection, "velocity")
             # the force of the passive damper in tension (0 where an MR damper replaces it)
-            block.add_output(self.signal(corner.name, "passive_damper_force"), combine((damping, deflection)),
+            block.add_output(self.signal(corner.name, "passive_force"), combine((damping, deflection)),
                              "velocity")
             block.add_tyre_output(self.signal(corner.name, "tyre_deflection"), wheel, self.signal(corner.name, "road"))
 
