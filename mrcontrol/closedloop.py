@@ -557,7 +557,9 @@ class ClosedLoop:
 
     def function(self, steps: int, substeps: int | None = None) -> ca.Function:
         """The loop over ``steps`` samples with ``substeps`` (default :attr:`substeps`) RK4
-        sub-steps each, built once per length, then reused.
+        sub-steps each, built once per length, then reused: ``(state, disturbance_now,
+        disturbance_next, time, noise, parameters) -> (states, signals)`` with one column per
+        sample, but the parameters, which are one column for the whole chunk.
 
         A compiled loop is built for :data:`CHUNK` samples only (and compiled once, or
         loaded from the cache); :meth:`simulate` runs a shorter final chunk through it
@@ -569,7 +571,13 @@ class ClosedLoop:
         if (substeps, steps) not in self._built:
             if substeps not in self._steps:
                 self._steps[substeps] = self._step(substeps)
-            loop = self._steps[substeps].mapaccum("closed_loop", steps)
+            step = self._steps[substeps]
+            mapped = step.mapaccum("closed_loop_samples", steps)
+            arguments = [ca.MX.sym(step.name_in(i), step.size1_in(i), 1 if i in (0, 5) else steps) for i in range(6)]
+            # the parameters are the same at every sample: repeated inside, not handed over per sample
+            loop = ca.Function("closed_loop", arguments,
+                               mapped(*arguments[:5], ca.repmat(arguments[5], 1, steps)),
+                               [step.name_in(i) for i in range(6)], ["states", "signals"])
             self._built[(substeps, steps)] = compiled.compiled(loop) if self.compile else loop
         return self._built[(substeps, steps)]
 
@@ -578,31 +586,33 @@ class ClosedLoop:
         """The recorded signals of a run, in chunks of :data:`CHUNK` samples (one built loop
         serves every duration: building a ``mapaccum`` costs in proportion to its length)."""
         steps = len(time) - 1
-        state, pieces = self.initial_state(), []
-        for start in range(0, steps, CHUNK):
-            stop = min(start + CHUNK, steps)
-            function = self.function(stop - start, substeps)
-            length = function.size2_in(3)  # a compiled loop's fixed length: the rest is padding
-            pad = length - (stop - start)
-            # the padding repeats the last inputs; its samples are computed and dropped
-            inputs = [state, _padded(table[:, start:stop], pad), _padded(table[:, start + 1: stop + 1], pad),
-                      _padded(time[start:stop], pad), _padded(noise[:, start:stop], pad),
-                      np.tile(np.reshape(parameters, (-1, 1)), length)]
-            # CasADi's function buffer reads and writes numpy memory in place (column-major):
-            # no conversion through DM, which would cost more than the simulation itself
-            inputs = [np.ravel(np.asarray(part, float), order="F").copy() for part in inputs]
-            states = np.empty(len(state) * length)
-            recorded = np.empty(len(self.signal_names) * length)
+        lengths = [self.function(min(CHUNK, steps - start), substeps).size2_in(3) for start in range(0, steps, CHUNK)]
+        total = sum(lengths)  # a compiled loop's fixed length: the rest is padding, computed and dropped
+        # the inputs and the recorded signals of the whole run, column-major: each chunk's columns
+        # are one block of memory that CasADi's function buffer reads or writes in place (no
+        # conversion through DM, which would cost more than the simulation itself)
+        pad = total - steps
+        inputs = [np.asfortranarray(_padded(part, pad)) for part in
+                  (table[:, :steps], table[:, 1: steps + 1], time[:steps].reshape(1, -1), noise[:, :steps])]
+        values = np.ascontiguousarray(np.ravel(parameters), dtype=float)
+        recorded = np.empty((len(self.signal_names), total), order="F")
+        state, start = np.array(self.initial_state(), float), 0
+        for length in lengths:
+            function = self.function(length, substeps)
             buffer, evaluate = function.buffer()
-            for index, part in enumerate(inputs):
-                buffer.set_arg(index, memoryview(part))
-            buffer.set_res(0, memoryview(states))
-            buffer.set_res(1, memoryview(recorded))
+            blocks = [part[:, start: start + length] for part in inputs]
+            states = np.empty((len(state), length), order="F")
+            buffer.set_arg(0, memoryview(state))
+            for index, block in enumerate(blocks, start=1):
+                buffer.set_arg(index, memoryview(block.ravel(order="F")) if block.size else memoryview(block))
+            buffer.set_arg(5, memoryview(values))
+            buffer.set_res(0, memoryview(states.ravel(order="F")))
+            buffer.set_res(1, memoryview(recorded[:, start: start + length].ravel(order="F")))
             evaluate()
             # mapaccum returns the state after every step: keep the last one asked for
-            state = states[len(state) * (stop - start - 1): len(state) * (stop - start)]
-            pieces.append(recorded.reshape((len(self.signal_names), length), order="F")[:, : stop - start])
-        return np.hstack(pieces)
+            state = np.array(states[:, min(length, steps - start) - 1])
+            start += length
+        return recorded[:, :steps]
 
     def initial_state(self) -> np.ndarray:
         """Vehicle at rest in its static equilibrium, dampers at their initial state, commands low."""
