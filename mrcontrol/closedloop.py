@@ -283,6 +283,7 @@ class ClosedLoop:
         self._steps: dict[int, ca.Function] = {}
         self._substep_functions: dict[int, ca.Function] = {}
         self._built: dict[tuple[int, int], ca.Function] = {}
+        self._buffers: dict[tuple[int, int], tuple] = {}
         self._rate_checks = self._trajectory_rates()
         # each damper's rate bound at every sample, recorded beside the signals (rates_along)
         self.signal_names += tuple(self.vehicle.signal(site, "damper_rate_bound") for site, *_ in self._rate_checks)
@@ -581,6 +582,13 @@ class ClosedLoop:
             self._built[(substeps, steps)] = compiled.compiled(loop) if self.compile else loop
         return self._built[(substeps, steps)]
 
+    def _buffer(self, steps: int, substeps: int):
+        """The function buffer of :meth:`function` (made once: making one costs a millisecond)."""
+        key = (substeps, self.function(steps, substeps).size2_in(3))
+        if key not in self._buffers:
+            self._buffers[key] = self.function(steps, substeps).buffer()
+        return self._buffers[key]
+
     def _run(self, table: np.ndarray, time: np.ndarray, noise: np.ndarray, parameters: np.ndarray,
              substeps: int) -> np.ndarray:
         """The recorded signals of a run, in chunks of :data:`CHUNK` samples (one built loop
@@ -598,8 +606,7 @@ class ClosedLoop:
         recorded = np.empty((len(self.signal_names), total), order="F")
         state, start = np.array(self.initial_state(), float), 0
         for length in lengths:
-            function = self.function(length, substeps)
-            buffer, evaluate = function.buffer()
+            buffer, evaluate = self._buffer(length, substeps)
             blocks = [part[:, start: start + length] for part in inputs]
             states = np.empty((len(state), length), order="F")
             buffer.set_arg(0, memoryview(state))
