@@ -16,7 +16,7 @@ import sys
 from ..errors import UserError
 
 #: The command modules, in the order ``mrcontrol --help`` lists them.
-COMMANDS = ("modes", "simulate", "bench", "comfort", "road", "damper", "report", "sweep", "cache", "check")
+COMMANDS = ("modes", "simulate", "bench", "comfort", "road", "damper", "report", "sweep", "tune", "pareto", "cache", "check")
 
 
 class _Parser(argparse.ArgumentParser):

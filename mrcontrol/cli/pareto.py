@@ -1,0 +1,59 @@
+"""``mrcontrol pareto DESIGN.toml --axes EXPR,EXPR --out FRONT.csv [--plot FILE.png]``: trade-off fronts."""
+
+from __future__ import annotations
+
+import os
+
+from . import add_compile_option, add_executor_option, compile_choice
+from .progress import Progress
+from .sweep import _duration, _folder_of, _workers
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "pareto", help="the fronts of two objectives for every design family of a study",
+        description="Score each tunable design family (skyhook c_sky, groundhook c_ground, hybrid alpha, the MPC's "
+                    "acceleration weight), the passive family (the MR damper at a constant command, lowest to "
+                    "highest) and every other design on two expressions (both minimised, averaged over the "
+                    "scenarios and road realisations); the CSV flags the non-dominated points (docs/tuning.md).")
+    parser.add_argument("design_file", metavar="DESIGN.toml", help="design file (TOML)")
+    parser.add_argument("--axes", required=True, metavar="EXPR,EXPR",
+                        help="x and y, e.g. a_w,ratio(tyre_deflection.rms)")
+    parser.add_argument("--design", metavar="NAME", help="only this design, over the grid of its --param")
+    parser.add_argument("--param", action="append", default=[], metavar="KEY=LOW:HIGH:COUNT",
+                        help="with --design: a key of it and its values, as mrcontrol sweep takes them; repeatable")
+    parser.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
+    parser.add_argument("--realisations", type=_workers, metavar="N",
+                        help="road realisations per scenario (default: the file's [report] realisations)")
+    parser.add_argument("--duration", type=_duration, metavar="S", help="override every scenario's duration, s")
+    parser.add_argument("--out", required=True, metavar="FRONT.csv", help="the CSV to write")
+    parser.add_argument("--plot", metavar="FILE.png", help="draw the fronts")
+    parser.add_argument("--workers", type=_workers, default=os.cpu_count() or 1, metavar="N",
+                        help="processes (default: the CPU count; 1 runs here)")
+    add_executor_option(parser)
+    add_compile_option(parser)
+    parser.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..designs import load_study
+    from ..execution import executor_from
+    from ..pareto import _axes, pareto, plot, write_csv
+
+    _folder_of("--out", args.out)
+    if args.plot:
+        _folder_of("--plot", args.plot)
+    axes = _axes(args.axes)
+    progress = Progress(0, label="pareto", unit="runs")
+    with executor_from(args.executor, args.workers) as executor:
+        points = pareto(args.design_file, [a.text for a in axes], args.design, args.param, args.scenario,
+                        executor=executor, realisations=args.realisations, duration=args.duration,
+                        compile=compile_choice(args), progress=progress)
+    names = [a.text for a in axes]
+    write_csv(points, names, args.out)
+    if args.plot:
+        plot(points, names, args.plot, title=load_study(args.design_file).meta.name)
+    print(f"{len(points)} points ({sum(p.front for p in points)} on their family's front, "
+          f"{sum(p.overall for p in points)} on the overall front) written to {args.out}"
+          + (f", figure {args.plot}" if args.plot else ""))
+    return 0

@@ -1,0 +1,77 @@
+"""``mrcontrol tune DESIGN.toml --design NAME --param KEY=LOW:HIGH --objective EXPR``: tune a design's gains."""
+
+from __future__ import annotations
+
+import os
+
+from . import add_compile_option, add_executor_option, compile_choice, print_json
+from .progress import Progress
+from .sweep import _duration, _workers
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "tune", help="find the gains of one design that minimise an objective",
+        description="Minimise an objective of the scored indices (body_acceleration.rms, a_w, weighted sums, "
+                    "ratio(...) to the baseline) over the study's scenarios and road realisations, under "
+                    "constraints such as 'ratio(tyre_deflection.rms) <= 1.05': differential evolution over the "
+                    "bounds, then a bounded Powell polish (docs/tuning.md).")
+    parser.add_argument("design_file", metavar="DESIGN.toml", help="design file (TOML)")
+    parser.add_argument("--design", required=True, metavar="NAME", help="the design to tune")
+    parser.add_argument("--param", action="append", required=True, metavar="KEY=LOW:HIGH",
+                        help="a key of the design and its range, in the key's SI unit "
+                             "(designs.skyhook.c_sky=500:10000, or c_sky=500:10000); repeatable")
+    parser.add_argument("--objective", default="a_w", metavar="EXPR",
+                        help="what to minimise (default a_w, of the study's comfort signal)")
+    parser.add_argument("--constraint", action="append", default=[], metavar="EXPR",
+                        help="EXPR <= NUMBER (or <, >=, >), averaged as the objective; repeatable")
+    parser.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
+    parser.add_argument("--realisations", type=_workers, metavar="N",
+                        help="road realisations per scenario (default: the file's [report] realisations)")
+    parser.add_argument("--duration", type=_duration, metavar="S", help="override every scenario's duration, s")
+    parser.add_argument("--evaluations", type=_workers, default=40, metavar="N",
+                        help="candidates to score (default 40)")
+    parser.add_argument("--seed", type=int, default=0, help="of the global search (default 0)")
+    parser.add_argument("--out", metavar="TUNED.toml", help="write the tuned design file")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+    parser.add_argument("--workers", type=_workers, default=os.cpu_count() or 1, metavar="N",
+                        help="processes (default: the CPU count; 1 runs here)")
+    add_executor_option(parser)
+    add_compile_option(parser)
+    parser.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from pathlib import Path
+
+    from ..errors import UserError
+    from ..execution import executor_from
+    from ..tune import tune, tuned_file
+
+    if args.out and not Path(args.out).resolve().parent.is_dir():
+        raise UserError(f"--out {args.out}: no folder {Path(args.out).resolve().parent}")
+    progress = Progress(args.evaluations, label="tune", unit="candidates")
+    with executor_from(args.executor, args.workers) as executor:
+        result = tune(args.design_file, args.design, args.param, args.objective, args.constraint, args.scenario,
+                      executor=executor, evaluations=args.evaluations, realisations=args.realisations,
+                      duration=args.duration, seed=args.seed, compile=compile_choice(args), progress=progress)
+    if not result.feasible:
+        raise UserError(f"tune: no candidate met every constraint ({', '.join(args.constraint)}) within the "
+                        f"bounds; the least violating: " + ", ".join(f"{k} = {v:.6g}" for k, v in
+                                                                   result.constraints.items()))
+    if args.out:
+        values = ", ".join(f"{name} = {value:.6g}" for name, value in result.parameters.items())
+        tuned_file(args.design_file, args.design, result.parameters, args.out,
+                   note=f"tuned by mrcontrol tune: {values} minimise {result.objective_text} "
+                        f"= {result.objective:.6g} ({result.evaluations} evaluations)")
+    if args.json:
+        print_json(result.to_json())
+    else:
+        for name, value in result.parameters.items():
+            print(f"{name} = {value:.6g}")
+        print(f"{result.objective_text} = {result.objective:.6g}")
+        for text, value in result.constraints.items():
+            print(f"{text}: {value:.6g}")
+        print(f"{result.evaluations} evaluations, {result.seconds:.1f} s"
+              + (f"; tuned design written to {args.out}" if args.out else ""))
+    return 0

@@ -1,0 +1,256 @@
+"""Trade-off fronts: two objectives of every design family of a study, and the points no other beats.
+
+Each design family is one design of the file with one of its gains swept
+(:data:`FAMILIES`: skyhook ``c_sky``, groundhook ``c_ground``, hybrid ``alpha``, the MPC's
+``acceleration_weight``), beside the passive family (the MR damper held at a constant
+command, from the lowest to the highest) and every other design of the file as a single
+point (the baseline among them; a clairvoyant bound where the study has one). Both axes
+are expressions of :mod:`mrcontrol.tune` (``a_w``, ``ratio(tyre_deflection.rms)``...),
+averaged over the study's scenarios and road realisations, and both are minimised: a
+point is on its family's front when no point of the family is at least as low on both
+axes and lower on one (``front``), and on the overall front when no point of any family is
+(``overall``).
+
+Examples
+--------
+>>> non_dominated([(1.0, 3.0), (2.0, 2.0), (2.5, 2.5), (3.0, 1.0)])
+[True, True, False, True]
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from .controllers import REGISTRY
+from .designs import Design, Study, load_study, pick_scenarios
+from .errors import UserError
+from .fileio import atomic_write
+from .sweep import Parameter, parse_parameter
+from .tune import Evaluator, candidate_study, parse_objective, realisations_of
+
+#: controller -> the gain its family sweeps and the values (CHOICE, docs/tuning.md): gains
+#: from 0 to about twice the critical damping of a car body on its suspension (2 sqrt(k m),
+#: 4903 N s/m on the seed 002 quarter car), alpha over its whole range, the MPC's weight on
+#: body acceleration over four decades around the other weights' scale
+FAMILIES = {
+    "skyhook": ("c_sky", tuple(float(v) for v in np.linspace(0.0, 10000.0, 9))),
+    "groundhook": ("c_ground", tuple(float(v) for v in np.linspace(0.0, 10000.0, 9))),
+    "hybrid": ("alpha", tuple(float(v) for v in np.linspace(0.0, 1.0, 9))),
+    "mpc": ("acceleration_weight", tuple(float(v) for v in np.logspace(-2, 2, 5))),
+}
+#: the name of the passive family (the MR damper at a constant command)
+PASSIVE_FAMILY = "passive_command"
+#: points of the passive family, lowest to highest command
+PASSIVE_POINTS = 9
+#: controllers whose design is a bound, not a law (drawn apart; none may be registered)
+BOUNDS = ("clairvoyant",)
+
+
+def non_dominated(points: Sequence[tuple[float, float]]) -> list[bool]:
+    """For each point, whether no other point is at least as low on both axes and lower on one."""
+    flags = []
+    for i, (x, y) in enumerate(points):
+        beaten = any(a <= x and b <= y and (a < x or b < y) for j, (a, b) in enumerate(points) if j != i)
+        flags.append(not beaten and math.isfinite(x) and math.isfinite(y))
+    return flags
+
+
+@dataclass(frozen=True)
+class Point:
+    """One scored design: its family, design, the values set, and the two axes."""
+
+    family: str
+    design: str
+    settings: tuple[tuple[str, float], ...]
+    kind: str                 # "family", "passive", "design", "baseline" or "bound"
+    x: float = math.nan
+    y: float = math.nan
+    front: bool = False
+    overall: bool = False
+
+
+def _axes(text: str) -> tuple:
+    parts = [part.strip() for part in _split_axes(text)]
+    if len(parts) != 2 or not all(parts):
+        raise UserError(f"--axes {text!r}: expected two expressions separated by a comma, e.g. a_w,tyre_deflection.rms")
+    return tuple(parse_objective(part, "--axes") for part in parts)
+
+
+def _split_axes(text: str) -> list[str]:
+    """Split at the commas outside brackets (``ratio(a, b)`` stays one part, and fails later)."""
+    parts, depth, current = [], 0, ""
+    for char in text:
+        depth += char == "("
+        depth -= char == ")"
+        if char == "," and depth == 0:
+            parts.append(current)
+            current = ""
+        else:
+            current += char
+    return parts + [current]
+
+
+def _candidates(path: Path, study: Study, design: str | None, parameters: Sequence[Parameter],
+                duration: float | None, compile: bool | None) -> list[tuple[Point, Study]]:
+    """Every point to score, with the study that scores it (one design and the baseline)."""
+    base = study
+    found = []
+    if design is not None:
+        if design not in study.designs:
+            raise UserError(f"{path}: no design '{design}'; designs: {', '.join(study.designs)}")
+        for parameter in parameters:
+            parts = parameter.name.split(".")
+            if len(parts) != 3 or parts[:2] != ["designs", design]:
+                raise UserError(f"--param {parameter.name}: expected a key of --design {design}, "
+                                f"designs.{design}.KEY")
+        import itertools
+
+        for values in itertools.product(*[p.values for p in parameters]):
+            overrides = {p.name: p.setting(v) for p, v in zip(parameters, values)}
+            try:
+                candidate = candidate_study(path, design, overrides, duration, compile)
+            except UserError as error:
+                raise UserError(f"--param {', '.join(f'{k}={v}' for k, v in overrides.items())}: {error}") from None
+            settings = tuple((p.name, float(v)) for p, v in zip(parameters, values))
+            found.append((Point(design, design, settings, "family"), candidate))
+        return found
+    for name, spec in study.designs.items():
+        controller = spec.controller.name
+        if name == study.baseline:
+            kind = "baseline"
+        elif controller in BOUNDS:
+            kind = "bound"
+        elif controller in FAMILIES:
+            key, values = FAMILIES[controller]
+            for value in values:
+                overrides = {f"designs.{name}.{key}": value}
+                found.append((Point(name, name, ((f"designs.{name}.{key}", value),), "family"),
+                              candidate_study(path, name, overrides, duration, compile)))
+            continue
+        else:
+            kind = "design"
+        kept = {name, study.baseline}
+        found.append((Point(name, name, (), kind),
+                      replace(base, designs={n: d for n, d in base.designs.items() if n in kept})))
+    if study.damper_models:
+        lows, highs = zip(*[model.command_range for model in study.damper_models.values()])
+        baseline = study.designs[study.baseline]
+        for command in np.linspace(min(lows), max(highs), PASSIVE_POINTS):
+            command = float(command)
+            spec = Design(PASSIVE_FAMILY, REGISTRY["passive"](command=command), "mr", "clipped",
+                          baseline.sample_time, substeps=baseline.substeps)
+            candidate = replace(base, designs={study.baseline: baseline, PASSIVE_FAMILY: spec})
+            found.append((Point(PASSIVE_FAMILY, PASSIVE_FAMILY, (("command", command),), "passive"), candidate))
+    return found
+
+
+def pareto(path: str | Path, axes: str | Sequence[str], design: str | None = None,
+           parameters: Sequence[str | Parameter] = (), scenarios: Sequence[str] | None = None, *,
+           executor: Executor | None = None, realisations: int | None = None, duration: float | None = None,
+           compile: bool | None = None, progress: Callable[[int, int], None] | None = None) -> list[Point]:
+    """Score every family of ``path`` (or only ``design`` over ``parameters``) on two axes.
+
+    Parameters
+    ----------
+    path : path-like
+        The design file.
+    axes : str or pair of str
+        ``"EXPR,EXPR"`` (x, y), both minimised.
+    design : str, optional
+        Only this design, over the grid of ``parameters`` (``designs.NAME.KEY=LOW:HIGH:COUNT``,
+        the syntax of ``mrcontrol sweep``).
+    scenarios, executor, realisations, duration, compile, progress
+        As :func:`mrcontrol.tune.tune`.
+
+    Returns
+    -------
+    list of Point
+        Every point scored, with its ``front`` and ``overall`` flags.
+    """
+    path = Path(path)
+    pair = _axes(axes) if isinstance(axes, str) else tuple(parse_objective(a, "--axes") for a in axes)
+    if len(pair) != 2:
+        raise UserError("--axes: expected two expressions")
+    study = load_study(path).with_overrides(duration=duration, compile=compile)
+    for expression in pair:
+        expression.check(study, "--axes")
+    parameters = [parse_parameter(p) if isinstance(p, str) else p for p in parameters]
+    if parameters and design is None:
+        raise UserError("--param: name the design it belongs to with --design NAME")
+    if design is not None and not parameters:
+        raise UserError(f"--design {design}: give its --param designs.{design}.KEY=LOW:HIGH:COUNT")
+    if design == study.baseline:
+        raise UserError(f"--design {design}: the baseline of {path}; sweep another design")
+    chosen = tuple(pick_scenarios(study, list(scenarios) if scenarios else None))
+    evaluator = Evaluator(chosen, realisations_of(study, realisations), study.comfort[0] if study.comfort else None,
+                          executor, progress)
+    candidates = _candidates(path, study, design, parameters, duration, compile)
+    runs = evaluator.runs([candidate for _, candidate in candidates])
+    scored = []
+    for (point, _), point_runs in zip(candidates, runs):
+        if point.kind == "baseline":  # the baseline's own indices: its side of every run
+            point_runs = [{"design": run["baseline"], "baseline": run["baseline"]} for run in point_runs]
+        scored.append(replace(point, x=evaluator.mean(pair[0], point_runs), y=evaluator.mean(pair[1], point_runs)))
+    overall = non_dominated([(p.x, p.y) for p in scored])
+    result = []
+    for family in dict.fromkeys(p.family for p in scored):
+        members = [i for i, p in enumerate(scored) if p.family == family]
+        flags = non_dominated([(scored[i].x, scored[i].y) for i in members])
+        for i, flag in zip(members, flags):
+            scored[i] = replace(scored[i], front=flag, overall=overall[i])
+    result = scored
+    return result
+
+
+def write_csv(points: Sequence[Point], axes: Sequence[str], path: str | Path) -> None:
+    """One row per point: family, design, kind, the values set, both axes, ``front`` and ``overall`` (1/0)."""
+    with atomic_write(path) as stream:
+        writer = csv.writer(stream, lineterminator="\n")
+        writer.writerow(["family", "design", "kind", "parameters", *axes, "front", "overall"])
+        for p in points:
+            settings = ";".join(f"{name}={value!r}" for name, value in p.settings)
+            writer.writerow([p.family, p.design, p.kind, settings, repr(p.x), repr(p.y), int(p.front), int(p.overall)])
+
+
+def plot(points: Sequence[Point], axes: Sequence[str], path: str | Path, title: str = "") -> None:
+    """The fronts: each family a line through its points (in the order swept), its front
+    filled; the passive family dashed (its lowest and highest commands marked), single
+    designs as labelled markers. The format follows the file's suffix."""
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(7.0, 5.0), layout="constrained")
+    axis = figure.subplots()
+    for family in dict.fromkeys(p.family for p in points):
+        members = [p for p in points if p.family == family]
+        kind = members[0].kind
+        if kind in ("design", "baseline", "bound"):
+            marker = {"design": "s", "baseline": "D", "bound": "*"}[kind]
+            axis.plot([members[0].x], [members[0].y], marker=marker, linestyle="none", color="k" if kind != "design"
+                      else None, markersize=9 if kind == "bound" else 6, label=f"{family} ({kind})")
+            continue
+        line, = axis.plot([p.x for p in members], [p.y for p in members], marker="o", markersize=3,
+                          linestyle="--" if kind == "passive" else "-", linewidth=1,
+                          color="0.45" if kind == "passive" else None,
+                          label=family + (" (constant command, low to high)" if kind == "passive" else ""))
+        front = [p for p in members if p.front]
+        axis.plot([p.x for p in front], [p.y for p in front], marker="o", markersize=6, linestyle="none",
+                  color=line.get_color())
+        if kind == "passive":
+            for p in (members[0], members[-1]):
+                axis.annotate(f"{p.settings[0][1]:g}", (p.x, p.y), fontsize=7, textcoords="offset points",
+                              xytext=(4, 4))
+    axis.set_xlabel(axes[0])
+    axis.set_ylabel(axes[1])
+    axis.grid(True, alpha=0.3)
+    axis.legend(fontsize=7)
+    axis.set_title(title or "fronts (filled: non-dominated within the family)", fontsize=9)
+    suffix = Path(path).suffix.lstrip(".") or "png"
+    with atomic_write(path, "wb") as stream:
+        figure.savefig(stream, format=suffix, dpi=120)
