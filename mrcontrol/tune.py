@@ -21,8 +21,9 @@ them): the expression is computed on each run and the values are averaged.
 :func:`tune` minimises the objective over the bounds of the parameters with
 :func:`scipy.optimize.differential_evolution` (a global method: the indices of on/off or
 clipped laws are not smooth in the gains), each generation evaluated as one batch on an
-executor, then polishes the best point with bounded Powell; a candidate that breaks a
-constraint scores ``PENALTY * (1 + violation)``.
+executor, where a candidate that breaks a constraint scores ``PENALTY * (1 + violation)``;
+then polishes the best point with bounded Powell, or with COBYLA, which keeps the
+constraints as constraints, when there are some. The best feasible point scored wins.
 
 Examples
 --------
@@ -66,6 +67,8 @@ from .indices import COMFORT_INDEX_NAMES, INDEX_NAMES
 QUANTITY_INDICES = INDEX_NAMES + COMFORT_INDEX_NAMES[:-1]
 #: what an infeasible candidate scores, times (1 + its total violation)
 PENALTY = 1e6
+#: the local method after the global search, where there are constraints
+POLISH = "cobyla"
 #: the default number of candidate evaluations of :func:`tune`
 EVALUATIONS = 40
 
@@ -166,6 +169,12 @@ def _fail(what: str, text: str, message: str):
     raise UserError(f"{what} {text!r}: {message}")
 
 
+def _has_ratio(node: tuple) -> bool:
+    if node[0] == "ratio":
+        return True
+    return node[0] not in ("number", "quantity") and any(_has_ratio(child) for child in node[1:])
+
+
 def _node(tree, what: str, text: str) -> tuple:
     if isinstance(tree, ast.Constant):
         if isinstance(tree.value, bool) or not isinstance(tree.value, (int, float)):
@@ -190,7 +199,7 @@ def _node(tree, what: str, text: str) -> tuple:
         if len(tree.args) != 1 or tree.keywords:
             _fail(what, text, "ratio takes one expression, ratio(EXPR)")
         inner = _node(tree.args[0], what, text)
-        if "ratio" in repr(inner):
+        if _has_ratio(inner):
             _fail(what, text, "ratio(...) inside ratio(...)")
         return ("ratio", inner)
     if isinstance(tree, ast.UnaryOp) and isinstance(tree.op, (ast.USub, ast.UAdd)):
@@ -507,7 +516,7 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
         return [memo[p][0] for p in points]
 
     dimension = len(bounds)
-    population = max(5, min(15, evaluations // 4)) * dimension
+    population = max(5 * dimension, evaluations // 3)
     global_budget = max(population, int(evaluations * 0.75))
     generations = max(0, global_budget // population - 1)
     box = [(b.low, b.high) for b in bounds]
@@ -516,15 +525,40 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         found = optimize.differential_evolution(
-            function, box, popsize=max(1, population // dimension), maxiter=generations, init="latinhypercube",
+            function, box, popsize=max(1, math.ceil(population / dimension)), maxiter=generations, init="latinhypercube",
             seed=seed, polish=False, tol=0.0, updating="deferred", workers=batch)
     left = evaluations - len(memo)
     best = key(found.x)
-    if left > 0:
-        polished = optimize.minimize(function, np.array(best), method="Powell", bounds=box,
-                                     options={"maxfev": left, "xtol": 1e-4, "ftol": 1e-6})
-        if memo[key(polished.x)][0] <= memo[best][0]:
-            best = key(polished.x)
+    low = np.array([b.low for b in bounds])
+    span = np.array([b.high for b in bounds]) - low
+
+    def point_of(u) -> tuple:  # the polish works on [0, 1] per parameter
+        return key(low + np.clip(np.asarray(u, dtype=float), 0.0, 1.0) * span)
+
+    start = (np.array(best) - low) / span
+    if left > 0 and limits and POLISH == "cobyla":
+        # COBYLA keeps the constraints as constraints (a penalty's cliff stalls a line search)
+        def plain(u) -> float:
+            point = point_of(u)
+            score([point])
+            return memo[point][1]["objective"]
+
+        def margin(u, limit: Constraint) -> float:
+            point = point_of(u)
+            score([point])
+            side = memo[point][1]["constraints"][limit.text]
+            return limit.bound - side if limit.symbol in ("<", "<=") else side - limit.bound
+
+        import functools
+
+        rules = [{"type": "ineq", "fun": functools.partial(margin, limit=limit)} for limit in limits]
+        rules += [{"type": "ineq", "fun": lambda u, i=i: u[i]} for i in range(dimension)]
+        rules += [{"type": "ineq", "fun": lambda u, i=i: 1.0 - u[i]} for i in range(dimension)]
+        optimize.minimize(plain, start, method="COBYLA", constraints=rules,
+                          options={"maxiter": left, "rhobeg": 0.1, "tol": 1e-5})
+    elif left > 0:
+        optimize.minimize(lambda u: function(low + np.clip(u, 0.0, 1.0) * span), start, method="Powell",
+                          bounds=[(0.0, 1.0)] * dimension, options={"maxfev": left, "xtol": 1e-4, "ftol": 1e-7})
     best = min(memo, key=lambda p: memo[p][0])  # the best of every point scored
     score_of = memo[best][1]
     return TuneResult(design, {b.name: v for b, v in zip(bounds, best)}, score_of["objective"],
