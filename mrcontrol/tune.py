@@ -35,10 +35,10 @@ Examples
 2.002
 >>> parse_constraint("ratio(tyre_deflection.rms) <= 1.05").bound
 1.05
->>> parse_objective("__import__('os')")
+>>> parse_objective("open(1)")
 Traceback (most recent call last):
 ...
-mrcontrol.errors.UserError: objective '__import__('os')': a call of '__import__'; the only function is ratio(EXPR)
+mrcontrol.errors.UserError: objective 'open(1)': a call of 'open'; the only function is ratio(EXPR)
 """
 
 from __future__ import annotations
