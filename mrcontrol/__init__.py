@@ -39,10 +39,14 @@ _PUBLIC = {
     "load_study": ("designs", "load_study"),
     "load_vehicle": ("vehicles", "load_vehicle"),
     "modes": ("vehicles", "modes"),
+    "non_dominated": ("pareto", "non_dominated"),
+    "parse_constraint": ("tune", "parse_constraint"),
+    "parse_objective": ("tune", "parse_objective"),
     "read_csv": ("roads", "read_csv"),
     "road_from_section": ("roads", "road_from_section"),
     "signal_indices": ("indices", "signal_indices"),
     "steady_cycle": ("dampers", "steady_cycle"),
+    "TuneResult": ("tune", "TuneResult"),
     "write_csv": ("roads", "write_csv"),
 }
 

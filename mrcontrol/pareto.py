@@ -70,6 +70,7 @@ class Point:
     design: str
     settings: tuple[tuple[str, float], ...]
     kind: str                 # "family", "passive", "design", "baseline" or "bound"
+    actuation: str = "mr"     # of the design: "passive", "mr" or "active"
     x: float = math.nan
     y: float = math.nan
     front: bool = False
@@ -119,7 +120,7 @@ def _candidates(path: Path, study: Study, design: str | None, parameters: Sequen
             except UserError as error:
                 raise UserError(f"--param {', '.join(f'{k}={v}' for k, v in overrides.items())}: {error}") from None
             settings = tuple((p.name, float(v)) for p, v in zip(parameters, values))
-            found.append((Point(design, design, settings, "family"), candidate))
+            found.append((Point(design, design, settings, "family", study.designs[design].actuation), candidate))
         return found
     for name, spec in study.designs.items():
         controller = spec.controller.name
@@ -131,13 +132,13 @@ def _candidates(path: Path, study: Study, design: str | None, parameters: Sequen
             key, values = FAMILIES[controller]
             for value in values:
                 overrides = {f"designs.{name}.{key}": value}
-                found.append((Point(name, name, ((f"designs.{name}.{key}", value),), "family"),
+                found.append((Point(name, name, ((f"designs.{name}.{key}", value),), "family", spec.actuation),
                               candidate_study(path, name, overrides, duration, compile)))
             continue
         else:
             kind = "design"
         kept = {name, study.baseline}
-        found.append((Point(name, name, (), kind),
+        found.append((Point(name, name, (), kind, spec.actuation),
                       replace(base, designs={n: d for n, d in base.designs.items() if n in kept})))
     if study.damper_models:
         lows, highs = zip(*[model.command_range for model in study.damper_models.values()])
@@ -222,26 +223,42 @@ def write_csv(points: Sequence[Point], axes: Sequence[str], path: str | Path) ->
 def plot(points: Sequence[Point], axes: Sequence[str], path: str | Path, title: str = "") -> None:
     """The fronts: each family a line through its points (in the order swept), its front
     filled; the passive family dashed (its lowest and highest commands marked), single
-    designs as labelled markers. The format follows the file's suffix."""
+    designs as labelled markers; where an active design dwarfs the others, a second panel
+    of the passive and MR designs alone. The format follows the file's suffix."""
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(7.0, 5.0), layout="constrained")
-    axis = figure.subplots()
+    semi = [p for p in points if p.actuation != "active"]
+    zoom = bool(semi) and len(semi) < len(points)
+    figure = Figure(figsize=(12.0 if zoom else 7.0, 5.0), layout="constrained")
+    panels = figure.subplots(1, 2 if zoom else 1, squeeze=False).ravel()
+    colors = {family: f"C{i % 10}" for i, family in enumerate(dict.fromkeys(p.family for p in points))}
+    _draw(panels[0], points, axes, colors)
+    panels[0].set_title(title or "fronts (filled: non-dominated within the family)", fontsize=9)
+    if zoom:
+        _draw(panels[1], semi, axes, colors)
+        panels[1].set_title("the passive and MR designs (filled: non-dominated within the family)", fontsize=9)
+    suffix = Path(path).suffix.lstrip(".") or "png"
+    with atomic_write(path, "wb") as stream:
+        figure.savefig(stream, format=suffix, dpi=120)
+
+
+def _draw(axis, points: Sequence[Point], axes: Sequence[str], colors: dict) -> None:
+    """One panel of :func:`plot` (``colors``: family -> colour, the same in every panel)."""
     for family in dict.fromkeys(p.family for p in points):
         members = [p for p in points if p.family == family]
         kind = members[0].kind
         if kind in ("design", "baseline", "bound"):
             marker = {"design": "s", "baseline": "D", "bound": "*"}[kind]
-            axis.plot([members[0].x], [members[0].y], marker=marker, linestyle="none", color="k" if kind != "design"
-                      else None, markersize=9 if kind == "bound" else 6, label=f"{family} ({kind})")
+            axis.plot([members[0].x], [members[0].y], marker=marker, linestyle="none",
+                      color="k" if kind != "design" else colors[family], markersize=9 if kind == "bound" else 6,
+                      label=f"{family} ({kind})")
             continue
-        line, = axis.plot([p.x for p in members], [p.y for p in members], marker="o", markersize=3,
-                          linestyle="--" if kind == "passive" else "-", linewidth=1,
-                          color="0.45" if kind == "passive" else None,
-                          label=family + (" (constant command, low to high)" if kind == "passive" else ""))
+        color = "0.45" if kind == "passive" else colors[family]
+        axis.plot([p.x for p in members], [p.y for p in members], marker="o", markersize=3,
+                  linestyle="--" if kind == "passive" else "-", linewidth=1, color=color,
+                  label=family + (" (constant command, low to high)" if kind == "passive" else ""))
         front = [p for p in members if p.front]
-        axis.plot([p.x for p in front], [p.y for p in front], marker="o", markersize=6, linestyle="none",
-                  color=line.get_color())
+        axis.plot([p.x for p in front], [p.y for p in front], marker="o", markersize=6, linestyle="none", color=color)
         if kind == "passive":
             for p in (members[0], members[-1]):
                 axis.annotate(f"{p.settings[0][1]:g}", (p.x, p.y), fontsize=7, textcoords="offset points",
@@ -250,7 +267,3 @@ def plot(points: Sequence[Point], axes: Sequence[str], path: str | Path, title: 
     axis.set_ylabel(axes[1])
     axis.grid(True, alpha=0.3)
     axis.legend(fontsize=7)
-    axis.set_title(title or "fronts (filled: non-dominated within the family)", fontsize=9)
-    suffix = Path(path).suffix.lstrip(".") or "png"
-    with atomic_write(path, "wb") as stream:
-        figure.savefig(stream, format=suffix, dpi=120)
