@@ -231,7 +231,8 @@ def plot(points: Sequence[Point], axes: Sequence[str], path: str | Path, title: 
     zoom = bool(semi) and len(semi) < len(points)
     figure = Figure(figsize=(12.0 if zoom else 7.0, 5.0), layout="constrained")
     panels = figure.subplots(1, 2 if zoom else 1, squeeze=False).ravel()
-    colors = {family: f"C{i % 10}" for i, family in enumerate(dict.fromkeys(p.family for p in points))}
+    palette = [f"C{i}" for i in range(10) if i != 7]  # not C7, grey: the passive family's
+    colors = {family: palette[i % len(palette)] for i, family in enumerate(dict.fromkeys(p.family for p in points))}
     _draw(panels[0], points, axes, colors)
     panels[0].set_title(title or "fronts (filled: non-dominated within the family)", fontsize=9)
     if zoom:
