@@ -536,7 +536,7 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
         return key(low + np.clip(np.asarray(u, dtype=float), 0.0, 1.0) * span)
 
     start = (np.array(best) - low) / span
-    if left > 0 and limits and POLISH == "cobyla":
+    if left >= dimension + 2 and limits and POLISH == "cobyla":  # COBYLA needs n + 2 to start
         # COBYLA keeps the constraints as constraints (a penalty's cliff stalls a line search)
         def plain(u) -> float:
             point = point_of(u)

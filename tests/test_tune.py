@@ -250,3 +250,20 @@ def test_bad_input_exits_2_with_one_line(capsys, arguments, words):
 def test_tuned_file_refuses_a_missing_folder(tmp_path):
     with pytest.raises(UserError, match="no folder"):
         tuned_file(QUARTER, "skyhook", {"designs.skyhook.c_sky": 1.0}, tmp_path / "no" / "t.toml")
+
+
+def test_no_feasible_candidate_exits_2(capsys):
+    status, printed, err = run(capsys, "tune", QUARTER, "--design", "skyhook", "--param", "c_sky=0:10000",
+                               "--constraint", "ratio(tyre_deflection.rms) <= 0.5", "--realisations", "1",
+                               "--duration", "0.2", "--evaluations", "6", "--executor", "serial", "--no-compile")
+    assert status == 2 and "no candidate met every constraint" in err and printed == ""
+
+
+def test_pareto_on_worker_processes_gives_the_serial_csv(tmp_path, capsys):
+    common = ["pareto", QUARTER, "--axes", "a_w,tyre_deflection.max", "--design", "skyhook",
+              "--param", "designs.skyhook.c_sky=1000,4000,8000", "--realisations", "2", "--duration", "0.3",
+              "--no-compile"]
+    serial, pooled = tmp_path / "serial.csv", tmp_path / "pooled.csv"
+    assert run(capsys, *common, "--executor", "serial", "--out", serial)[0] == 0
+    assert run(capsys, *common, "--executor", "local", "--workers", "2", "--out", pooled)[0] == 0
+    assert serial.read_bytes() == pooled.read_bytes()
