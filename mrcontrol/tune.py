@@ -464,11 +464,16 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
         raise UserError("--param: each key once")
     if evaluations < 2:
         raise UserError(f"--evaluations: expected a whole number >= 2, got {evaluations}")
-    raw = params.read_toml(path)
+    raw = params.read_toml(path)["designs"][design]
+    import inspect
+
+    from .controllers import REGISTRY
+
+    takes = [name for name in inspect.signature(REGISTRY[raw["controller"]]).parameters]
     for bound in bounds:
-        if bound.key not in raw["designs"][design]:
-            raise UserError(f"--param {bound.name}: design '{design}' of {path} sets no '{bound.key}' "
-                            f"(its keys: {', '.join(k for k in raw['designs'][design] if k != 'controller')})")
+        if bound.key not in raw and bound.key not in takes:
+            raise UserError(f"--param {bound.name}: design '{design}' of {path} ({raw['controller']}) has no "
+                            f"'{bound.key}' (its controller takes: {', '.join(takes) or 'nothing'})")
     goal = parse_objective(objective)
     limits = [parse_constraint(text) for text in constraints]
     goal.check(base, "objective")

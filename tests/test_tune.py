@@ -229,7 +229,7 @@ def test_pareto_of_one_design_over_its_grid():
      "unknown index 'system'"),
     (["tune", QUARTER, "--design", "nope", "--param", "c_sky=0:1e4"], "no design 'nope'"),
     (["tune", QUARTER, "--design", "passive", "--param", "c_sky=0:1e4"], "the baseline"),
-    (["tune", QUARTER, "--design", "skyhook", "--param", "c_ground=0:1e4"], "sets no 'c_ground'"),
+    (["tune", QUARTER, "--design", "skyhook", "--param", "c_ground=0:1e4"], "has no 'c_ground'"),
     (["tune", QUARTER, "--design", "skyhook", "--param", "c_sky=-5:1e4"], "c_sky"),
     (["tune", QUARTER, "--design", "skyhook", "--param", "c_sky=0:1e4", "--constraint", "a_w"], "EXPR <= NUMBER"),
     (["tune", QUARTER, "--design", "skyhook", "--param", "c_sky=0:1e4", "--out", "/no/such/t.toml"], "no folder"),
