@@ -20,6 +20,7 @@ Examples
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
@@ -77,7 +78,14 @@ class Point:
     overall: bool = False
 
 
-def _axes(text: str) -> tuple:
+def parse_axes(text: str) -> tuple:
+    """The two :class:`~mrcontrol.tune.Expression` of ``--axes EXPR,EXPR``.
+
+    Examples
+    --------
+    >>> [axis.text for axis in parse_axes("a_w, ratio(tyre_deflection.rms)")]
+    ['a_w', 'ratio(tyre_deflection.rms)']
+    """
     parts = [part.strip() for part in _split_axes(text)]
     if len(parts) != 2 or not all(parts):
         raise UserError(f"--axes {text!r}: expected two expressions separated by a comma, e.g. a_w,tyre_deflection.rms")
@@ -111,8 +119,6 @@ def _candidates(path: Path, study: Study, design: str | None, parameters: Sequen
             if len(parts) != 3 or parts[:2] != ["designs", design]:
                 raise UserError(f"--param {parameter.name}: expected a key of --design {design}, "
                                 f"designs.{design}.KEY")
-        import itertools
-
         for values in itertools.product(*[p.values for p in parameters]):
             overrides = {p.name: p.setting(v) for p, v in zip(parameters, values)}
             try:
@@ -176,7 +182,7 @@ def pareto(path: str | Path, axes: str | Sequence[str], design: str | None = Non
         Every point scored, with its ``front`` and ``overall`` flags.
     """
     path = Path(path)
-    pair = _axes(axes) if isinstance(axes, str) else tuple(parse_objective(a, "--axes") for a in axes)
+    pair = parse_axes(axes) if isinstance(axes, str) else tuple(parse_objective(a, "--axes") for a in axes)
     if len(pair) != 2:
         raise UserError("--axes: expected two expressions")
     study = load_study(path).with_overrides(duration=duration, compile=compile)
@@ -200,14 +206,12 @@ def pareto(path: str | Path, axes: str | Sequence[str], design: str | None = Non
             point_runs = [{"design": run["baseline"], "baseline": run["baseline"]} for run in point_runs]
         scored.append(replace(point, x=evaluator.mean(pair[0], point_runs), y=evaluator.mean(pair[1], point_runs)))
     overall = non_dominated([(p.x, p.y) for p in scored])
-    result = []
     for family in dict.fromkeys(p.family for p in scored):
         members = [i for i, p in enumerate(scored) if p.family == family]
         flags = non_dominated([(scored[i].x, scored[i].y) for i in members])
         for i, flag in zip(members, flags):
             scored[i] = replace(scored[i], front=flag, overall=overall[i])
-    result = scored
-    return result
+    return scored
 
 
 def write_csv(points: Sequence[Point], axes: Sequence[str], path: str | Path) -> None:

@@ -45,11 +45,14 @@ from __future__ import annotations
 
 import ast
 import copy
+import functools
+import inspect
 import math
 import operator
 import os
 import re
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, replace
@@ -58,6 +61,7 @@ from pathlib import Path
 import numpy as np
 
 from . import execution, params
+from .controllers import REGISTRY
 from .designs import Study, load_study, pick_scenarios
 from .errors import UserError
 from .fileio import atomic_write
@@ -72,7 +76,7 @@ POLISH = "cobyla"
 #: the default number of candidate evaluations of :func:`tune`
 EVALUATIONS = 40
 
-_OPERATORS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
+_OPERATORS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
 _COMPARISONS = {ast.LtE: ("<=", operator.le), ast.Lt: ("<", operator.lt),
                 ast.GtE: (">=", operator.ge), ast.Gt: (">", operator.gt)}
 
@@ -206,7 +210,7 @@ def _node(tree, what: str, text: str) -> tuple:
         inner = _node(tree.operand, what, text)
         return ("neg", inner) if isinstance(tree.op, ast.USub) else inner
     if isinstance(tree, ast.BinOp) and type(tree.op) in _OPERATORS:
-        symbol = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}[type(tree.op)]
+        symbol = _OPERATORS[type(tree.op)]
         return (symbol, _node(tree.left, what, text), _node(tree.right, what, text))
     _fail(what, text, f"'{ast.unparse(tree)}' is not allowed: only numbers, SIGNAL.INDEX, a_w/vdv/mtvv/"
                       f"crest_factor, ratio(EXPR), + - * / and brackets")
@@ -351,16 +355,23 @@ class Evaluator:
 
     def runs(self, studies: Sequence[Study]) -> list[list[dict]]:
         """Each study's runs (scenario by scenario, realisation by realisation)."""
-        from .report import study_digest
+        from .report import is_random, study_digest
 
-        arguments = []
-        for study in studies:
+        arguments, owners = [], []
+        for number, study in enumerate(studies):
             digest = study_digest(study)
-            arguments += [(study, scenario, offset, digest) for scenario in self.scenarios
-                          for offset in range(self.realisations)]
+            for scenario in self.scenarios:
+                # a scenario the seed does not change (a bump, a deterministic road) runs once and
+                # stands for every realisation
+                random = is_random(study.scenarios[scenario])
+                for offset in range(self.realisations if random else 1):
+                    arguments.append((study, scenario, offset, digest))
+                    owners.append((number, 1 if random else self.realisations))
         results = execution.run_tasks(evaluate_task, arguments, self.executor, self.progress)
-        per = len(self.scenarios) * self.realisations
-        return [results[i * per:(i + 1) * per] for i in range(len(studies))]
+        runs: list[list[dict]] = [[] for _ in studies]
+        for (number, times), result in zip(owners, results):
+            runs[number] += [result] * times
+        return runs
 
     def mean(self, expression: Expression, runs: Sequence[dict]) -> float:
         """The mean of ``expression`` over ``runs``."""
@@ -465,10 +476,6 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
     if evaluations < 2:
         raise UserError(f"--evaluations: expected a whole number >= 2, got {evaluations}")
     raw = params.read_toml(path)["designs"][design]
-    import inspect
-
-    from .controllers import REGISTRY
-
     takes = [name for name in inspect.signature(REGISTRY[raw["controller"]]).parameters]
     for bound in bounds:
         if bound.key not in raw and bound.key not in takes:
@@ -525,8 +532,6 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
     global_budget = max(population, int(evaluations * 0.75))
     generations = max(0, global_budget // population - 1)
     box = [(b.low, b.high) for b in bounds]
-    import warnings
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         found = optimize.differential_evolution(
@@ -553,8 +558,6 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
             score([point])
             side = memo[point][1]["constraints"][limit.text]
             return limit.bound - side if limit.symbol in ("<", "<=") else side - limit.bound
-
-        import functools
 
         rules = [{"type": "ineq", "fun": functools.partial(margin, limit=limit)} for limit in limits]
         rules += [{"type": "ineq", "fun": lambda u, i=i: u[i]} for i in range(dimension)]

@@ -267,3 +267,22 @@ def test_pareto_on_worker_processes_gives_the_serial_csv(tmp_path, capsys):
     assert run(capsys, *common, "--executor", "serial", "--out", serial)[0] == 0
     assert run(capsys, *common, "--executor", "local", "--workers", "2", "--out", pooled)[0] == 0
     assert serial.read_bytes() == pooled.read_bytes()
+
+
+def test_a_scenario_the_seed_does_not_change_runs_once_for_every_realisation(tmp_path):
+    from mrcontrol.tune import Evaluator, candidate_study
+
+    bump = tmp_path / "bump.toml"
+    text = QUARTER.read_text().replace('"../models/', f'"{ROOT}/models/')
+    text = text.replace('road = { kind = "iso8608", class = "C", resolution = 64 }',
+                        'road = { kind = "bump", preset = "seed_002", start = 0.1 }')
+    bump.write_text(text)
+    totals = []
+    study = candidate_study(bump, "skyhook", {}, duration=SHORT, compile=False)
+    evaluator = Evaluator(("iso_c_20",), 3, "body_acceleration", progress=lambda done, total: totals.append(total))
+    runs, = evaluator.runs([study])
+    assert set(totals) == {1} and len(runs) == 3 and runs[0] is runs[2]
+    random = candidate_study(QUARTER, "skyhook", {}, duration=SHORT, compile=False)
+    totals.clear()
+    runs, = evaluator.runs([random])
+    assert set(totals) == {3} and runs[0] != runs[1]       # seeds 1, 2, 3: three roads

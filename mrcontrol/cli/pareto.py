@@ -38,12 +38,12 @@ def add_parser(subparsers) -> None:
 def run(args) -> int:
     from ..designs import load_study
     from ..execution import executor_from
-    from ..pareto import _axes, pareto, plot, write_csv
+    from ..pareto import pareto, parse_axes, plot, write_csv
 
     _folder_of("--out", args.out)
     if args.plot:
         _folder_of("--plot", args.plot)
-    axes = _axes(args.axes)
+    axes = parse_axes(args.axes)
     progress = Progress(0, label="pareto", unit="runs")
     with executor_from(args.executor, args.workers) as executor:
         points = pareto(args.design_file, [a.text for a in axes], args.design, args.param, args.scenario,
