@@ -199,7 +199,9 @@ def pareto(path: str | Path, axes: str | Sequence[str], design: str | None = Non
     evaluator = Evaluator(chosen, realisations_of(study, realisations), study.comfort[0] if study.comfort else None,
                           executor, progress)
     candidates = _candidates(path, study, design, parameters, duration, compile)
-    runs = evaluator.runs([candidate for _, candidate in candidates])
+    keys = [{name: value for name, value in point.settings} if point.kind != "passive"
+            else {f"designs.{PASSIVE_FAMILY}.command": point.settings[0][1]} for point, _ in candidates]
+    runs = evaluator.runs([candidate for _, candidate in candidates], keys)
     scored = []
     for (point, _), point_runs in zip(candidates, runs):
         if point.kind == "baseline":  # the baseline's own indices: its side of every run

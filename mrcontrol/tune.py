@@ -52,10 +52,11 @@ import operator
 import os
 import re
 import time
+import uuid
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -328,12 +329,17 @@ def _scored(entry: dict, design: str) -> dict:
     raise KeyError(design)
 
 
-def evaluate_task(study: Study, scenario: str, offset: int, digest: str) -> dict:
+def evaluate_task(study: Study, scenario: str, offset: int, scope: str, key: Mapping) -> dict:
     """One scenario and road realisation of a candidate: its scored quantities and the baseline's
-    (the task a worker runs; the loops kept per candidate, :func:`mrcontrol.report.run_realisation`)."""
-    from .report import run_realisation
+    (the task a worker runs).
 
-    entry, _ = run_realisation(study, scenario, offset, None, digest)
+    The closed loops are kept in the worker (:func:`mrcontrol.execution.loop_cache`) under
+    ``scope`` and ``key``, the dotted names and values that make this candidate's design: the
+    baseline's loop is built once for every candidate, as a sweep's is.
+    """
+    nominal = study.scenarios[scenario]
+    moved = replace(study, scenarios={scenario: replace(nominal, seed=nominal.seed + offset)})
+    entry = moved.evaluate([scenario], execution.loop_cache(scope, key))["scenarios"][0]
     designs = [name for name in study.designs if name != study.baseline]
     design = designs[0] if designs else study.baseline
     return {"design": _scored(entry, design), "baseline": _scored(entry, study.baseline)}
@@ -352,20 +358,26 @@ class Evaluator:
     comfort_signal: str | None
     executor: Executor | None = None
     progress: Callable[[int, int], None] | None = None
+    #: what the workers keep this evaluator's loops under (one per tune or pareto)
+    scope: str = field(default_factory=lambda: uuid.uuid4().hex)
 
-    def runs(self, studies: Sequence[Study]) -> list[list[dict]]:
-        """Each study's runs (scenario by scenario, realisation by realisation)."""
+    def runs(self, studies: Sequence[Study], keys: Sequence[Mapping] | None = None) -> list[list[dict]]:
+        """Each study's runs (scenario by scenario, realisation by realisation).
+
+        ``keys[i]``: the ``designs.NAME.KEY -> value`` that make study ``i``'s design differ from
+        the others' (default: a digest of the whole study, so nothing is shared).
+        """
         from .report import is_random, study_digest
 
         arguments, owners = [], []
         for number, study in enumerate(studies):
-            digest = study_digest(study)
+            key = dict(keys[number]) if keys is not None else {"study": study_digest(study)}
             for scenario in self.scenarios:
                 # a scenario the seed does not change (a bump, a deterministic road) runs once and
                 # stands for every realisation
                 random = is_random(study.scenarios[scenario])
                 for offset in range(self.realisations if random else 1):
-                    arguments.append((study, scenario, offset, digest))
+                    arguments.append((study, scenario, offset, self.scope, key))
                     owners.append((number, 1 if random else self.realisations))
         results = execution.run_tasks(evaluate_task, arguments, self.executor, self.progress)
         runs: list[list[dict]] = [[] for _ in studies]
@@ -504,7 +516,8 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
             return
         studies = [candidate_study(path, design, {b.name: v for b, v in zip(bounds, p)}, duration, compile)
                    for p in fresh]
-        for point, runs in zip(fresh, evaluator.runs(studies)):
+        keys = [{b.name: v for b, v in zip(bounds, p)} for p in fresh]
+        for point, runs in zip(fresh, evaluator.runs(studies, keys)):
             value = evaluator.mean(goal, runs)
             sides = {limit.text: evaluator.mean(limit.expression, runs) for limit in limits}
             violation = sum(limit.violation(sides[limit.text]) for limit in limits)
