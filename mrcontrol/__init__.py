@@ -43,12 +43,16 @@ _PUBLIC = {
     "load_vehicle": ("vehicles", "load_vehicle"),
     "modes": ("vehicles", "modes"),
     "parse_columns": ("identify", "parse_columns"),
+    "non_dominated": ("pareto", "non_dominated"),
+    "parse_constraint": ("tune", "parse_constraint"),
+    "parse_objective": ("tune", "parse_objective"),
     "read_csv": ("roads", "read_csv"),
     "read_record": ("identify", "read_record"),
     "road_from_section": ("roads", "road_from_section"),
     "signal_indices": ("indices", "signal_indices"),
     "solve_bound": ("bound", "solve_bound"),
     "steady_cycle": ("dampers", "steady_cycle"),
+    "TuneResult": ("tune", "TuneResult"),
     "write_csv": ("roads", "write_csv"),
 }
 
