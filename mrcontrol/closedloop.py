@@ -105,6 +105,11 @@ class Response:
         return axes
 
 
+#: up to this many RK4 sub-steps the step is written out rather than looped: the benchmark's
+#: 5 sub-steps 6.6 -> 5.2 ms a 10-s run compiled; more would grow the code and the compile time
+#: with the sub-steps (a flexible half car at 10 sub-steps: 7 s to compile written out, 1 s looped)
+UNROLLED_SUBSTEPS = 8
+
 #: where a run starts (ClosedLoop's ``start``)
 STARTS = ("equilibrium", "zero")
 
@@ -552,9 +557,13 @@ class ClosedLoop:
         states = integrate(loop[:n_state], ca.repmat(command, 1, substeps), ca.repmat(now, 1, substeps),
                            ca.repmat(following, 1, substeps), ca.DM(np.arange(substeps) / substeps).T,
                            ca.repmat(values, 1, substeps))
-        return ca.Function("closed_loop_step", arguments, [ca.vertcat(states[:, -1], next_law, command), recorded],
+        step = ca.Function("closed_loop_step", arguments, [ca.vertcat(states[:, -1], next_law, command), recorded],
                            ["state", "disturbance_now", "disturbance_next", "time", "noise", "parameters"],
                            ["next_state", "signals"])
+        if kind is ca.SX and substeps <= UNROLLED_SUBSTEPS:
+            # a few sub-steps run faster written out (SX, common subexpressions once) than looped
+            return step.expand("closed_loop_step", {"cse": True})
+        return step
 
     def function(self, steps: int, substeps: int | None = None) -> ca.Function:
         """The loop over ``steps`` samples with ``substeps`` (default :attr:`substeps`) RK4
@@ -589,37 +598,20 @@ class ClosedLoop:
             self._buffers[key] = self.function(steps, substeps).buffer()
         return self._buffers[key]
 
-    def _run(self, table: np.ndarray, time: np.ndarray, noise: np.ndarray, parameters: np.ndarray,
-             substeps: int) -> np.ndarray:
-        """The recorded signals of a run, in chunks of :data:`CHUNK` samples (one built loop
-        serves every duration: building a ``mapaccum`` costs in proportion to its length)."""
-        steps = len(time) - 1
-        lengths = [self.function(min(CHUNK, steps - start), substeps).size2_in(3) for start in range(0, steps, CHUNK)]
-        total = sum(lengths)  # a compiled loop's fixed length: the rest is padding, computed and dropped
-        # the inputs and the recorded signals of the whole run, column-major: each chunk's columns
-        # are one block of memory that CasADi's function buffer reads or writes in place (no
-        # conversion through DM, which would cost more than the simulation itself)
-        pad = total - steps
-        inputs = [np.asfortranarray(_padded(part, pad)) for part in
-                  (table[:, :steps], table[:, 1: steps + 1], time[:steps].reshape(1, -1), noise[:, :steps])]
-        values = np.ascontiguousarray(np.ravel(parameters), dtype=float)
-        recorded = np.empty((len(self.signal_names), total), order="F")
-        state, start = np.array(self.initial_state(), float), 0
-        for length in lengths:
-            buffer, evaluate = self._buffer(length, substeps)
-            blocks = [part[:, start: start + length] for part in inputs]
-            states = np.empty((len(state), length), order="F")
-            buffer.set_arg(0, memoryview(state))
-            for index, block in enumerate(blocks, start=1):
-                buffer.set_arg(index, memoryview(block.ravel(order="F")) if block.size else memoryview(block))
-            buffer.set_arg(5, memoryview(values))
-            buffer.set_res(0, memoryview(states.ravel(order="F")))
-            buffer.set_res(1, memoryview(recorded[:, start: start + length].ravel(order="F")))
-            evaluate()
-            # mapaccum returns the state after every step: keep the last one asked for
-            state = np.array(states[:, min(length, steps - start) - 1])
-            start += length
-        return recorded[:, :steps]
+    def _chunk(self, state, inputs, values, recorded, start: int, length: int, substeps: int) -> np.ndarray:
+        """Run the samples ``start .. start + length`` from ``state`` with ``substeps``: their signals
+        are written into ``recorded`` in place; returns the state after each sample."""
+        buffer, evaluate = self._buffer(length, substeps)
+        states = np.empty((len(state), length), order="F")
+        buffer.set_arg(0, memoryview(state))
+        for index, part in enumerate(inputs, start=1):
+            block = part[:, start: start + length]
+            buffer.set_arg(index, memoryview(block.ravel(order="F")) if block.size else memoryview(block))
+        buffer.set_arg(5, memoryview(values))
+        buffer.set_res(0, memoryview(states.ravel(order="F")))
+        buffer.set_res(1, memoryview(recorded[:, start: start + length].ravel(order="F")))
+        evaluate()
+        return states
 
     def initial_state(self) -> np.ndarray:
         """Vehicle at rest in its static equilibrium, dampers at their initial state, commands low."""
@@ -666,39 +658,67 @@ class ClosedLoop:
         signals = {name: recorded[i] for i, name in enumerate(self.signal_names)}
         return Response(time[:-1].copy(), signals, self._derivatives, substeps, tuple(notes))
 
+    def _needed(self, block: np.ndarray, substeps: int) -> tuple[int, bool, str]:
+        """The sub-steps ``block`` (signals x samples, run with ``substeps``) calls for, whether it
+        diverged, and why: ``rate * h`` checked at every sample (:meth:`rates_along`) against RK4's
+        stability limit, passed over more than :data:`UNSTABLE_SAMPLES` samples in a row."""
+        finite = np.isfinite(block).all(axis=0)
+        diverged = not finite.all()
+        h = self.sample_time / substeps
+        # what a run reached after it began to diverge is no guide: its samples before that
+        rates = self.rates_along(block[:, : int(np.argmin(finite)) if diverged else None], RK4_STABILITY / h)
+        rate = float(rates.max()) if rates.size else 0.0
+        stretch = _longest_stretch(rates * h > RK4_STABILITY)
+        needed = substeps if stretch <= UNSTABLE_SAMPLES else math.ceil(self.sample_time * rate / STABLE_RATE_STEP)
+        if diverged:
+            return min(max(needed, 2 * substeps), SUBSTEP_GROWTH * substeps), True, "it diverged"
+        why = (f"the damper's rate times the sub-step passed RK4's stability limit {RK4_STABILITY} over {stretch} "
+               f"samples in a row (up to {rate * h:.3g})")
+        return min(needed, SUBSTEP_GROWTH * substeps), False, why
+
     def _run_checked(self, table, time, noise, parameters) -> Response:
-        """Run, then check ``rate * h`` at every sample (:meth:`rates_along`); where the
-        sub-step is the default and the run passed RK4's stability limit at more than
-        :data:`UNSTABLE_SAMPLES` samples in a row (or diverged), run again with the sub-step
-        that keeps every sample within :data:`STABLE_RATE_STEP`."""
-        substeps, notes = self.substeps, []
-        for _ in range(SUBSTEP_TRIES):
-            recorded = self._run(table, time, noise, parameters, substeps)
-            finite = np.isfinite(recorded).all(axis=0)
-            diverged = not finite.all()
-            h = self.sample_time / substeps
-            # what a run reached after it began to diverge is no guide: its samples before that
-            rates = self.rates_along(recorded[:, : int(np.argmin(finite)) if diverged else None], RK4_STABILITY / h)
-            rate = float(rates.max()) if rates.size else 0.0
-            stretch = _longest_stretch(rates * h > RK4_STABILITY)
-            needed = (substeps if stretch <= UNSTABLE_SAMPLES
-                      else math.ceil(self.sample_time * rate / STABLE_RATE_STEP))
-            if diverged:
-                needed = max(needed, 2 * substeps)
-            needed = min(needed, SUBSTEP_GROWTH * substeps)
-            if needed <= substeps:
-                break
-            if self.fixed_substeps:  # the sub-steps were chosen by the user: say so, run as asked
-                if not diverged:
-                    notes.append(f"the damper's rate along the run times the sub-step passes RK4's stability "
-                                 f"limit {RK4_STABILITY} over {stretch} samples in a row (up to {rate * h:.3g}) "
-                                 f"with the {substeps} RK4 sub-step(s) set for this design; {needed} would hold it")
-                break
-            notes.append(f"the run diverged at {substeps} RK4 sub-steps: run again with {needed}" if diverged else
-                         f"the damper's rate along the run, up to {rate:.3g} 1/s, passes RK4's stability limit "
-                         f"over {stretch} samples in a row at {substeps} RK4 sub-steps: run again with {needed}")
-            substeps = needed
-        return self._response(time, recorded, substeps, tuple(notes))
+        """Run chunk by chunk (:data:`CHUNK` samples); where the sub-step is the default and a
+        chunk calls for more sub-steps (:meth:`_needed`), that chunk is run again, from the same
+        state, with the sub-step that keeps ``rate * h`` within :data:`STABLE_RATE_STEP`.
+
+        The chunks' inputs and signals are arrays of the whole run, column-major: each chunk's
+        columns are one block of memory that CasADi's function buffer reads or writes in place
+        (no conversion through DM, which would cost more than the simulation itself).
+        """
+        steps = len(time) - 1
+        # a compiled loop has one length: the last chunk's padding is computed and dropped
+        lengths = [CHUNK if self.compile else min(CHUNK, steps - start) for start in range(0, steps, CHUNK)]
+        pad = sum(lengths) - steps
+        inputs = [np.asfortranarray(_padded(part, pad)) for part in
+                  (table[:, :steps], table[:, 1: steps + 1], time[:steps].reshape(1, -1), noise[:, :steps])]
+        values = np.ascontiguousarray(np.ravel(parameters), dtype=float)
+        recorded = np.empty((len(self.signal_names), sum(lengths)), order="F")
+        state, start, used, reruns, said = np.array(self.initial_state(), float), 0, self.substeps, [], []
+        for length in lengths:
+            real = min(length, steps - start)
+            substeps = self.substeps
+            for _ in range(SUBSTEP_TRIES):
+                states = self._chunk(state, inputs, values, recorded, start, length, substeps)
+                needed, diverged, why = self._needed(recorded[:, start: start + real], substeps)
+                if needed <= substeps:
+                    break
+                if self.fixed_substeps:  # the sub-steps were chosen by the user: say so, run as asked
+                    if not diverged:
+                        said.append(f"from t = {time[start]:.4g} s {why} with the {substeps} RK4 sub-step(s) set "
+                                    f"for this design; {needed} would hold it")
+                    break
+                reruns.append((time[start], substeps, needed, why))
+                substeps = needed
+            state = np.array(states[:, real - 1])  # mapaccum gives the state after every sample
+            used = max(used, substeps)
+            start += length
+        notes = said[:1] + ([f"{len(said)} stretches of {CHUNK} samples did so"] if len(said) > 1 else [])
+        if reruns:
+            first = reruns[0]
+            notes.append(f"{len({t for t, *_ in reruns})} of {len(lengths)} stretches of {CHUNK} samples were run "
+                         f"again with more RK4 sub-steps (up to {used}); the first, from t = {first[0]:.4g} s, "
+                         f"because at {first[1]} {first[3]}")
+        return self._response(time, recorded[:, :steps], used, tuple(notes))
 
     def simulate(self, time: np.ndarray, disturbances: dict[str, np.ndarray] | None = None,
                  noise: np.ndarray | float | None = None, seed: int = 0,

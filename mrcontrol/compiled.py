@@ -52,7 +52,7 @@ CACHE_ENV = "MRCONTROL_CACHE_DIR"
 #: Environment variable setting the default of ``compile`` ("1": compile, "0": virtual machine).
 COMPILE_ENV = "MRCONTROL_COMPILE"
 #: Compiler flags (docs/closedloop.md: compile time against run time).
-FLAGS = ("-O1",)
+FLAGS = ("-O2",)
 #: The compilers looked for on the path, in order, where ``$CC`` is not set.
 COMPILERS = ("cc", "gcc", "clang")
 
