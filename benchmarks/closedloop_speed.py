@@ -350,9 +350,13 @@ def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compi
     if batch_runs:
         workers = os.cpu_count() or 1
         single_runs = max(workers, batch_runs // workers)
-        _say(f"a batch of {single_runs} runs on one worker, then {batch_runs} on {workers}")
-        one_time, _ = batch(single_runs, 1, compile=default)
-        all_time, values = batch(batch_runs, workers, compile=default)
+        _say(f"a batch of {single_runs} runs on one worker, then {batch_runs} on {workers}, twice, alternately")
+        # alternately and twice: the best of each, so that a slow moment of a shared machine falls on both
+        one_time = all_time = float("inf")
+        for _ in range(2):
+            one_time = min(one_time, batch(single_runs, 1, compile=default)[0])
+            found, values = batch(batch_runs, workers, compile=default)
+            all_time = min(all_time, found)
         result["batch_runs"] = batch_runs
         result["batch_workers"] = workers
         result["runs_per_second_one_worker"] = single_runs / one_time
@@ -360,8 +364,10 @@ def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compi
         result["batch_scaling"] = result["runs_per_second_batch"] / result["runs_per_second_one_worker"]
         result["batch_body_acceleration_rms_spread"] = [min(values), max(values)]
         _say("the same batches on one road realisation per worker")
-        one_time, _ = batch(single_runs, 1, fixed_road=True, compile=default)
-        all_time, _ = batch(batch_runs, workers, fixed_road=True, compile=default)
+        one_time = all_time = float("inf")
+        for _ in range(2):
+            one_time = min(one_time, batch(single_runs, 1, fixed_road=True, compile=default)[0])
+            all_time = min(all_time, batch(batch_runs, workers, fixed_road=True, compile=default)[0])
         result["simulation_runs_per_second_one_worker"] = single_runs / one_time
         result["simulation_runs_per_second_batch"] = batch_runs / all_time
         result["simulation_batch_scaling"] = (result["simulation_runs_per_second_batch"]
