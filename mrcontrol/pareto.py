@@ -143,9 +143,12 @@ def _candidates(path: Path, study: Study, design: str | None, parameters: Sequen
             continue
         else:
             kind = "design"
-        kept = {name, study.baseline}
+        # the point's design first after the baseline (the one scored); a bound also keeps the causal
+        # design its solve starts from
+        kept = [study.baseline, name] + ([spec.controller.warm_start]
+                                         if kind == "bound" and spec.controller.warm_start else [])
         found.append((Point(name, name, (), kind, spec.actuation),
-                      replace(base, designs={n: d for n, d in base.designs.items() if n in kept})))
+                      replace(base, designs={n: base.designs[n] for n in dict.fromkeys(kept)})))
     if study.damper_models:
         lows, highs = zip(*[model.command_range for model in study.damper_models.values()])
         baseline = study.designs[study.baseline]
