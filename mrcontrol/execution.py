@@ -23,6 +23,7 @@ import concurrent.futures
 import contextlib
 import os
 import signal
+import threading
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Iterator, Mapping, Sequence
 
@@ -61,8 +62,15 @@ def _worker_signals() -> None:
 
 
 def _stop_workers(executor: concurrent.futures.Executor) -> None:
-    """End a process pool's workers at once (the tasks they run are abandoned)."""
-    for process in list((getattr(executor, "_processes", None) or {}).values()):
+    """End a process pool's workers at once (the tasks they run are abandoned).
+
+    The pool's own threads may then fail on the queues of the ended workers: the process is
+    being interrupted, so what they would print is not said.
+    """
+    processes = list((getattr(executor, "_processes", None) or {}).values())
+    if processes:
+        threading.excepthook = lambda arguments: None
+    for process in processes:
         process.terminate()
 
 

@@ -382,3 +382,47 @@ duration = 1.0
     assert len(built.seeds["bump"]) == 1 and len(built.seeds["iso_c_20"]) == 3
     text = report.to_markdown(built.blocks())
     assert "Scenario bump: the same for every seed" in text and "Scenario iso_c_20 (seeds 1–3)" in text
+
+
+# -- outputs checked first, stale temporary folders, clean interrupts (issue 16) ---------------------
+def test_a_bad_out_is_refused_before_anything_runs(tmp_path, capsys, monkeypatch):
+    target = tmp_path / "a_file"
+    target.write_text("x")
+    ran = []
+    monkeypatch.setattr(report, "build_report", lambda *args, **kwargs: ran.append(1))
+    assert main(["report", str(BENCHMARK), "--out", str(target)]) == 2
+    assert "exists and is not a report folder" in capsys.readouterr().err and not ran
+
+
+def test_a_stale_part_folder_of_a_crashed_write_is_removed(tmp_path):
+    from mrcontrol.fileio import atomic_directory
+
+    dead = 2 ** 22 + 12345                                   # above the usual pid range: no such process
+    stale = tmp_path / f".out.{dead}.abc.part"
+    stale.mkdir()
+    alive = tmp_path / f".out.{__import__('os').getpid()}.def.part"   # a write in progress: kept
+    alive.mkdir()
+    with atomic_directory(tmp_path / "out") as folder:
+        (folder / "a.txt").write_text("a")
+    assert not stale.exists() and alive.exists() and (tmp_path / "out" / "a.txt").is_file()
+
+
+def test_an_interrupted_report_stops_its_workers_and_leaves_nothing(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "report"
+    process = subprocess.Popen([sys.executable, "-m", "mrcontrol", "report", str(BENCHMARK), "--out", str(out),
+                                "--realisations", "3000", "--workers", "2"],
+                               stderr=subprocess.PIPE, text=True, start_new_session=True)
+    time.sleep(6.0)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=30)
+    assert process.returncode == 130 and err.strip().splitlines()[-1] == "mrcontrol report: interrupted"
+    assert "Traceback" not in err
+    assert not out.exists() and not list(tmp_path.glob(".report.*"))
+    time.sleep(0.5)
+    left = subprocess.run(["pgrep", "-g", str(process.pid)], capture_output=True, text=True).stdout.split()
+    assert left == []                                        # no worker outlives it
