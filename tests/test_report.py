@@ -424,5 +424,21 @@ def test_an_interrupted_report_stops_its_workers_and_leaves_nothing(tmp_path):
     assert "Traceback" not in err
     assert not out.exists() and not list(tmp_path.glob(".report.*"))
     time.sleep(0.5)
-    left = subprocess.run(["pgrep", "-g", str(process.pid)], capture_output=True, text=True).stdout.split()
-    assert left == []                                        # no worker outlives it
+    assert _in_group(process.pid) == []                      # no worker outlives it
+
+
+def _in_group(group: int) -> list[int]:
+    """The processes of process group ``group`` (Linux: from /proc)."""
+    from pathlib import Path
+
+    if not Path("/proc/self/stat").exists():
+        pytest.skip("no /proc to list processes")
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == group and fields[0] != "Z":  # the group id; a zombie has ended
+            found.append(int(stat.parent.name))
+    return found
