@@ -442,3 +442,17 @@ def _in_group(group: int) -> list[int]:
         if int(fields[2]) == group and fields[0] != "Z":  # the group id; a zombie has ended
             found.append(int(stat.parent.name))
     return found
+
+
+def test_version_plain_help_and_a_scenario_that_does_not_swallow_the_design(capsys):
+    import mrcontrol
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0 and capsys.readouterr().out.strip() == f"mrcontrol {mrcontrol.__version__}"
+    with pytest.raises(SystemExit):
+        main(["check", "--help"])
+    assert "`" not in capsys.readouterr().out               # no reStructuredText markup on a terminal
+    # --scenario takes one name: the design file after it is the positional argument, not a scenario
+    assert main(["report", "--scenario", "nowhere", str(BENCHMARK), "--out", "unused"]) == 2
+    assert "no scenario 'nowhere'" in capsys.readouterr().err

@@ -23,15 +23,22 @@ COMMANDS = ("modes", "simulate", "gain", "bench", "comfort", "road", "damper", "
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with usage errors as one line and exit status 2."""
+    """argparse with usage errors as one line and exit status 2, and help in plain text."""
 
     def error(self, message: str):  # noqa: D401 - argparse's name
         self.exit(2, f"{self.prog}: error: {message}\n")
 
+    def format_help(self) -> str:
+        # the descriptions come from docstrings: no reStructuredText markup on a terminal
+        return super().format_help().replace("``", "").replace("`", "'")
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every command."""
+    from .. import __version__
+
     parser = _Parser(prog="mrcontrol", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"mrcontrol {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(f"{__name__}.{name}").add_parser(subparsers)

@@ -22,8 +22,8 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--realisations", type=int, metavar="N",
                         help="road realisations per scenario, seeds seed .. seed+N-1 "
                              "(default: [report] realisations, else 1)")
-    parser.add_argument("--scenario", action="extend", nargs="+", metavar="NAME",
-                        help="only these scenarios (repeatable)")
+    parser.add_argument("--scenario", action="append", metavar="NAME",
+                        help="only this scenario (repeatable)")
     parser.add_argument("--duration", type=float, metavar="S", help="override every scenario's duration, s")
     parser.add_argument("--workers", type=int, metavar="N",
                         help="processes running the realisations (default: the number of CPUs; 1: in this process)")
