@@ -37,6 +37,7 @@ A passive quarter car over a half-sine bump:
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -109,6 +110,27 @@ class Response:
 #: 5 sub-steps 6.6 -> 5.2 ms a 10-s run compiled; more would grow the code and the compile time
 #: with the sub-steps (a flexible half car at 10 sub-steps: 7 s to compile written out, 1 s looped)
 UNROLLED_SUBSTEPS = 8
+
+#: bytes a run holds per recorded signal and sample, an estimate: four doubles (the recorded
+#: array, the response's signals, the indices' and the report's work arrays)
+BYTES_PER_SIGNAL_SAMPLE = 32
+#: environment variable setting the memory budget of one run, in bytes
+MEMORY_ENV = "MRCONTROL_MEMORY_BUDGET"
+
+
+def memory_budget() -> float:
+    """The most a run may hold (bytes): ``$MRCONTROL_MEMORY_BUDGET``, else half the machine's memory."""
+    chosen = os.environ.get(MEMORY_ENV, "").strip()
+    if chosen:
+        try:
+            return float(chosen)
+        except ValueError:
+            raise UserError(f"${MEMORY_ENV}: expected a number of bytes, got {chosen!r}") from None
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 8e9
+
 
 #: where a run starts (ClosedLoop's ``start``)
 STARTS = ("equilibrium", "zero")
@@ -365,11 +387,23 @@ class ClosedLoop:
         return max(1, math.ceil(self.sample_time * self._fastest_rate(stroke_velocity) / STABLE_RATE_STEP))
 
     def time_grid(self, duration: float) -> np.ndarray:
-        """The sample times of a run of ``duration`` seconds."""
-        if not duration > 0:
-            raise UserError(f"duration must be positive, got {duration} s")
-        steps = int(round(duration / self.sample_time))
-        return np.arange(steps + 1) * self.sample_time
+        """The sample times of a run of ``duration`` seconds.
+
+        Checked before anything is allocated: a finite positive duration of at least one
+        sample, whose run (its signals, inputs and road, about :data:`BYTES_PER_SIGNAL_SAMPLE`
+        bytes per signal and sample) fits in :func:`memory_budget`.
+        """
+        if not (math.isfinite(duration) and duration > 0):
+            raise UserError(f"duration must be a positive number of seconds, got {duration}")
+        samples = duration / self.sample_time
+        if samples < 0.5:
+            raise UserError(f"duration {duration:g} s is shorter than one sample ({self.sample_time:g} s)")
+        size = (samples + 1) * (len(self.signal_names) + 3 * len(self.disturbances)) * BYTES_PER_SIGNAL_SAMPLE
+        if size > memory_budget():
+            raise UserError(f"duration {duration:g} s at {1 / self.sample_time:g} Hz would hold about "
+                            f"{size / 1e9:.3g} GB of signals, more than the budget of {memory_budget() / 1e9:.3g} GB "
+                            f"(${MEMORY_ENV}, bytes; default half the machine's memory)")
+        return np.arange(int(round(samples)) + 1) * self.sample_time
 
     def _pattern(self) -> list[np.ndarray]:
         """Where the parameters sit: the non-zeros of the acceleration rows of ``A`` and of

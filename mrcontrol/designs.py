@@ -188,9 +188,9 @@ class Study:
 
             return run_bound(self, scenario, design, cache, roads)
         loop = self.closed_loop(design, scenario.model, cache, scenario.start)
-        time, disturbances, parameters = self.inputs(scenario, loop, roads)
-        # the disturbances (road displacement and velocity at each wheel) are recorded signals too
         try:
+            time, disturbances, parameters = self.inputs(scenario, loop, roads)
+            # the disturbances (road displacement and velocity at each wheel) are recorded signals too
             return loop.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed, parameters=parameters)
         except UserError as error:
             raise UserError(f"{self.file}: design '{design}', scenario '{scenario.name}': {error}") from None

@@ -223,3 +223,31 @@ def test_a_passive_design_records_its_damper_force():
     mr = study.run(study.scenarios["iso_c_20"], "skyhook")
     assert np.all(mr["passive_force"] == 0.0)          # replaced by the MR damper
     assert np.abs(mr["damper_force"]).max() > 100.0
+
+
+@pytest.mark.parametrize("duration, message", [
+    (float("inf"), r"duration must be a positive number of seconds, got inf"),
+    (1e-9, r"duration 1e-09 s is shorter than one sample \(0.001 s\)"),
+    (1e9, r"duration 1e\+09 s at 1000 Hz would hold about .* GB of signals, more than the budget of .* GB"),
+])
+def test_durations_are_checked_before_anything_is_allocated(duration, message):
+    # issue 16: an infinite, tiny or huge duration is one clear error naming design and scenario
+    from mrcontrol.errors import UserError
+
+    study = designs.load_study(ROOT / "designs/benchmark_quarter_skyhook.toml").with_overrides(duration=duration)
+    with pytest.raises(UserError, match=r"design 'skyhook', scenario 'iso_c_20': " + message):
+        study.run(study.scenarios["iso_c_20"], "skyhook")
+
+
+def test_the_memory_budget_can_be_set(monkeypatch):
+    from mrcontrol import closedloop
+    from mrcontrol.errors import UserError
+
+    loop = ClosedLoop(load_vehicle(QUARTER))
+    monkeypatch.setenv(closedloop.MEMORY_ENV, "1e5")
+    assert closedloop.memory_budget() == 1e5
+    with pytest.raises(UserError, match=r"more than the budget of 0.0001 GB \(\$MRCONTROL_MEMORY_BUDGET"):
+        loop.time_grid(10.0)
+    monkeypatch.setenv(closedloop.MEMORY_ENV, "lots")
+    with pytest.raises(UserError, match="expected a number of bytes, got 'lots'"):
+        closedloop.memory_budget()
