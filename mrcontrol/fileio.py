@@ -28,6 +28,20 @@ import numpy as np
 from .errors import UserError
 
 
+def check_output_file(path: str | os.PathLike) -> Path:
+    """``path`` if a file may be written there: not a folder, in an existing folder that can be
+    written (checked before a command computes anything; the error names the path given)."""
+    path = Path(path)
+    if path.is_dir():
+        raise UserError(f"{path}: is a folder; expected the name of a file to write")
+    folder = path.resolve().parent
+    if not folder.is_dir():
+        raise UserError(f"{path}: no folder {folder} to write it in")
+    if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise UserError(f"{path}: cannot be written")
+    return path
+
+
 @contextlib.contextmanager
 def atomic_write(path: str | os.PathLike, mode: str = "w") -> Iterator[IO]:
     """Open a temporary file beside ``path``; move it onto ``path`` only on success.
@@ -40,6 +54,7 @@ def atomic_write(path: str | os.PathLike, mode: str = "w") -> Iterator[IO]:
         Text or binary.
     """
     path = Path(path)
+    check_output_file(path)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
     try:
         with os.fdopen(handle, mode) as stream:

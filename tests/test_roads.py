@@ -342,8 +342,13 @@ def test_cli_fails_cleanly(tmp_path, capsys, arguments, message):
 
 def test_cli_missing_folder_writes_nothing(tmp_path, capsys):
     assert exit_status(["road", "deterministic_000", "--out", str(tmp_path / "no" / "road.csv")]) == 2
-    assert "does not exist" in capsys.readouterr().err
+    assert f"--out {tmp_path / 'no' / 'road.csv'}: no folder" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+    # a folder where a file is meant: the path the user gave is named, not a temporary file (issue 16)
+    (tmp_path / "a_folder").mkdir()
+    assert exit_status(["road", "deterministic_000", "--out", str(tmp_path / "a_folder")]) == 2
+    err = capsys.readouterr().err
+    assert f"--out {tmp_path / 'a_folder'}: is a folder" in err and ".part" not in err and len(err.splitlines()) == 1
 
 
 def exit_status(argv) -> int:

@@ -41,8 +41,13 @@ def run(args) -> int:
 
     _check_positive("amplitude", args.amplitude, "m")
     _check_positive("frequency", args.frequency, "Hz")
-    if args.plot and not Path(args.plot).resolve().parent.is_dir():
-        raise UserError(f"--plot: folder {Path(args.plot).parent} does not exist")
+    if args.plot:
+        from ..fileio import check_output_file
+
+        try:
+            check_output_file(args.plot)  # before anything runs
+        except UserError as error:
+            raise UserError(f"--plot {error}") from None
     damper, meta = load_damper_with_meta(args.damper)
     low, high = damper.command_range
     commands = args.commands if args.commands else [low]

@@ -154,6 +154,12 @@ def road_table(args) -> dict:
 
 
 def run(args) -> int:
+    from ..fileio import check_output_file
+
+    try:
+        check_output_file(args.out)  # before anything runs
+    except UserError as error:
+        raise UserError(f"--out {error}") from None
     road = road_from_section(Section(road_table(args), "options"))
     time = time_grid(args.duration, args.sample_rate)
     delays = wheel_delays(args.wheels, args.wheelbase, args.speed)

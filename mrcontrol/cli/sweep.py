@@ -65,8 +65,13 @@ def add_parser(subparsers) -> None:
 
 
 def _folder_of(option: str, path: str) -> None:
-    if not Path(path).resolve().parent.is_dir():
-        raise UserError(f"{option} {path}: no folder {Path(path).resolve().parent}")
+    """``path`` of ``option`` checked as a file to write, before anything runs."""
+    from ..fileio import check_output_file
+
+    try:
+        check_output_file(path)
+    except UserError as error:
+        raise UserError(f"{option} {error}") from None
 
 
 def run(args) -> int:
