@@ -25,8 +25,9 @@ DESIGN = Path(__file__).resolve().parents[1] / "designs/controllers_quarter.toml
 
 
 def realised_cost(response, controller) -> float:
-    """The run's mean stage cost with ``controller``'s weights (the passive car: its 1300 N s/m damper)."""
-    force = response["damper_force"] if "damper_force" in response.signals else 1300.0 * response["suspension_velocity"]
+    """The run's mean stage cost with ``controller``'s weights (every design records its damper_force, the
+    passive car its own damper's)."""
+    force = response["damper_force"]
     return float(controller.acceleration_weight * np.mean(response["body_acceleration"] ** 2)
                  + controller.deflection_weight * np.mean(response["suspension_deflection"] ** 2)
                  + controller.tyre_weight * np.mean(response["tyre_deflection"] ** 2)

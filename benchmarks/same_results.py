@@ -33,6 +33,9 @@ def differences(a, b, where="$"):
         for i, (x, y) in enumerate(zip(a, b)):
             yield from differences(x, y, f"{where}[{i}]")
     elif isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
+        if math.isnan(a) or math.isnan(b):  # the same only where both are NaN
+            yield (0.0 if math.isnan(a) and math.isnan(b) else math.inf), where
+            return
         scale = max(abs(a), abs(b))
         yield (abs(a - b) / scale if scale else 0.0), where
     elif a != b:

@@ -231,7 +231,7 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
     state = loop.initial_state()[:n_state]
     length = steps if window is None else max(1, int(round(window / loop.sample_time)))
     keep = steps if window is None else max(1, length - int(round(overlap / loop.sample_time)))
-    commands, iterations, cost, start = np.empty((n_act, steps)), 0, 0.0, 0
+    commands, iterations, start = np.empty((n_act, steps)), 0, 0
     while start < steps:
         stop = min(start + length, steps)
         values, states, stats = _solve_window(loop, state, warm_commands[:, start:stop], table[:, start:stop + 1],
@@ -299,18 +299,10 @@ def replay(study, design: str, commands: np.ndarray, model, time, disturbances, 
 
 
 def run_bound(study, scenario, design: str, cache: dict | None = None, roads: dict | None = None) -> Response:
-    """Solve clairvoyant ``design`` on ``scenario``'s road and replay it (:meth:`Study.run`'s path).
-
-    The solution is kept in ``cache`` (by design and scenario) for later runs of the same study.
-    """
+    """Solve clairvoyant ``design`` on ``scenario``'s road and replay it (:meth:`Study.run`'s path);
+    ``cache`` keeps the closed loops of the causal design it starts from."""
     spec = study.designs[design]
     controller = spec.controller
-    key = ("clairvoyant", design, scenario)
-    try:
-        if cache is not None and key in cache:
-            return cache[key]
-    except TypeError:  # a scenario that cannot be hashed (a measured road): not cached
-        key = None
     loop = bound_loop(study, design, scenario.model)
     time, disturbances, parameters = study.inputs(scenario, loop, roads)
     objective_rows(loop.signal_names, set(loop.sites), controller.objective, str(study.file),
@@ -321,8 +313,6 @@ def run_bound(study, scenario, design: str, cache: dict | None = None, roads: di
                            controller.max_iterations)
     response = replay(study, design, solution.commands, scenario.model, time, disturbances, parameters,
                       scenario.noise, scenario.seed)
-    if cache is not None and key is not None:
-        cache[key] = response
     return response
 
 

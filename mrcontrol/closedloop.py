@@ -304,9 +304,7 @@ class ClosedLoop:
         self.fixed_substeps = substeps is not None
         if self.fixed_substeps and (isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1):
             raise UserError(f"substeps must be a whole number >= 1, got {substeps}")
-        self._rates: dict[float, float] = {}
-        self._rate_at_rest: float | None = None
-        self.substeps = int(substeps) if self.fixed_substeps else self.substeps_for(ASSUMED_STROKE_VELOCITY)
+        self.substeps = int(substeps) if self.fixed_substeps else self._default_substeps()
         self._steps: dict[int, ca.Function] = {}
         self._substep_functions: dict[int, ca.Function] = {}
         self._built: dict[tuple[int, int], ca.Function] = {}
@@ -316,28 +314,23 @@ class ClosedLoop:
         self.signal_names += tuple(self.vehicle.signal(site, "damper_rate_bound") for site, *_ in self._rate_checks)
 
     # -- sizes ----------------------------------------------------------------
-    def _fastest_rate(self, stroke_velocity: float) -> float:
-        """The fastest element's rate (1/s) with the dampers' stroke velocities up to
-        ``stroke_velocity``: each damper's internal dynamics over its working range, and
-        the vehicle with its dampers linearised at rest at every command (a stateless
-        damper's smoothed sign is a steep viscous slope there)."""
-        if stroke_velocity in self._rates:
-            return self._rates[stroke_velocity]
-        rates = [model.fastest_rate(max_velocity=stroke_velocity) for model in self.dampers.values()]
-        if self._rate_at_rest is None:
-            rates_function, _ = self.equations()
-            state = ca.SX.sym("state", rates_function.size1_in(0))
-            command = ca.SX.sym("command", rates_function.size1_in(1))
-            jacobian = ca.Function("jacobian", [state, command], [ca.jacobian(rates_function(
-                state, command, np.zeros(rates_function.size1_in(2)), self.parameters()), state)])
-            at_rest = []
-            for corner in self._limits():
-                matrix = np.asarray(jacobian(self.initial_state()[: state.numel()],
-                                             np.nan_to_num(corner, posinf=0.0, neginf=0.0)))
-                at_rest.append(float(np.abs(np.linalg.eigvals(matrix)).max()) if matrix.size else 0.0)
-            self._rate_at_rest = max(at_rest)
-        self._rates[stroke_velocity] = max(rates + [self._rate_at_rest])
-        return self._rates[stroke_velocity]
+    def _default_substeps(self) -> int:
+        """The first sub-step of a run: ``rate * h <= 2.5`` (:data:`STABLE_RATE_STEP`) for the
+        fastest element with stroke velocities up to :data:`ASSUMED_STROKE_VELOCITY`: each
+        damper's internal dynamics over its working range, and the vehicle with its dampers
+        linearised at rest at every command (a stateless damper's smoothed sign is a steep
+        viscous slope there)."""
+        rates = [model.fastest_rate(max_velocity=ASSUMED_STROKE_VELOCITY) for model in self.dampers.values()]
+        rates_function, _ = self.equations()
+        state = ca.SX.sym("state", rates_function.size1_in(0))
+        command = ca.SX.sym("command", rates_function.size1_in(1))
+        jacobian = ca.Function("jacobian", [state, command], [ca.jacobian(rates_function(
+            state, command, np.zeros(rates_function.size1_in(2)), self.parameters()), state)])
+        for corner in self._limits():
+            matrix = np.asarray(jacobian(self.initial_state()[: state.numel()],
+                                         np.nan_to_num(corner, posinf=0.0, neginf=0.0)))
+            rates.append(float(np.abs(np.linalg.eigvals(matrix)).max()) if matrix.size else 0.0)
+        return max(1, math.ceil(self.sample_time * max(rates) / STABLE_RATE_STEP))
 
     def _trajectory_rates(self) -> list[tuple[str, ca.Function, ca.Function, list[int]]]:
         """For each damper with internal states: its site, the Jacobian of its state derivative
@@ -380,11 +373,6 @@ class ClosedLoop:
                 found[chosen] = np.abs(np.linalg.eigvals(values)).max(axis=1)
             rates = np.maximum(rates, found)
         return rates
-
-    def substeps_for(self, stroke_velocity: float) -> int:
-        """RK4 sub-steps per sample that keep ``rate * h <= 2.5`` (:data:`STABLE_RATE_STEP`)
-        with stroke velocities up to ``stroke_velocity`` (m/s)."""
-        return max(1, math.ceil(self.sample_time * self._fastest_rate(stroke_velocity) / STABLE_RATE_STEP))
 
     def time_grid(self, duration: float) -> np.ndarray:
         """The sample times of a run of ``duration`` seconds.
@@ -550,7 +538,8 @@ class ClosedLoop:
         once ("cse": the law and its recorded desired forces, the signals before and
         after the command, the stages of RK4): the sample (measure, command, record) and
         one RK4 sub-step, looped ``substeps`` times by ``mapaccum``, so that the code (and
-        the compile time) does not grow with the number of sub-steps.
+        the compile time) does not grow with the number of sub-steps; up to
+        :data:`UNROLLED_SUBSTEPS` the loop is written out (expanded to SX), which runs faster.
         """
         rates, signals = self.equations()
         law = self.law
@@ -603,7 +592,7 @@ class ClosedLoop:
         """The loop over ``steps`` samples with ``substeps`` (default :attr:`substeps`) RK4
         sub-steps each, built once per length, then reused: ``(state, disturbance_now,
         disturbance_next, time, noise, parameters) -> (states, signals)`` with one column per
-        sample, but the parameters, which are one column for the whole chunk.
+        sample, but the start state and the parameters, one column for the whole chunk.
 
         A compiled loop is built for :data:`CHUNK` samples only (and compiled once, or
         loaded from the cache); :meth:`simulate` runs a shorter final chunk through it
@@ -689,6 +678,7 @@ class ClosedLoop:
                 f"the simulation diverged at t = {time[column]:.4f} s ({self.signal_names[row]} is not finite) "
                 f"with {substeps} RK4 sub-step(s) of {self.sample_time / substeps:.3g} s: "
                 "the parameters, the gains or the sub-step are out of the range this loop can integrate")
+        recorded = np.ascontiguousarray(recorded)  # each signal's samples side by side in memory
         signals = {name: recorded[i] for i, name in enumerate(self.signal_names)}
         return Response(time[:-1].copy(), signals, self._derivatives, substeps, tuple(notes))
 
@@ -730,16 +720,17 @@ class ClosedLoop:
         state, start, used, reruns, said = np.array(self.initial_state(), float), 0, self.substeps, [], []
         for length in lengths:
             real = min(length, steps - start)
-            substeps = self.substeps
-            for _ in range(SUBSTEP_TRIES):
+            substeps = self.substeps  # the sub-steps of the chunk's last run
+            for attempt in range(SUBSTEP_TRIES):
                 states = self._chunk(state, inputs, values, recorded, start, length, substeps)
                 needed, diverged, why = self._needed(recorded[:, start: start + real], substeps)
                 if needed <= substeps:
                     break
-                if self.fixed_substeps:  # the sub-steps were chosen by the user: say so, run as asked
+                if self.fixed_substeps or attempt == SUBSTEP_TRIES - 1:  # run as asked, or given up: say so
                     if not diverged:
-                        said.append(f"from t = {time[start]:.4g} s {why} with the {substeps} RK4 sub-step(s) set "
-                                    f"for this design; {needed} would hold it")
+                        said.append(f"from t = {time[start]:.4g} s {why} with {substeps} RK4 sub-step(s) "
+                                    + ("set for this design" if self.fixed_substeps else
+                                       f"after {SUBSTEP_TRIES} runs") + f"; {needed} would hold it")
                     break
                 reruns.append((time[start], substeps, needed, why))
                 substeps = needed

@@ -20,6 +20,7 @@ Examples
 from __future__ import annotations
 
 import concurrent.futures
+import concurrent.futures.process
 import contextlib
 import os
 import signal
@@ -68,8 +69,15 @@ def _stop_workers(executor: concurrent.futures.Executor) -> None:
     being interrupted, so what they would print is not said.
     """
     processes = list((getattr(executor, "_processes", None) or {}).values())
-    if processes:
-        threading.excepthook = lambda arguments: None
+    if processes and not getattr(threading.excepthook, "quiet_pool_threads", False):
+        previous = threading.excepthook
+
+        def quiet(arguments):  # the pool's threads only; every other thread's error still shows
+            if type(arguments.thread).__module__ != concurrent.futures.process.__name__:
+                previous(arguments)
+
+        quiet.quiet_pool_threads = True
+        threading.excepthook = quiet
     for process in processes:
         process.terminate()
 

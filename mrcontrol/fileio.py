@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import io
 import itertools
 import math
 import os
@@ -122,16 +123,11 @@ def read_csv_rows(path: str | os.PathLike) -> list[tuple[int, list[str]]]:
     A missing, unreadable or undecodable file is a :class:`~mrcontrol.errors.UserError`
     naming it.
     """
-    path = Path(path)
+    text = read_text(path)
     try:
-        with open(path, newline="", encoding="utf-8-sig") as stream:
-            return [(number, row) for number, row in enumerate(csv.reader(stream), 1)
-                    if any(cell.strip() for cell in row)]
-    except FileNotFoundError:
-        raise UserError(f"{path}: no such file, cannot read it") from None
-    except IsADirectoryError:
-        raise UserError(f"{path}: is a folder, cannot read it as a CSV file") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        return [(number, row) for number, row in enumerate(csv.reader(io.StringIO(text, newline="")), 1)
+                if any(cell.strip() for cell in row)]
+    except csv.Error as error:
         raise UserError(f"{path}: cannot read ({error})") from None
 
 

@@ -55,14 +55,14 @@ from .designs import Study, pick_scenarios
 from .errors import UserError
 from .execution import SerialExecutor, local_executor, loop_cache, run_tasks  # noqa: F401 - public here too
 from .fileio import atomic_directory
-from .indices import INDEX_NAMES
+from .indices import COMFORT_INDEX_NAMES, INDEX_NAMES
 from .params import Section
 from .vehicles import Mode, modes
 
 #: indices of each scored signal (ratios to the baseline in the design file's tables)
 SIGNAL_INDICES = INDEX_NAMES
 #: ISO 2631-1 figures of each comfort signal that a published value may name
-COMFORT_INDICES = ("a_w", "vdv", "mtvv", "crest_factor")
+COMFORT_INDICES = COMFORT_INDEX_NAMES[:-1]  # not the band: it is a word
 #: comfort figures whose ratio to the baseline the spread shows
 COMFORT_RATIOS = ("a_w", "vdv", "mtvv")
 FIGURE_KINDS = ("time", "psd")
@@ -458,8 +458,8 @@ def study_digest(study: Study) -> str:
     controller (``design_``, as scikit-learn's fitted attributes), which changes the pickle.
     """
     try:
-        return hashlib.sha256(pickle.dumps((study.model, study.dampers, study.designs,
-                                            study.model_overrides, study.damper_overrides))).hexdigest()
+        return hashlib.sha256(pickle.dumps((study.model, study.dampers, study.designs, study.model_overrides,
+                                            study.damper_overrides, study.compile))).hexdigest()
     except (pickle.PicklingError, TypeError, AttributeError):
         return str(id(study.designs))
 

@@ -49,7 +49,6 @@ import numpy as np
 from . import execution, params
 from .designs import load_study, pick_scenarios
 from .errors import UserError
-from .execution import loop_cache
 from .fileio import atomic_write
 from .indices import COMFORT_INDEX_NAMES, INDEX_NAMES
 
@@ -229,7 +228,8 @@ def run_point(task: Task) -> list[dict]:
     (:func:`mrcontrol.execution.loop_cache`, scoped by the sweep's id).
     """
     study = _load(task)
-    results = study.evaluate(list(task.scenarios), cache=loop_cache((task.path, task.sweep_id), task.overrides))
+    cache = execution.loop_cache((task.path, task.sweep_id), task.overrides)
+    results = study.evaluate(list(task.scenarios), cache=cache)
     return rows_of(results, task.point)
 
 

@@ -72,8 +72,6 @@ from .indices import COMFORT_INDEX_NAMES, INDEX_NAMES
 QUANTITY_INDICES = INDEX_NAMES + COMFORT_INDEX_NAMES[:-1]
 #: what an infeasible candidate scores, times (1 + its total violation)
 PENALTY = 1e6
-#: the local method after the global search, where there are constraints
-POLISH = "cobyla"
 #: the default number of candidate evaluations of :func:`tune`
 EVALUATIONS = 40
 
@@ -559,7 +557,7 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
         return key(low + np.clip(np.asarray(u, dtype=float), 0.0, 1.0) * span)
 
     start = (np.array(best) - low) / span
-    if left >= dimension + 2 and limits and POLISH == "cobyla":  # COBYLA needs n + 2 to start
+    if left >= dimension + 2 and limits:  # COBYLA needs n + 2 to start
         # COBYLA keeps the constraints as constraints (a penalty's cliff stalls a line search)
         def plain(u) -> float:
             point = point_of(u)

@@ -6,7 +6,7 @@ import os
 
 from . import add_compile_option, add_executor_option, compile_choice, print_json
 from .progress import Progress
-from .sweep import _duration, _workers
+from .sweep import _duration, _folder_of, _workers
 
 
 def add_parser(subparsers) -> None:
@@ -29,6 +29,7 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--realisations", type=_workers, metavar="N",
                         help="road realisations per scenario (default: the file's [report] realisations)")
     parser.add_argument("--duration", type=_duration, metavar="S", help="override every scenario's duration, s")
+    # the default is tune.EVALUATIONS, not imported here so that --help stays fast
     parser.add_argument("--evaluations", type=_workers, default=40, metavar="N",
                         help="candidates to score (default 40)")
     parser.add_argument("--seed", type=int, default=0, help="of the global search (default 0)")
@@ -42,14 +43,12 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from pathlib import Path
-
     from ..errors import UserError
     from ..execution import executor_from
     from ..tune import tune, tuned_file
 
-    if args.out and not Path(args.out).resolve().parent.is_dir():
-        raise UserError(f"--out {args.out}: no folder {Path(args.out).resolve().parent}")
+    if args.out:
+        _folder_of("--out", args.out)  # before anything runs
     progress = Progress(args.evaluations, label="tune", unit="candidates")
     with executor_from(args.executor, args.workers) as executor:
         result = tune(args.design_file, args.design, args.param, args.objective, args.constraint, args.scenario,
