@@ -284,7 +284,7 @@ class Study:
         """The study with every scenario's duration, seed or road replaced, or its loops
         compiled (``compile=True``) or not (``False``; ``None`` keeps the file's choice)."""
         if duration is not None and not duration > 0:
-            raise UserError(f"--duration must be positive, got {duration} s")
+            raise UserError(f"must be positive, got {duration} s", parameter="duration")
         scenarios = {}
         for name, scenario in self.scenarios.items():
             changes = {}

@@ -69,9 +69,10 @@ def parse_frequencies(text: str) -> np.ndarray:
     try:
         start, stop, count = float(match[1]), float(match[2]), int(match[3])
     except (TypeError, ValueError):
-        raise UserError(f"--frequencies {text!r}: expected START:STOP:COUNT in Hz, e.g. {DEFAULT_FREQUENCIES}") from None
+        raise UserError(f"{text!r}: expected START:STOP:COUNT in Hz, e.g. {DEFAULT_FREQUENCIES}",
+                        parameter="frequencies") from None
     if not (0 < start and (start < stop or (start == stop and count == 1)) and count >= 1):
-        raise UserError(f"--frequencies {text!r}: expected 0 < START < STOP (Hz) and COUNT >= 1")
+        raise UserError(f"{text!r}: expected 0 < START < STOP (Hz) and COUNT >= 1", parameter="frequencies")
     return np.geomspace(start, stop, count) if count > 1 else np.array([start])
 
 

@@ -125,7 +125,8 @@ def _column(quantity: str, text: str, si_unit: str | None) -> Column:
     name, _, unit = text.partition(":")
     name, unit = name.strip(), unit.strip()
     if not name:
-        raise UserError(f"--columns: quantity '{quantity}' names no column (expected {quantity}=COLUMN[:UNIT])")
+        raise UserError(f"quantity '{quantity}' names no column (expected {quantity}=COLUMN[:UNIT])",
+                        parameter="columns")
     if si_unit is None:        # the command: converted once the model's unit is known
         return Column(quantity, name, unit, math.nan)
     unit = unit or si_unit
@@ -154,16 +155,16 @@ def parse_columns(text: str, velocity: str | None = None) -> dict[str, Column]:
         quantity, equals, spec = entry.partition("=")
         quantity = quantity.strip()
         if not equals:
-            raise UserError(f"--columns: '{entry}' is not QUANTITY=COLUMN[:UNIT]")
+            raise UserError(f"'{entry}' is not QUANTITY=COLUMN[:UNIT]", parameter="columns")
         if quantity not in QUANTITIES:
-            raise UserError(f"--columns: unknown quantity '{quantity}' (expected {', '.join(QUANTITIES)})")
+            raise UserError(f"unknown quantity '{quantity}' (expected {', '.join(QUANTITIES)})", parameter="columns")
         if quantity in columns:
-            raise UserError(f"--columns: quantity '{quantity}' given twice")
+            raise UserError(f"quantity '{quantity}' given twice", parameter="columns")
         columns[quantity] = _column(quantity, spec, QUANTITIES[quantity])
     missing = [quantity for quantity in REQUIRED if quantity not in columns]
     if missing:
-        raise UserError(f"--columns: no column for {', '.join(missing)} (expected "
-                        "time=COLUMN,displacement=COLUMN[:UNIT],command=COLUMN[:UNIT],force=COLUMN[:UNIT])")
+        raise UserError(f"no column for {', '.join(missing)} (expected time=COLUMN,displacement=COLUMN[:UNIT],"
+                        "command=COLUMN[:UNIT],force=COLUMN[:UNIT])", parameter="columns")
     return columns
 
 
@@ -810,9 +811,13 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
     Identification
     """
     if model not in FITTED:
-        raise UserError(f"--model: expected one of {', '.join(FITTED)}, got {model!r}")
+        raise UserError(f"expected one of {', '.join(FITTED)}, got {model!r}", parameter="model")
     if not (0.0 <= holdout <= 0.9):
-        raise UserError(f"--holdout: expected a fraction within 0..0.9, got {holdout!r}")
+        raise UserError(f"expected a fraction within 0..0.9, got {holdout!r}", parameter="holdout")
+    if starts < 1:
+        raise UserError(f"expected a whole number >= 1, got {starts}", parameter="starts")
+    if not (math.isfinite(rate) and rate > 0):
+        raise UserError(f"expected a positive number in Hz, got {rate!r}", parameter="rate")
     began = clock.perf_counter()
     start = start if start is not None else load_damper(default_start(model))
     low = max(0.0, min(float(np.min(record.command)) for record in records))
@@ -866,7 +871,8 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
         if math.isfinite(objective) and (best is None or objective < best[0]):
             best = (objective, np.asarray(solution["x"]).ravel(), int(solver.stats()["iter_count"]))
     if best is None:
-        raise UserError(f"the fit of {model} failed from every start (non-finite force): try another --start")
+        raise UserError(f"the fit of {model} failed from every start (non-finite force): try another start",
+                        parameter="start")
     _, z, iterations = best
 
     def fitted(z):

@@ -88,8 +88,9 @@ def parse_axes(text: str) -> tuple:
     """
     parts = [part.strip() for part in _split_axes(text)]
     if len(parts) != 2 or not all(parts):
-        raise UserError(f"--axes {text!r}: expected two expressions separated by a comma, e.g. a_w,tyre_deflection.rms")
-    return tuple(parse_objective(part, "--axes") for part in parts)
+        raise UserError(f"{text!r}: expected two expressions separated by a comma, e.g. a_w,tyre_deflection.rms",
+                        parameter="axes")
+    return tuple(parse_objective(part, "axes") for part in parts)
 
 
 def _split_axes(text: str) -> list[str]:
@@ -117,14 +118,15 @@ def _candidates(path: Path, study: Study, design: str | None, parameters: Sequen
         for parameter in parameters:
             parts = parameter.name.split(".")
             if len(parts) != 3 or parts[:2] != ["designs", design]:
-                raise UserError(f"--param {parameter.name}: expected a key of --design {design}, "
+                raise UserError(f"{parameter.name}: expected a key of design {design}, "
                                 f"designs.{design}.KEY")
         for values in itertools.product(*[p.values for p in parameters]):
             overrides = {p.name: p.setting(v) for p, v in zip(parameters, values)}
             try:
                 candidate = candidate_study(path, design, overrides, duration, compile)
             except UserError as error:
-                raise UserError(f"--param {', '.join(f'{k}={v}' for k, v in overrides.items())}: {error}") from None
+                raise UserError(f"{', '.join(f'{k}={v}' for k, v in overrides.items())}: {error}",
+                                parameter="parameters") from None
             settings = tuple((p.name, float(v)) for p, v in zip(parameters, values))
             found.append((Point(design, design, settings, "family", study.designs[design].actuation), candidate))
         return found
@@ -185,19 +187,19 @@ def pareto(path: str | Path, axes: str | Sequence[str], design: str | None = Non
         Every point scored, with its ``front`` and ``overall`` flags.
     """
     path = Path(path)
-    pair = parse_axes(axes) if isinstance(axes, str) else tuple(parse_objective(a, "--axes") for a in axes)
+    pair = parse_axes(axes) if isinstance(axes, str) else tuple(parse_objective(a, "axes") for a in axes)
     if len(pair) != 2:
-        raise UserError("--axes: expected two expressions")
+        raise UserError("expected two expressions", parameter="axes")
     study = load_study(path).with_overrides(duration=duration, compile=compile)
     for expression in pair:
-        expression.check(study, "--axes")
+        expression.check(study, "axes")
     parameters = [parse_parameter(p) if isinstance(p, str) else p for p in parameters]
     if parameters and design is None:
-        raise UserError("--param: name the design it belongs to with --design NAME")
+        raise UserError("name the design that the parameters belong to", parameter="design")
     if design is not None and not parameters:
-        raise UserError(f"--design {design}: give its --param designs.{design}.KEY=LOW:HIGH:COUNT")
+        raise UserError(f"{design}: give its parameters, designs.{design}.KEY=LOW:HIGH:COUNT", parameter="design")
     if design == study.baseline:
-        raise UserError(f"--design {design}: the baseline of {path}; sweep another design")
+        raise UserError(f"{design} is the baseline of {path}; sweep another design", parameter="design")
     chosen = tuple(pick_scenarios(study, list(scenarios) if scenarios else None))
     evaluator = Evaluator(chosen, realisations_of(study, realisations), study.comfort[0] if study.comfort else None,
                           executor, progress)

@@ -874,7 +874,7 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
     options = read_report_options(study)
     count = options.realisations if realisations is None else realisations
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise UserError(f"--realisations: expected a whole number >= 1, got {count}")
+        raise UserError(f"expected a whole number >= 1, got {count}", parameter="realisations")
     names = pick_scenarios(study, scenarios)
     figures, not_drawn = [], []
     for name in names:
@@ -992,11 +992,11 @@ def check_report_folder(out_dir: str | os.PathLike) -> Path:
     in a writable folder, an empty folder or a previous report (a ``results.json``)."""
     out = Path(out_dir)
     if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / "results.json").is_file())):
-        raise UserError(f"--out {out}: exists and is not a report folder (no results.json); "
-                        "give a new folder or remove it")
+        raise UserError(f"{out} exists and is not a report folder (no results.json); "
+                        "give a new folder or remove it", parameter="out_dir")
     parent = out.resolve().parent
     if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise UserError(f"--out {out}: cannot write into {parent}")
+        raise UserError(f"{out}: cannot write into {parent}", parameter="out_dir")
     return out
 
 

@@ -103,7 +103,7 @@ def _number(text: str, what: str, spec: str) -> float:
     except ValueError:
         value = math.nan
     if not math.isfinite(value):
-        raise UserError(f"--param {spec!r}: {what} must be a number, got {text!r}")
+        raise UserError(f"{spec!r}: {what} must be a number, got {text!r}", parameter="grid")
     return value
 
 
@@ -127,11 +127,12 @@ def parse_parameter(spec: str) -> Parameter:
     listed = _LIST.match(spec)
     match = listed or _SYNTAX.match(spec)
     if not match:
-        raise UserError(f"--param {spec!r}: expected NAME=START:STOP:COUNT [UNIT] or NAME=V1,V2,... [UNIT], "
-                        f"e.g. designs.skyhook.c_sky=5000:20000:7")
+        raise UserError(f"{spec!r}: expected NAME=START:STOP:COUNT [UNIT] or NAME=V1,V2,... [UNIT], "
+                        f"e.g. designs.skyhook.c_sky=5000:20000:7", parameter="grid")
     name = match["name"]
     if not all(part == "*" or _NAME.match(part) for part in name.split(".")):
-        raise UserError(f"--param {spec!r}: expected a dotted name such as scenarios.highway.speed, got {name!r}")
+        raise UserError(f"{spec!r}: expected a dotted name such as scenarios.highway.speed, got {name!r}",
+                        parameter="grid")
     if listed:
         texts = match["values"].split(",")
         values = tuple(_number(text, "every value", spec) for text in texts)
@@ -141,7 +142,7 @@ def parse_parameter(spec: str) -> Parameter:
     start = _number(match["start"], "START", spec)
     stop = _number(match["stop"], "STOP", spec)
     if not re.fullmatch(r"\d+", match["count"]) or int(match["count"]) < 1:
-        raise UserError(f"--param {spec!r}: COUNT must be a whole number >= 1, got {match['count']!r}")
+        raise UserError(f"{spec!r}: COUNT must be a whole number >= 1, got {match['count']!r}", parameter="grid")
     values = np.linspace(start, stop, int(match["count"]))
     whole = all(re.fullmatch(r"[+-]?\d+", match[k]) for k in ("start", "stop"))
     if whole and np.all(values == np.round(values)):
@@ -173,10 +174,10 @@ def expand_name(name: str, design: dict, model: dict) -> list[str]:
     if "*" not in parts:
         return [name]
     if parts[-1] == "*":
-        raise UserError(f"--param {name}: '*' stands for tables; the last part must be a key")
+        raise UserError(f"{name}: '*' stands for tables; the last part must be a key", parameter="grid")
     if parts[0] == "dampers":
-        raise UserError(f"--param {name}: name the site of a damper key (dampers.corners.command_max); "
-                        f"'*' is not taken there")
+        raise UserError(f"{name}: name the site of a damper key (dampers.corners.command_max); "
+                        f"'*' is not taken there", parameter="grid")
     start = 1 if parts[0] == "model" else 0
 
     def matches(node, rest: list[str]) -> list[list[str]]:
@@ -192,8 +193,8 @@ def expand_name(name: str, design: dict, model: dict) -> list[str]:
 
     found = matches(model if start else design, parts[start:])
     if not found:
-        raise UserError(f"--param {name}: no table of the {'vehicle' if start else 'design'} file matches "
-                        f"(a '*' matches the tables that hold the key '{parts[-1]}')")
+        raise UserError(f"{name}: no table of the {'vehicle' if start else 'design'} file matches "
+                        f"(a '*' matches the tables that hold the key '{parts[-1]}')", parameter="grid")
     return [".".join(parts[:start] + tail) for tail in found]
 
 
@@ -265,14 +266,14 @@ def prepare(path: str | Path, grid, scenarios: Sequence[str] | None = None,
     path = Path(path)
     parameters = _as_parameters(grid)
     if not parameters:
-        raise UserError("a sweep needs at least one --param NAME=START:STOP:COUNT")
+        raise UserError("a sweep needs at least one NAME=START:STOP:COUNT", parameter="grid")
     names = [p.name for p in parameters]
     if len(set(names)) != len(names):
-        raise UserError(f"--param: each name once; {names} repeats one")
+        raise UserError(f"each name once; {names} repeats one", parameter="grid")
     for name in names:
         if name.split(".")[0] not in SWEPT_TABLES:
-            raise UserError(f"--param {name}: expected a name under {', '.join(SWEPT_TABLES)} "
-                            f"(a model, damper, design or scenario parameter)")
+            raise UserError(f"{name}: expected a name under {', '.join(SWEPT_TABLES)} "
+                            f"(a model, damper, design or scenario parameter)", parameter="grid")
     study = load_study(path).with_overrides(duration=duration)
     chosen = tuple(pick_scenarios(study, list(scenarios) if scenarios else None))
     if designs:
@@ -293,8 +294,8 @@ def prepare(path: str | Path, grid, scenarios: Sequence[str] | None = None,
         try:
             load_study(path, overrides)
         except UserError as error:
-            raise UserError(f"--param {', '.join(p.column + '=' + repr(point[p.column]) for p in parameters)}: "
-                            f"{error}") from None
+            raise UserError(f"{', '.join(p.column + '=' + repr(point[p.column]) for p in parameters)}: "
+                            f"{error}", parameter="grid") from None
         tasks.append(Task(str(path.resolve()), point, overrides, chosen, tuple(designs) if designs else None,
                           duration, sweep_id, compile))
     return tasks
@@ -399,8 +400,8 @@ def plot(rows: Sequence[Mapping], parameters: Sequence[Parameter], path: str | P
                   and name.rsplit(".", 1)[1] in indices
                   and (signals is None or name.rsplit(".", 1)[0] in signals)]
     if not quantities:
-        raise UserError(f"--plot: no column with index {', '.join(indices)}"
-                        + (f" of signal {', '.join(signals)}" if signals else "") + " in the sweep")
+        raise UserError(f"no column with index {', '.join(indices)}"
+                        + (f" of signal {', '.join(signals)}" if signals else "") + " in the sweep", parameter="indices")
     lines: dict[tuple, list[Mapping]] = {}
     for row in rows:
         key = (row["design"], row["scenario"], *[row[p.column] for p in others])

@@ -38,7 +38,7 @@ Examples
 >>> parse_objective("open(1)")
 Traceback (most recent call last):
 ...
-mrcontrol.errors.UserError: objective 'open(1)': a call of 'open'; the only function is ratio(EXPR)
+mrcontrol.errors.UserError: objective: 'open(1)': a call of 'open'; the only function is ratio(EXPR)
 """
 
 from __future__ import annotations
@@ -131,19 +131,19 @@ class Expression:
         return of(self.node, "design")
 
     def check(self, study: Study, what: str) -> None:
-        """Raise a :class:`UserError` naming what ``study`` does not score."""
+        """Raise a :class:`UserError` naming what ``study`` does not score (``what``: the parameter)."""
         for signal, index in self.quantities():
             comfort_index = index in COMFORT_INDEX_NAMES
             if signal is None:
                 if not study.comfort:
-                    raise UserError(f"{what} {self.text!r}: '{index}' is the comfort figure of [scoring] comfort, "
-                                    f"which {study.file} does not set")
+                    raise UserError(f"{self.text!r}: '{index}' is the comfort figure of [scoring] comfort, "
+                                    f"which {study.file} does not set", parameter=what)
                 continue
             known = study.comfort if comfort_index else study.signals
             if signal not in known:
                 table = "comfort" if comfort_index else "signals"
-                raise UserError(f"{what} {self.text!r}: {study.file} [scoring] {table} has no {signal!r} "
-                                f"({', '.join(known) or 'none'})")
+                raise UserError(f"{self.text!r}: {study.file} [scoring] {table} has no {signal!r} "
+                                f"({', '.join(known) or 'none'})", parameter=what)
 
 
 @dataclass(frozen=True)
@@ -169,7 +169,7 @@ class Constraint:
 
 
 def _fail(what: str, text: str, message: str):
-    raise UserError(f"{what} {text!r}: {message}")
+    raise UserError(f"{text!r}: {message}", parameter=what)
 
 
 def _has_ratio(node: tuple) -> bool:
@@ -217,13 +217,13 @@ def _node(tree, what: str, text: str) -> tuple:
 
 def _parse(text: str, what: str):
     if not isinstance(text, str) or not text.strip():
-        raise UserError(f"{what}: expected an expression such as body_acceleration.rms, got {text!r}")
+        raise UserError(f"expected an expression such as body_acceleration.rms, got {text!r}", parameter=what)
     if len(text) > 1000:
-        raise UserError(f"{what}: the expression is longer than 1000 characters")
+        raise UserError("the expression is longer than 1000 characters", parameter=what)
     try:
         return ast.parse(text.strip(), mode="eval").body
     except SyntaxError as error:
-        raise UserError(f"{what} {text!r}: not an expression ({error.msg})") from None
+        raise UserError(f"{text!r}: not an expression ({error.msg})", parameter=what) from None
 
 
 def parse_objective(text: str, what: str = "objective") -> Expression:
@@ -250,17 +250,17 @@ def parse_constraint(text: str) -> Constraint:
     >>> parse_constraint("a_w")
     Traceback (most recent call last):
     ...
-    mrcontrol.errors.UserError: constraint 'a_w': expected EXPR <= NUMBER (or <, >=, >)
+    mrcontrol.errors.UserError: constraints: 'a_w': expected EXPR <= NUMBER (or <, >=, >)
     """
-    tree = _parse(text, "constraint")
+    tree = _parse(text, "constraints")
     if not (isinstance(tree, ast.Compare) and len(tree.ops) == 1 and type(tree.ops[0]) in _COMPARISONS):
-        _fail("constraint", text, "expected EXPR <= NUMBER (or <, >=, >)")
-    bound = _node(tree.comparators[0], "constraint", text)
+        _fail("constraints", text, "expected EXPR <= NUMBER (or <, >=, >)")
+    bound = _node(tree.comparators[0], "constraints", text)
     if bound[0] == "neg" and bound[1][0] == "number":
         bound = ("number", -bound[1][1])
     if bound[0] != "number":
-        _fail("constraint", text, "the right side must be a number")
-    left = Expression(ast.unparse(tree.left), _node(tree.left, "constraint", text))
+        _fail("constraints", text, "the right side must be a number")
+    left = Expression(ast.unparse(tree.left), _node(tree.left, "constraints", text))
     return Constraint(text.strip(), left, _COMPARISONS[type(tree.ops[0])][0], bound[1])
 
 
@@ -294,13 +294,13 @@ def parse_bound(spec: str, design: str) -> Bound:
     """
     match = _BOUNDS.match(spec)
     if not match:
-        raise UserError(f"--param {spec!r}: expected KEY=LOW:HIGH, e.g. designs.{design}.c_sky=500:10000")
+        raise UserError(f"{spec!r}: expected KEY=LOW:HIGH, e.g. designs.{design}.c_sky=500:10000", parameter="bounds")
     name = match["name"]
     if "." not in name:
         name = f"designs.{design}.{name}"
     parts = name.split(".")
     if len(parts) != 3 or parts[0] != "designs" or parts[1] != design or not re.fullmatch(r"[A-Za-z_]\w*", parts[2]):
-        raise UserError(f"--param {spec!r}: expected a key of the tuned design, designs.{design}.KEY")
+        raise UserError(f"{spec!r}: expected a key of the tuned design, designs.{design}.KEY", parameter="bounds")
     values = []
     for what in ("low", "high"):
         try:
@@ -308,10 +308,10 @@ def parse_bound(spec: str, design: str) -> Bound:
         except ValueError:
             value = math.nan
         if not math.isfinite(value):
-            raise UserError(f"--param {spec!r}: {what.upper()} must be a number, got {match[what]!r}")
+            raise UserError(f"{spec!r}: {what.upper()} must be a number, got {match[what]!r}", parameter="bounds")
         values.append(value)
     if not values[0] < values[1]:
-        raise UserError(f"--param {spec!r}: LOW must be below HIGH")
+        raise UserError(f"{spec!r}: LOW must be below HIGH", parameter="bounds")
     return Bound(name, values[0], values[1])
 
 
@@ -400,7 +400,7 @@ def realisations_of(study: Study, realisations: int | None) -> int:
     """``realisations``, else the study's ``[report] realisations`` (1 by default)."""
     if realisations is not None:
         if realisations < 1:
-            raise UserError(f"--realisations: expected a whole number >= 1, got {realisations}")
+            raise UserError(f"expected a whole number >= 1, got {realisations}", parameter="realisations")
         return realisations
     from .report import read_report_options
 
@@ -467,7 +467,7 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
     >>> result = tune("designs/benchmark_quarter_skyhook.toml", "skyhook", [], "a_w")
     Traceback (most recent call last):
     ...
-    mrcontrol.errors.UserError: tune: give at least one --param KEY=LOW:HIGH of design 'skyhook'
+    mrcontrol.errors.UserError: bounds: give at least one KEY=LOW:HIGH of design 'skyhook'
     """
     from scipy import optimize
 
@@ -477,25 +477,25 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
     if design not in base.designs:
         raise UserError(f"{path}: no design '{design}'; designs: {', '.join(base.designs)}")
     if design == base.baseline:
-        raise UserError(f"--design {design}: the baseline of {path}; tune another design")
+        raise UserError(f"{design} is the baseline of {path}; tune another design", parameter="design")
     bounds = [parse_bound(b, design) if isinstance(b, str) else b for b in bounds]
     if not bounds:
-        raise UserError(f"tune: give at least one --param KEY=LOW:HIGH of design '{design}'")
+        raise UserError(f"give at least one KEY=LOW:HIGH of design '{design}'", parameter="bounds")
     if len({b.name for b in bounds}) != len(bounds):
-        raise UserError("--param: each key once")
+        raise UserError("each key once", parameter="bounds")
     if evaluations < 2:
-        raise UserError(f"--evaluations: expected a whole number >= 2, got {evaluations}")
+        raise UserError(f"expected a whole number >= 2, got {evaluations}", parameter="evaluations")
     raw = params.read_toml(path)["designs"][design]
     takes = [name for name in inspect.signature(REGISTRY[raw["controller"]]).parameters]
     for bound in bounds:
         if bound.key not in raw and bound.key not in takes:
-            raise UserError(f"--param {bound.name}: design '{design}' of {path} ({raw['controller']}) has no "
-                            f"'{bound.key}' (its controller takes: {', '.join(takes) or 'nothing'})")
+            raise UserError(f"{bound.name}: design '{design}' of {path} ({raw['controller']}) has no "
+                            f"'{bound.key}' (its controller takes: {', '.join(takes) or 'nothing'})", parameter="bounds")
     goal = parse_objective(objective)
     limits = [parse_constraint(text) for text in constraints]
     goal.check(base, "objective")
     for limit in limits:
-        limit.expression.check(base, "constraint")
+        limit.expression.check(base, "constraints")
     chosen = tuple(pick_scenarios(base, list(scenarios) if scenarios else None))
     evaluator = Evaluator(chosen, realisations_of(base, realisations), base.comfort[0] if base.comfort else None,
                           executor)
@@ -504,7 +504,7 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
             try:
                 load_study(path, {bound.name: value})
             except UserError as error:
-                raise UserError(f"--param {bound.name}={bound.low:g}:{bound.high:g}: {error}") from None
+                raise UserError(f"{bound.name}={bound.low:g}:{bound.high:g}: {error}", parameter="bounds") from None
 
     memo: dict[tuple, tuple[float, dict]] = {}
 
@@ -606,7 +606,7 @@ def tuned_file(path: str | Path, design: str, parameters: Mapping[str, float], o
 
     path, out = Path(path), Path(out)
     if not out.resolve().parent.is_dir():
-        raise UserError(f"--out {out}: no folder {out.resolve().parent}")
+        raise UserError(f"{out}: no folder {out.resolve().parent}", parameter="out")
     data = copy.deepcopy(params.read_toml(path))
     source, target = path.resolve().parent, out.resolve().parent
     if isinstance(data.get("model"), str):

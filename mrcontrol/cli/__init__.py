@@ -3,7 +3,9 @@
 Each command lives in its own module of this package, named as the command, with
 ``add_parser(subparsers)`` that registers its options and sets ``run``. A
 :class:`~mrcontrol.errors.UserError` becomes one line on standard error and exit
-status 2, never a traceback.
+status 2, never a traceback; where the error names a parameter of the library
+(:attr:`~mrcontrol.errors.UserError.parameter`), the line names the flag that sets it
+instead (:func:`flag_message`), so that each check is written once, in the library.
 """
 
 from __future__ import annotations
@@ -42,7 +44,30 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(f"{__name__}.{name}").add_parser(subparsers)
+    parser.set_defaults(commands=subparsers.choices)
     return parser
+
+
+def flag_message(error: UserError, parser: argparse.ArgumentParser | None) -> str:
+    """The message of ``error``, naming the flag of ``parser`` that sets the parameter it names.
+
+    The flag is the option whose destination is the parameter (``--realisations`` sets
+    ``realisations``; ``dest=`` names the parameter where the flag is spelled otherwise).
+
+    Examples
+    --------
+    >>> parser = argparse.ArgumentParser()
+    >>> _ = parser.add_argument("--param", dest="bounds", action="append")
+    >>> flag_message(UserError("LOW must be below HIGH", parameter="bounds"), parser)
+    '--param: LOW must be below HIGH'
+    >>> flag_message(UserError("LOW must be below HIGH", parameter="limits"), parser)
+    'limits: LOW must be below HIGH'
+    """
+    if error.parameter and parser is not None:
+        for action in parser._actions:  # argparse keeps no public index of its options
+            if action.dest == error.parameter and action.option_strings:
+                return f"{max(action.option_strings, key=len)}: {error.problem}"
+    return str(error)
 
 
 def add_compile_option(parser: argparse.ArgumentParser) -> None:
@@ -94,7 +119,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.run(args) or 0
     except UserError as error:
-        print(f"mrcontrol {args.command}: error: {error}", file=sys.stderr)
+        message = flag_message(error, args.commands.get(args.command))
+        print(f"mrcontrol {args.command}: error: {message}", file=sys.stderr)
         return 2
     except BrokenPipeError:
         return 0

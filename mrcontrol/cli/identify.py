@@ -9,7 +9,6 @@ is not fitted and is scored apart. ``--out`` writes a damper parameter file that
 from __future__ import annotations
 
 import datetime
-import math
 import shlex
 from pathlib import Path
 
@@ -79,12 +78,6 @@ def run(args) -> int:
     from .. import identify
     from ..dampers import MODELS as DAMPER_MODELS, load_damper
 
-    if not (math.isfinite(args.holdout) and 0.0 <= args.holdout <= 0.9):
-        raise UserError(f"--holdout: expected a fraction within 0..0.9, got {args.holdout!r}")
-    if args.starts < 1:
-        raise UserError(f"--starts: expected a whole number >= 1, got {args.starts}")
-    if not (math.isfinite(args.rate) and args.rate > 0):
-        raise UserError(f"--rate: expected a positive number in Hz, got {args.rate!r}")
     _check_folder("out", args.out)
     _check_folder("plot", args.plot)
     columns = identify.parse_columns(args.columns, args.velocity)

@@ -20,7 +20,7 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--axes", required=True, metavar="EXPR,EXPR",
                         help="x and y, e.g. a_w,ratio(tyre_deflection.rms)")
     parser.add_argument("--design", metavar="NAME", help="only this design, over the grid of its --param")
-    parser.add_argument("--param", action="append", default=[], metavar="KEY=LOW:HIGH:COUNT",
+    parser.add_argument("--param", dest="parameters", action="append", default=[], metavar="KEY=LOW:HIGH:COUNT",
                         help="with --design: a key of it and its values, as mrcontrol sweep takes them; repeatable")
     parser.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
     parser.add_argument("--realisations", type=_workers, metavar="N",
@@ -46,7 +46,7 @@ def run(args) -> int:
     axes = parse_axes(args.axes)
     progress = Progress(0, label="pareto", unit="runs")
     with executor_from(args.executor, args.workers) as executor:
-        points = pareto(args.design_file, [a.text for a in axes], args.design, args.param, args.scenario,
+        points = pareto(args.design_file, [a.text for a in axes], args.design, args.parameters, args.scenario,
                         executor=executor, realisations=args.realisations, duration=args.duration,
                         compile=compile_choice(args), progress=progress)
     names = [a.text for a in axes]

@@ -18,7 +18,7 @@ def add_parser(subparsers) -> None:
                     "scores and ratios to the baseline, ISO 2631 comfort, published against reproduced, the "
                     "spread over road realisations. DIR appears whole or not at all.")
     parser.add_argument("design", help="design file (TOML)")
-    parser.add_argument("--out", required=True, metavar="DIR", help="folder to write (replaced whole)")
+    parser.add_argument("--out", dest="out_dir", required=True, metavar="DIR", help="folder to write (replaced whole)")
     parser.add_argument("--realisations", type=int, metavar="N",
                         help="road realisations per scenario, seeds seed .. seed+N-1 "
                              "(default: [report] realisations, else 1)")
@@ -34,7 +34,7 @@ def add_parser(subparsers) -> None:
 
 def command_line(args) -> str:
     """The command as the report shows it."""
-    words = ["mrcontrol", "report", args.design, "--out", args.out]
+    words = ["mrcontrol", "report", args.design, "--out", args.out_dir]
     if args.realisations is not None:
         words += ["--realisations", str(args.realisations)]
     for name in args.scenario or []:
@@ -56,7 +56,7 @@ def run(args) -> int:
     from ..report import build_report, check_report_folder, write_report
 
     start = time.monotonic()
-    check_report_folder(args.out)  # before anything runs
+    check_report_folder(args.out_dir)  # before anything runs
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers: expected a whole number >= 1, got {args.workers}")
     study = load_study(args.design).with_overrides(args.duration, compile=compile_choice(args))
@@ -64,7 +64,7 @@ def run(args) -> int:
     with executor_from(args.executor, args.workers) as executor:
         report = build_report(study, args.realisations, args.scenario, executor, command_line(args), progress)
     print_warnings(report.evaluation)
-    out = write_report(report, args.out)
+    out = write_report(report, args.out_dir)
     summary = report.summary()
     agreement = (f"published figures agreeing: {summary['agree']} of {summary['compared']}" if summary["compared"]
                  else "no published figures to compare")

@@ -43,7 +43,7 @@ def add_parser(subparsers) -> None:
                     "One CSV row per grid point, scenario and design: the parameter values, each scored "
                     "signal's rms/max/d_rms and ratios to the baseline, ISO 2631-1 a_w/vdv/mtvv/band.")
     parser.add_argument("design", help="design file (TOML)")
-    parser.add_argument("--param", action="append", required=True, metavar="NAME=START:STOP:COUNT",
+    parser.add_argument("--param", dest="grid", action="append", required=True, metavar="NAME=START:STOP:COUNT",
                         help="COUNT values from START to STOP, or a list V1,V2,..., in the key's SI unit or "
                              "in a unit written after them ('scenarios.*.speed=20:80:7 km/h', "
                              "'designs.mpc_passive.horizon=1,5,20'); repeatable (a grid)")
@@ -53,7 +53,7 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--duration", type=_duration, metavar="S", help="override every scenario's duration, s")
     parser.add_argument("--out", required=True, metavar="FILE.csv", help="the CSV to write")
     parser.add_argument("--plot", metavar="FILE.png", help="draw each quantity against the first parameter")
-    parser.add_argument("--plot-index", action="append", choices=PLOT_INDICES, metavar="INDEX",
+    parser.add_argument("--plot-index", dest="indices", action="append", choices=PLOT_INDICES, metavar="INDEX",
                         help=f"the quantities to plot (repeatable; default rms and a_w): {', '.join(PLOT_INDICES)}")
     parser.add_argument("--plot-signal", action="append", metavar="SIGNAL",
                         help="plot only this scored signal (repeatable; default: all)")
@@ -82,9 +82,9 @@ def run(args) -> int:
     _folder_of("--out", args.out)
     if args.plot:
         _folder_of("--plot", args.plot)
-    parameters = [parse_parameter(spec) for spec in args.param]
+    parameters = [parse_parameter(spec) for spec in args.grid]
     tasks = prepare(args.design, parameters, args.scenario, args.designs, args.duration, compile_choice(args))
-    indices = tuple(args.plot_index or ("rms", "a_w"))
+    indices = tuple(args.indices or ("rms", "a_w"))
     if args.plot:
         study = load_study(args.design)
         wanted = [name for name in quantity_names(study) if name.rsplit(".", 1)[1] in indices

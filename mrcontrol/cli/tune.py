@@ -18,12 +18,12 @@ def add_parser(subparsers) -> None:
                     "bounds, then a bounded Powell polish (docs/tuning.md).")
     parser.add_argument("design_file", metavar="DESIGN.toml", help="design file (TOML)")
     parser.add_argument("--design", required=True, metavar="NAME", help="the design to tune")
-    parser.add_argument("--param", action="append", required=True, metavar="KEY=LOW:HIGH",
+    parser.add_argument("--param", dest="bounds", action="append", required=True, metavar="KEY=LOW:HIGH",
                         help="a key of the design and its range, in the key's SI unit "
                              "(designs.skyhook.c_sky=500:10000, or c_sky=500:10000); repeatable")
     parser.add_argument("--objective", default="a_w", metavar="EXPR",
                         help="what to minimise (default a_w, of the study's comfort signal)")
-    parser.add_argument("--constraint", action="append", default=[], metavar="EXPR",
+    parser.add_argument("--constraint", dest="constraints", action="append", default=[], metavar="EXPR",
                         help="EXPR <= NUMBER (or <, >=, >), averaged as the objective; repeatable")
     parser.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
     parser.add_argument("--realisations", type=_workers, metavar="N",
@@ -51,11 +51,11 @@ def run(args) -> int:
         _folder_of("--out", args.out)  # before anything runs
     progress = Progress(args.evaluations, label="tune", unit="candidates")
     with executor_from(args.executor, args.workers) as executor:
-        result = tune(args.design_file, args.design, args.param, args.objective, args.constraint, args.scenario,
+        result = tune(args.design_file, args.design, args.bounds, args.objective, args.constraints, args.scenario,
                       executor=executor, evaluations=args.evaluations, realisations=args.realisations,
                       duration=args.duration, seed=args.seed, compile=compile_choice(args), progress=progress)
     if not result.feasible:
-        raise UserError(f"tune: no candidate met every constraint ({', '.join(args.constraint)}) within the "
+        raise UserError(f"tune: no candidate met every constraint ({', '.join(args.constraints)}) within the "
                         f"bounds; the least violating: " + ", ".join(f"{k} = {v:.6g}" for k, v in
                                                                    result.constraints.items()))
     if args.out:
