@@ -76,9 +76,13 @@ def read_evaluation(path: str | Path) -> dict:
     return data
 
 
-def _figures(evaluation: dict, where: str) -> dict:
+#: ``(scenario, design, signal, index)``, the signal ``""`` for a figure of the whole design
+FigureKey = tuple[str, str, str, str]
+
+
+def _figures(evaluation: dict, where: str) -> dict[FigureKey, float]:
     """``{(scenario, design, signal, index): value}`` of an evaluation."""
-    found = {}
+    found: dict[FigureKey, float] = {}
     try:
         for scenario in evaluation["scenarios"]:
             for design in scenario["designs"]:

@@ -62,6 +62,18 @@ def _worker_signals() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
+class _QuietPoolThreads:
+    """A ``threading.excepthook`` silent for the process pool's own threads only: every other
+    thread's error still goes to the hook it replaced."""
+
+    def __init__(self, previous: Callable[[threading.ExceptHookArgs], object]):
+        self.previous = previous
+
+    def __call__(self, arguments: threading.ExceptHookArgs) -> None:
+        if type(arguments.thread).__module__ != concurrent.futures.process.__name__:
+            self.previous(arguments)
+
+
 def _stop_workers(executor: concurrent.futures.Executor) -> None:
     """End a process pool's workers at once (the tasks they run are abandoned).
 
@@ -69,15 +81,8 @@ def _stop_workers(executor: concurrent.futures.Executor) -> None:
     being interrupted, so what they would print is not said.
     """
     processes = list((getattr(executor, "_processes", None) or {}).values())
-    if processes and not getattr(threading.excepthook, "quiet_pool_threads", False):
-        previous = threading.excepthook
-
-        def quiet(arguments):  # the pool's threads only; every other thread's error still shows
-            if type(arguments.thread).__module__ != concurrent.futures.process.__name__:
-                previous(arguments)
-
-        quiet.quiet_pool_threads = True
-        threading.excepthook = quiet
+    if processes and not isinstance(threading.excepthook, _QuietPoolThreads):
+        threading.excepthook = _QuietPoolThreads(threading.excepthook)
     for process in processes:
         process.terminate()
 

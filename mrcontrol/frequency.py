@@ -38,10 +38,12 @@ array([ 0.5       ,  3.16227766, 20.        ])
 
 from __future__ import annotations
 
+import contextlib
 import math
 import re
 import textwrap
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -66,11 +68,14 @@ def amplitude(frequency: float) -> float:
 def parse_frequencies(text: str) -> np.ndarray:
     """``START:STOP:COUNT`` (Hz) as ``COUNT`` log-spaced frequencies, the literature's axis."""
     match = re.fullmatch(r"\s*([0-9.eE+-]+):([0-9.eE+-]+):(\d+)\s*", text or "")
-    try:
-        start, stop, count = float(match[1]), float(match[2]), int(match[3])
-    except (TypeError, ValueError):
+    numbers = None
+    if match is not None:
+        with contextlib.suppress(ValueError):
+            numbers = float(match[1]), float(match[2]), int(match[3])
+    if numbers is None:
         raise UserError(f"{text!r}: expected START:STOP:COUNT in Hz, e.g. {DEFAULT_FREQUENCIES}",
-                        parameter="frequencies") from None
+                        parameter="frequencies")
+    start, stop, count = numbers
     if not (0 < start and (start < stop or (start == stop and count == 1)) and count >= 1):
         raise UserError(f"{text!r}: expected 0 < START < STOP (Hz) and COUNT >= 1", parameter="frequencies")
     return np.geomspace(start, stop, count) if count > 1 else np.array([start])
@@ -137,9 +142,9 @@ def gain_benchmark(study: Study, scenario: str | None = None, frequencies=None, 
     vehicle = study.vehicle(chosen.model)
     road_name = vehicle.signal(vehicle.corner_names[0], "road")
     cache: dict = {}
-    designs = []
+    designs: list[dict[str, Any]] = []
     for design in study.designs:
-        gains = {s: [] for s in signals}
+        gains: dict[str, list[float]] = {s: [] for s in signals}
         for frequency in frequencies:
             if study.designs[design].controller.name == "clairvoyant":
                 if responder is None:
@@ -149,9 +154,9 @@ def gain_benchmark(study: Study, scenario: str | None = None, frequencies=None, 
                 loop = study.closed_loop(design, chosen.model, cache)
                 response = loop.simulate(*sine_run(loop, frequency, chosen.speed))
             window = settled(response, frequency)
-            road = rms(response[road_name][window])
+            road_rms = rms(response[road_name][window])
             for s in signals:
-                gains[s].append(rms(response[s][window]) / road)
+                gains[s].append(rms(response[s][window]) / road_rms)
         else:
             designs.append({"name": design, "gain": gains})
     baseline = next(d for d in designs if d["name"] == study.baseline)

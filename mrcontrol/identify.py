@@ -45,7 +45,7 @@ import casadi
 import numpy as np
 
 from . import params
-from .dampers import CommandLag, Damper, load_damper
+from .dampers import BinghamDamper, CommandLag, Damper, load_damper
 from .errors import UserError
 from .fileio import atomic_write, read_csv_rows
 
@@ -257,7 +257,8 @@ def read_record(path: str | Path, columns: dict[str, Column], command_unit: str)
     if np.max(np.abs(steps - mean)) > 0.5 * mean:
         line = rows[1 + int(np.argmax(np.abs(steps - mean))) + 1][0]
         raise UserError(f"{path}: line {line}, column '{columns['time'].name}' (time): expected evenly spaced "
-                        f"samples (mean step {mean:.6g} s), got a step of {steps[np.argmax(np.abs(steps - mean))]:.6g} s")
+                        f"samples (mean step {mean:.6g} s), "
+                        f"got a step of {steps[np.argmax(np.abs(steps - mean))]:.6g} s")
     command = values["command"]
     if np.ptp(command) <= 1e-9 * max(1.0, float(np.max(np.abs(command)))):
         raise UserError(f"{path}: column '{columns['command'].name}' (command) is constant ({command[0]:g} "
@@ -404,7 +405,7 @@ def simulate(damper: Damper, record: Record, substeps: int | None = None, offset
     last = damper.function()
     states, forces = run(_initial_state(damper, record, offset), _inputs(record), casadi.DM(0, 1))
     states = np.asarray(states)
-    final_state = states[:, -1] if states.size else []
+    final_state = states[:, -1] if states.size else np.zeros(0)
     final = last(final_state, record.displacement[-1], record.velocity[-1], record.command[-1])[1]
     return np.append(np.asarray(forces).ravel(), float(final))
 
@@ -460,13 +461,19 @@ def evaluate(damper: Damper, records: list[Record], holdout: float = 0.3, subste
 def score(records: list[Record], predicted, holdout: float = 0.3,
           preyield_velocity: float = PREYIELD_VELOCITY) -> Evaluation:
     """The errors of ``predicted`` (one force array per record) on the fitted, held-out and pre-yield samples."""
-    fit, held, pre = ([], []), ([], []), ([], [])
+    # (predicted parts, measured parts) of the fitted, held-out and pre-yield samples
+    fit: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
+    held: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
+    pre: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
     for record, force in zip(records, predicted):
         split = holdout_start(record, holdout)
-        fit[0].append(force[:split]), fit[1].append(record.force[:split])
-        held[0].append(force[split:]), held[1].append(record.force[split:])
+        fit[0].append(force[:split])
+        fit[1].append(record.force[:split])
+        held[0].append(force[split:])
+        held[1].append(record.force[split:])
         slow = np.abs(record.velocity[split:]) < preyield_velocity
-        pre[0].append(force[split:][slow]), pre[1].append(record.force[split:][slow])
+        pre[0].append(force[split:][slow])
+        pre[1].append(record.force[split:][slow])
     return Evaluation(predicted, *(Errors.of(np.concatenate(a), np.concatenate(b)) for a, b in (fit, held, pre)))
 
 
@@ -761,7 +768,7 @@ def _linear_start(problem: _Problem, start_values: dict, names, first: np.ndarra
     return guess
 
 
-def _bingham_start(damper: Damper, records: list[Record]) -> Damper:
+def _bingham_start(damper: BinghamDamper, records: list[Record]) -> Damper:
     """The Bingham model's five coefficients by linear least squares (its smoothing velocity held)."""
     from scipy.optimize import lsq_linear
 
@@ -841,6 +848,9 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
                                                   for key in ("time", "displacement", "velocity", "command",
                                                               "force")}) for record in decimated]
     if model == "bingham":
+        if not isinstance(start, BinghamDamper):
+            raise UserError(f"expected a Bingham damper to start the 'bingham' fit from, got a '{start.name}' "
+                            "damper", parameter="start")
         start = _bingham_start(start, fitted_part)
     substeps = substeps_for(start, decimated)
     start_values = parameter_values(start)
@@ -902,9 +912,10 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
     errors = {name: float(np.sqrt(max(covariance[i, i], 0.0)) * scales[i]) for i, name in enumerate(names)}
     evaluation = score(decimated, problem.predictions(z), holdout)
     del problem, solver         # CasADi removes its compiled files with the functions; then their folder goes
-    for folder in set(folders) - {None}:
-        with contextlib.suppress(OSError):
-            os.rmdir(folder)
+    for folder in set(folders):
+        if folder is not None:
+            with contextlib.suppress(OSError):
+                os.rmdir(folder)
     seconds = clock.perf_counter() - began
     return Identification(model, damper, start, names, bounds, errors, offsets, evaluation, seconds,
                           substeps, fit_rate, iterations, max(1, starts), tuple(decimated), holdout, check)

@@ -38,7 +38,7 @@ Examples
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -210,7 +210,7 @@ def index_ratios(indices: Mapping[str, Mapping[str, float]],
     >>> index_ratios({"x": {"rms": 1.0, "max": 3.0}}, {"x": {"rms": 2.0, "max": 4.0}})
     {'x': {'rms': 0.5, 'max': 0.75}}
     """
-    ratios = {}
+    ratios: dict[str, dict[str, float]] = {}
     for name, values in indices.items():
         if name not in baseline:
             raise ValueError(f"signal {name!r} is not in the baseline")

@@ -131,7 +131,7 @@ def load(path: str | Path) -> Section:
     return Section(read_toml(path), path)
 
 
-def set_key(data: dict, dotted: str, value, file, multiply: bool = False) -> None:
+def set_key(data: dict[str, Any], dotted: str, value: Any, file: str | Path, multiply: bool = False) -> None:
     """Set (or multiply by ``value``) the key at ``dotted`` in a parameter file's tables.
 
     A ``{value, unit}`` table given as a tuple of pairs is set as that table; multiplying
@@ -150,9 +150,10 @@ def set_key(data: dict, dotted: str, value, file, multiply: bool = False) -> Non
     *tables, key = dotted.split(".")
     where = data
     for name in tables:
-        where = where.get(name) if isinstance(where, dict) else None
-        if not isinstance(where, dict):
+        inner = where.get(name)
+        if not isinstance(inner, dict):
             raise ParameterError(f"{file}: no table '{dotted.rsplit('.', 1)[0]}' for the override '{dotted}'")
+        where = inner
     if multiply:
         old = where.get(key)
         if isinstance(old, dict) and "value" in old:

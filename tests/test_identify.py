@@ -256,6 +256,16 @@ def test_bad_options_exit_2(tmp_path, capsys, bingham_csv):
         assert message in capsys.readouterr().err
 
 
+def test_the_library_refuses_a_bingham_fit_from_another_model_naming_the_start():
+    # the CLI checks --start against --model; the library's own check names its parameter
+    time = np.arange(int(3.0 * RATE)) / RATE
+    displacement, velocity = stroke("sine", time, None)
+    command = np.where(time < 1.5, 0.0, 1.0)
+    record = identify.Record("sine.csv", time, displacement, velocity, command, 1000.0 * velocity)
+    with pytest.raises(UserError, match="^start: expected a Bingham damper .* got a 'modified_bouc_wen_voltage'"):
+        identify.identify([record], "bingham", start=load_damper(LAI_LIAO))
+
+
 def test_the_command_line_knows_the_models_and_rate_of_identify():
     from mrcontrol.cli import identify as command
 

@@ -26,7 +26,7 @@ def inverse_model(damper: Damper, sample_time: float | None = None):
 
 __all__ = [
     "Damper", "PassiveDamper", "BinghamDamper", "BoucWenDamper", "ModifiedBoucWenDamper",
-    "IdealMRDamper", "MRFluidValve", "CommandLag", "VariableViscousDamper", "MODELS", "load_damper", "load_damper_with_meta",
-    "inverse_model", "steady_cycle", "steps_per_period", "Cycle", "smooth_sign", "piecewise_linear",
-    "instantaneous_band", "static_envelope", "passive_part",
+    "IdealMRDamper", "MRFluidValve", "CommandLag", "VariableViscousDamper", "MODELS", "load_damper",
+    "load_damper_with_meta", "inverse_model", "steady_cycle", "steps_per_period", "Cycle", "smooth_sign",
+    "piecewise_linear", "instantaneous_band", "static_envelope", "passive_part",
 ]

@@ -30,6 +30,7 @@ Examples
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import casadi
 import numpy as np
@@ -76,7 +77,8 @@ def envelope_table(damper: Damper, amplitude: float = ENVELOPE_AMPLITUDE,
     """``(velocity, lower, upper)``: the lowest force of the lowest command's steady loop and
     the highest force of the highest command's, at each velocity of the loop (N, tension)."""
     if not (math.isfinite(amplitude) and amplitude > 0 and math.isfinite(frequency) and frequency > 0):
-        raise ValueError(f"the envelope's stroke needs a positive amplitude and frequency, got {amplitude}, {frequency}")
+        raise ValueError("the envelope's stroke needs a positive amplitude and frequency, "
+                         f"got {amplitude}, {frequency}")
     low, high = damper.command_range
     grid, lowest = _branches(steady_cycle(damper, amplitude, frequency, low))
     _, highest = _branches(steady_cycle(damper, amplitude, frequency, high))
@@ -110,7 +112,7 @@ def static_envelope(damper: Damper, amplitude: float = ENVELOPE_AMPLITUDE,
     return casadi.Function("static_envelope", [velocity], pieces, ["velocity"], ["lower", "upper"])
 
 
-def passive_part(lower, upper, velocity):
+def passive_part(lower: Any, upper: Any, velocity: Any) -> tuple[Any, Any]:
     """The forces of ``[lower, upper]`` that oppose ``velocity`` (``F v >= 0``), or, where the
     band holds none, its force nearest zero; as ``(lower, upper)`` (CasADi or numbers).
 

@@ -26,8 +26,8 @@ from __future__ import annotations
 import abc
 import itertools
 import math
-from dataclasses import field
-from typing import Any
+from dataclasses import Field, field
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import casadi
 import numpy as np
@@ -106,13 +106,30 @@ class Damper(abc.ABC):
     - ``command_name``, ``command_unit`` (str), ``command_range`` (low, high);
 
     and implements :meth:`_equations`. The rest is derived here.
+
+    A model gives the last four as a class constant (``ClassVar``), as a dataclass field
+    or as a property (:class:`~mrcontrol.dampers.CommandLag` forwards its inner
+    damper's): to this interface they are read-only.
     """
 
     name: str
-    state_names: tuple[str, ...]
-    command_name: str
-    command_unit: str
-    command_range: tuple[float, float]
+    if TYPE_CHECKING:
+        # Read-only attributes, declared for the type checker only: a real property here
+        # would become the default of a subclass's dataclass field of the same name
+        # (dataclasses take an inherited class attribute as the default).
+        __dataclass_fields__: ClassVar[dict[str, Field[Any]]]
+
+        @property
+        def state_names(self) -> tuple[str, ...]: ...
+
+        @property
+        def command_name(self) -> str: ...
+
+        @property
+        def command_unit(self) -> str: ...
+
+        @property
+        def command_range(self) -> tuple[float, float]: ...
 
     # -- the model ------------------------------------------------------------
     @abc.abstractmethod
@@ -237,7 +254,8 @@ class Damper(abc.ABC):
 
         best = casadi.DM(low) + 0 * desired_force
         best_error = casadi.fabs(at_edges[0][0] - desired_force)
-        for a, b, (force_a, slope_a, _), (force_b, slope_b, _) in zip(edges[:-1], edges[1:], at_edges[:-1], at_edges[1:]):
+        for a, b, (force_a, slope_a, _), (force_b, slope_b, _) in zip(edges[:-1], edges[1:],
+                                                                       at_edges[:-1], at_edges[1:]):
             root = newton(_clip(a + _ratio(desired_force - force_a, force_b - force_a) * (b - a), a, b), a, b,
                           lambda values: (values[0] - desired_force, values[1]))
             stationary = newton(_clip(a - _ratio(slope_a, slope_b - slope_a) * (b - a), a, b), a, b,

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 from .. import params
 from .base import Damper
@@ -33,7 +34,7 @@ from .models import (BinghamDamper, BoucWenDamper, IdealMRDamper, ModifiedBoucWe
                      VariableViscousDamper)
 
 #: ``model`` key -> (class, command name, command unit); the voltage model is wrapped in a lag.
-MODELS: dict[str, tuple[type, str, str]] = {
+MODELS: dict[str, tuple[type[Damper], str, str]] = {
     "passive": (PassiveDamper, "none", "-"),
     "bingham": (BinghamDamper, "voltage", "V"),
     "bouc_wen": (BoucWenDamper, "voltage", "V"),
@@ -44,7 +45,8 @@ MODELS: dict[str, tuple[type, str, str]] = {
     "variable_viscous": (VariableViscousDamper, "coefficient", "N s/m"),
 }
 
-def _read_parameter(section: params.Section, field: dataclasses.Field, command_unit: str):
+
+def _read_parameter(section: params.Section, field: dataclasses.Field[Any], command_unit: str) -> Any:
     unit = field.metadata["unit"].format(command=command_unit)
     check = field.metadata["check"]
     default = () if field.default is dataclasses.MISSING else (field.default,)
@@ -59,7 +61,7 @@ def _read_parameter(section: params.Section, field: dataclasses.Field, command_u
     return section.number(field.name, unit, *default)
 
 
-def load_damper_with_meta(path: str | Path, overrides: tuple = ()) -> tuple[Damper, params.Meta]:
+def load_damper_with_meta(path: str | Path, overrides: tuple[tuple[str, Any], ...] = ()) -> tuple[Damper, params.Meta]:
     """Read a damper parameter file; return the damper and the file's ``[meta]``.
 
     Parameters
@@ -87,7 +89,7 @@ def load_damper_with_meta(path: str | Path, overrides: tuple = ()) -> tuple[Damp
     meta = section.meta()
     model = section.string("model", choices=tuple(MODELS))
     cls, command_name, command_unit = MODELS[model]
-    values = {}
+    values: dict[str, Any] = {}
     if cls is not PassiveDamper:
         low = section.nonnegative("command_min", command_unit, 0.0)
         high = section.positive("command_max", command_unit)
@@ -102,7 +104,7 @@ def load_damper_with_meta(path: str | Path, overrides: tuple = ()) -> tuple[Damp
     section.done()
     try:
         damper = cls(**values, **({"name": model} if not lagged else {}))
-        if lagged:
+        if time_constant is not None:  # the lagged model
             damper = CommandLag(inner=dataclasses.replace(damper, name="modified_bouc_wen_psi"),
                                 time_constant=time_constant, name=model)
     except ValueError as error:
@@ -110,6 +112,6 @@ def load_damper_with_meta(path: str | Path, overrides: tuple = ()) -> tuple[Damp
     return damper, meta
 
 
-def load_damper(path: str | Path, overrides: tuple = ()) -> Damper:
+def load_damper(path: str | Path, overrides: tuple[tuple[str, Any], ...] = ()) -> Damper:
     """Read a damper parameter file into its model (see :func:`load_damper_with_meta`)."""
     return load_damper_with_meta(path, overrides)[0]

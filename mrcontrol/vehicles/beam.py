@@ -8,8 +8,9 @@ free-free modal coordinates: the rigid heave of the centre of gravity
 modes (``bending_1``, ...). With all of them kept the model is the finite element
 model exactly, with a diagonal mass matrix and a diagonal modal damping; the
 modes above a chosen frequency may be dropped (modal truncation), which removes
-the fastest dynamics the time integration would otherwise have to resolve. A point at ``x`` along the body moves as the Hermite interpolation
-of the nodes, written as a row over the modal coordinates.
+the fastest dynamics the time integration would otherwise have to resolve. A point
+at ``x`` along the body moves as the Hermite interpolation of the nodes, written as a
+row over the modal coordinates.
 
 Examples
 --------
@@ -39,18 +40,18 @@ def element_matrices(length: float, mass_per_length: float, bending_stiffness: f
     Degrees of freedom ``[w_1, slope_1, w_2, slope_2]`` (Przemieniecki, *Theory of
     matrix structural analysis*, 1968, Eqs. 5.115 and 11.30).
     """
-    l = length
-    stiffness = bending_stiffness / l**3 * np.array(
-        [[12, 6 * l, -12, 6 * l],
-         [6 * l, 4 * l**2, -6 * l, 2 * l**2],
-         [-12, -6 * l, 12, -6 * l],
-         [6 * l, 2 * l**2, -6 * l, 4 * l**2]]
+    le = length  # the element's length
+    stiffness = bending_stiffness / le**3 * np.array(
+        [[12, 6 * le, -12, 6 * le],
+         [6 * le, 4 * le**2, -6 * le, 2 * le**2],
+         [-12, -6 * le, 12, -6 * le],
+         [6 * le, 2 * le**2, -6 * le, 4 * le**2]]
     )
-    mass = mass_per_length * l / 420 * np.array(
-        [[156, 22 * l, 54, -13 * l],
-         [22 * l, 4 * l**2, 13 * l, -3 * l**2],
-         [54, 13 * l, 156, -22 * l],
-         [-13 * l, -3 * l**2, -22 * l, 4 * l**2]]
+    mass = mass_per_length * le / 420 * np.array(
+        [[156, 22 * le, 54, -13 * le],
+         [22 * le, 4 * le**2, 13 * le, -3 * le**2],
+         [54, 13 * le, 156, -22 * le],
+         [-13 * le, -3 * le**2, -22 * le, 4 * le**2]]
     )
     return stiffness, mass
 
@@ -61,12 +62,12 @@ def hermite_row(node_positions: np.ndarray, x: float, derivative: int = 0) -> np
     if not nodes[0] - 1e-12 <= x <= nodes[-1] + 1e-12:
         raise ValueError(f"x = {x} m lies outside the beam [{nodes[0]}, {nodes[-1]}] m")
     element = int(np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, len(nodes) - 2))
-    l = nodes[element + 1] - nodes[element]
-    s = (x - nodes[element]) / l
+    le = nodes[element + 1] - nodes[element]
+    s = (x - nodes[element]) / le
     if derivative == 0:
-        shape = [1 - 3 * s**2 + 2 * s**3, l * (s - 2 * s**2 + s**3), 3 * s**2 - 2 * s**3, l * (-s**2 + s**3)]
+        shape = [1 - 3 * s**2 + 2 * s**3, le * (s - 2 * s**2 + s**3), 3 * s**2 - 2 * s**3, le * (-s**2 + s**3)]
     else:
-        shape = [(-6 * s + 6 * s**2) / l, 1 - 4 * s + 3 * s**2, (6 * s - 6 * s**2) / l, -2 * s + 3 * s**2]
+        shape = [(-6 * s + 6 * s**2) / le, 1 - 4 * s + 3 * s**2, (6 * s - 6 * s**2) / le, -2 * s + 3 * s**2]
     row = np.zeros(2 * len(nodes))
     row[2 * element: 2 * element + 4] = shape
     return row

@@ -262,8 +262,9 @@ class Vehicle:
     def flexible_body(self) -> FlexibleBody | None:
         """The beam body in modal coordinates, or ``None`` for a rigid body."""
         beam = self.parameters.beam
-        if beam is None:
-            return None
+        return None if beam is None else self._beam_body(beam)
+
+    def _beam_body(self, beam: Beam) -> FlexibleBody:
         corners = self.parameters.corners
         front, rear = max(c.x for c in corners), min(c.x for c in corners)
         half = beam.length / 2
@@ -340,8 +341,8 @@ class Vehicle:
         rigid body, the slope at the CG of a flexible one.
         """
         p = self.parameters
-        flexible = self.flexible_body()
-        if flexible is not None:
+        if p.beam is not None:
+            flexible = self._beam_body(p.beam)
             flexible.add_to(block, p.beam.modal_damping_ratio)
             return (lambda x, y: flexible.point(x)), {"pitch": flexible.point(0.0, derivative=1)}
         block.add_dof("body_heave", p.body.mass)
