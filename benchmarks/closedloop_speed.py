@@ -28,6 +28,7 @@ Run it with ``mrcontrol bench`` (``--json`` for scripts).
 from __future__ import annotations
 
 import concurrent.futures
+import functools
 import multiprocessing
 import os
 import statistics
@@ -78,7 +79,8 @@ def numpy_quarter_car(vehicle, damper):
     the passive damper; its static force ``k1 (0 - x0)`` is carried by the equilibrium.
     """
     body, corner = vehicle.parameters.body, vehicle.parameters.corners[0]
-    ms, mu, ks, kt, ct = body.mass, corner.wheel_mass, corner.suspension_stiffness, corner.tyre_stiffness, corner.tyre_damping
+    ms, mu, ks = body.mass, corner.wheel_mass, corner.suspension_stiffness
+    kt, ct = corner.tyre_stiffness, corner.tyre_damping
     d = damper
 
     def damper_force(x, current):
@@ -260,8 +262,9 @@ def _per_horizon(loop, study, compile: bool, repeats: int) -> dict:
         scenario = study.scenarios["iso_c_20"]
         inputs = road_inputs(loop.vehicle, scenario.road, time_grid, scenario.speed, 1)
         count = max(3, repeats // (4 if seconds == 100 else 1))
-        road_ms = _median_ms(lambda: road_inputs(loop.vehicle, scenario.road, time_grid, scenario.speed, 1), count)
-        simulation_ms = _median_ms(lambda: loop.simulate(time_grid, inputs), count)
+        road_ms = _median_ms(functools.partial(road_inputs, loop.vehicle, scenario.road, time_grid, scenario.speed, 1),
+                             count)
+        simulation_ms = _median_ms(functools.partial(loop.simulate, time_grid, inputs), count)
         found[str(seconds)] = {"road_ms": road_ms, "simulation_ms": simulation_ms, "total_ms": road_ms + simulation_ms}
     return found
 

@@ -53,7 +53,7 @@ def mount_force(study, response, vehicle=None) -> np.ndarray:
 def surface_value(study, design: str, response) -> tuple[np.ndarray, float]:
     """The law's sliding variable along a run (recorded signals) and its boundary layer."""
     controller = study.designs[design].controller
-    s = sum(l * response[name] for l, name in zip(controller.surface, controller.signals))
+    s = sum(weight * response[name] for weight, name in zip(controller.surface, controller.signals))
     return s, controller.boundary_layer
 
 
@@ -126,8 +126,8 @@ def in_layer(study, runs) -> dict:
     for (scenario, design), response in runs.items():
         if design == "dsmc":
             s, phi = surface_value(study, design, response)
-            out[scenario] = {"share_in_layer": float(np.mean(np.abs(s) <= phi)), "s_rms": float(np.sqrt(np.mean(s ** 2))),
-                             "phi": phi}
+            out[scenario] = {"share_in_layer": float(np.mean(np.abs(s) <= phi)),
+                             "s_rms": float(np.sqrt(np.mean(s ** 2))), "phi": phi}
     return out
 
 
@@ -149,7 +149,8 @@ def active_ceiling() -> dict:
         out[(scenario, design)] = {"engine_acceleration_rms": relative["engine_acceleration"]["rms"],
                                    "body_acceleration_rms": relative["body_acceleration"]["rms"],
                                    "body_displacement_max": relative["body_displacement"]["max"],
-                                   "engine_mount_deflection_max": float(np.abs(response["engine_mount_deflection"]).max()),
+                                   "engine_mount_deflection_max":
+                                       float(np.abs(response["engine_mount_deflection"]).max()),
                                    "force_max": float(np.abs(response["engine_damper_force"]).max())}
     return out
 

@@ -65,8 +65,10 @@ def _errors(evaluation: identify.Evaluation) -> dict:
 
 def format_result(result: dict) -> str:
     lines = [f"{result['record']}: {result['samples']} rows, fitted at {result['rate']:.0f} Hz, last "
-             f"{result['holdout']:g} held out; pre-yield: held-out samples with |v| < {result['preyield_velocity']} m/s",
-             "| model | fit rmse [N] | fit nrmse | held-out rmse [N] | held-out nrmse | pre-yield rmse [N] | time [s] |",
+             f"{result['holdout']:g} held out; pre-yield: held-out samples with "
+             f"|v| < {result['preyield_velocity']} m/s",
+             "| model | fit rmse [N] | fit nrmse | held-out rmse [N] | held-out nrmse | pre-yield rmse [N] "
+             "| time [s] |",
              "|---|---|---|---|---|---|---|"]
     for row in result["rows"]:
         seconds = f"{row['seconds']:.1f}" if row["seconds"] is not None else "–"

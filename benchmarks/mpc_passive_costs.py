@@ -61,7 +61,8 @@ def main() -> None:
     for name in designs:
         cost = np.array(costs[name]) / np.array(costs["passive"])
         comfort = np.array(a_w[name]) / np.array(a_w["passive"])
-        print(f"| {name} | {cost.mean():.3f} ± {cost.std(ddof=1):.3f} | {comfort.mean():.3f} ± {comfort.std(ddof=1):.3f} |")
+        print(f"| {name} | {cost.mean():.3f} ± {cost.std(ddof=1):.3f} "
+              f"| {comfort.mean():.3f} ± {comfort.std(ddof=1):.3f} |")
 
 
 if __name__ == "__main__":

@@ -24,11 +24,10 @@ import warnings
 from dataclasses import replace
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 import qpsolvers
 
-from mrcontrol.closedloop import CHUNK, ClosedLoop
+from mrcontrol.closedloop import CHUNK
 from mrcontrol.designs import load_study
 
 DESIGN = Path(__file__).resolve().parents[1] / "designs/controllers_quarter.toml"

@@ -15,6 +15,7 @@ QPs alone, without any simulation around them.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import time
 import warnings
@@ -58,7 +59,7 @@ def main() -> None:
         results[f"build_{name}"] = time.perf_counter() - start
         study_run = replace(study, designs={"mpc_active": spec})
         cache = {("mpc_active", str(study.model)): loop}
-        response, seconds = timed(lambda: study_run.run(scenario, "mpc_active", cache))
+        response, seconds = timed(functools.partial(study_run.run, scenario, "mpc_active", cache))
         results[name] = seconds
     design = spec.controller.design_
     problems = [design.qp(deviation) for deviation in design.recorded_deviations(response, vehicle).T]

@@ -56,7 +56,8 @@ CASES = [
     ("1-cos 5 m at 20 m/s", {"scenarios.bump.speed": 20.0}),
     ("half-sine 5 m at 5 m/s", {"scenarios.bump.road.shape": "half_sine"}),
     ("1-cos 5 m at 5 m/s, 2 s run", {"scenarios.bump.duration": 2.0}),
-    ("1-cos 20 m at 5 m/s, 5 s run (quasi-static)", {"scenarios.bump.road.width": 20.0, "scenarios.bump.duration": 5.0}),
+    ("1-cos 20 m at 5 m/s, 5 s run (quasi-static)",
+     {"scenarios.bump.road.width": 20.0, "scenarios.bump.duration": 5.0}),
 ]
 
 
@@ -68,7 +69,8 @@ def main(argv=None) -> None:
     if args.json:
         print(json.dumps({"table_4": TABLE_4, "cases": rows}, indent=2))
         return
-    print(f"{'road':<40} {'universes':>14} {'body rms p/f (ratio)':>28} {'defl. rms p/f (ratio)':>28} {'F peak':>7} {'on':>5}")
+    print(f"{'road':<40} {'universes':>14} {'body rms p/f (ratio)':>28} {'defl. rms p/f (ratio)':>28} "
+          f"{'F peak':>7} {'on':>5}")
     print(f"{'Table 4':<40} {'':>14} {'0.0524/0.0465 (0.887)':>28} {'0.0218/0.0144 (0.661)':>28} {'~600':>7}")
     for row in rows:
         cells = [f"{row[s]['passive']:.4f}/{row[s]['fuzzy']:.4f} ({row[s]['ratio']:.3f})" for s in SIGNALS]

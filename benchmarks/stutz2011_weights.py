@@ -65,6 +65,8 @@ INDICES = ("rms", "max", "d_rms")
 #: "the same improvement on ride comfort": point-B ratios this close count as the same
 #: (the spread of a 10 s ratio between road realisations is of this order)
 COMFORT_TOLERANCE = 0.02
+#: the r3 weights of Fig. 7 (the default of :func:`figure7`)
+FIGURE_7_R3 = np.linspace(1.5e4, 4.5e4, 7)
 
 
 def ratios(study, designs: dict, seeds: range) -> dict:
@@ -113,7 +115,7 @@ def sweep_r4(seeds, exponents=range(-8, -2)) -> int:
     return found
 
 
-def figure7(study, seeds, r4: float, values=np.linspace(1.5e4, 4.5e4, 7)) -> None:
+def figure7(study, seeds, r4: float, values=FIGURE_7_R3) -> None:
     print(f"\n### Fig. 7: the reference model against r3 (r4 = {r4:g})\n")
     print("| r3 | point B rms | front tyre rms | rear tyre rms | front suspension rms |")
     print("|---|---|---|---|---|")
@@ -222,7 +224,8 @@ def kalman_drop(scenarios=("paved_rigid", "paved_flexible")) -> None:
             cache = {}
             loop = study.closed_loop(design, scenario.model, cache)
             steps = len(loop.time_grid(scenario.duration)) - 1
-            stds = np.array([[v for k, v in SENSOR_NOISE.items() if m.endswith(k)][0] if "Kalman" in label else 0.0 for m in loop.law.measurements])
+            stds = np.array([[v for k, v in SENSOR_NOISE.items() if m.endswith(k)][0] if "Kalman" in label else 0.0
+                             for m in loop.law.measurements])
             noise = np.random.default_rng(scenario.seed).standard_normal((len(stds), steps)) * stds[:, None]
             response = study.run(replace(scenario, noise=noise), design, cache)
             dt = response.time[1] - response.time[0]

@@ -132,7 +132,7 @@ def test_no_causal_design_beats_the_bound(short_study):
     objective = short_study.designs["clairvoyant"].controller.objective
     cache: dict = {}
     bound = objective_value(short_study.run(scenario, "clairvoyant", cache), objective)
-    for name, design in short_study.designs.items():
+    for name in short_study.designs:
         if name != "clairvoyant":
             assert objective_value(short_study.run(scenario, name, cache), objective) > bound, name
 

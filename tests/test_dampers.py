@@ -46,7 +46,8 @@ def reference_modified_bouc_wen(p, amplitude, frequency, command, periods):
         alpha = p["alpha_a"] + p["alpha_b"] * field
         ydot = (alpha * s[1] + c0 * xdot + p["k0"] * (x - s[0])) / (c0 + c1)
         r = xdot - ydot
-        hdot = -p["gamma"] * abs(r) * s[1] * abs(s[1]) ** (p["n"] - 1) - p["beta"] * r * abs(s[1]) ** p["n"] + p["A"] * r
+        hdot = (-p["gamma"] * abs(r) * s[1] * abs(s[1]) ** (p["n"] - 1) - p["beta"] * r * abs(s[1]) ** p["n"]
+                + p["A"] * r)
         rates = [ydot, hdot] + ([(command - s[2]) / p["tau"]] if p["tau"] else [])
         return np.array(rates), p["scale"] * (c1 * ydot + p["k1"] * (x - p["x0"]) + p["f0"])
 
@@ -65,7 +66,8 @@ def test_modified_bouc_wen_loops_match_tight_scipy_integration(file, p, frequenc
     damper = load_damper(FOLDER / file)
     periods = 3
     cycle = steady_cycle(damper, 0.01, frequency, command, min_periods=periods, max_periods=periods)
-    reference = reference_modified_bouc_wen(p, 0.01, frequency, command, periods)((periods - 1) / frequency + cycle.time)
+    reference = reference_modified_bouc_wen(p, 0.01, frequency, command, periods)(
+        (periods - 1) / frequency + cycle.time)
     # RK4 at the sub-step of fastest_rate agrees to ~1e-5 of the peak; allow 1e-4.
     assert np.max(np.abs(cycle.force - reference)) <= 1e-4 * np.max(np.abs(reference))
 
@@ -122,7 +124,8 @@ def test_command_is_saturated_and_models_build_on_mx(file):
     state = damper.initial_state() + 1e-3
     assert float(function(state, 0.004, 0.2, high + 5)[1]) == pytest.approx(float(function(state, 0.004, 0.2, high)[1]))
     assert float(function(state, 0.004, 0.2, low - 5)[1]) == pytest.approx(float(function(state, 0.004, 0.2, low)[1]))
-    symbols = [casadi.MX.sym("state", len(damper.state_names)), casadi.MX.sym("x"), casadi.MX.sym("v"), casadi.MX.sym("u")]
+    symbols = [casadi.MX.sym("state", len(damper.state_names)), casadi.MX.sym("x"), casadi.MX.sym("v"),
+               casadi.MX.sym("u")]
     rate, force = damper.equations(*symbols)
     on_mx = casadi.Function("on_mx", symbols, [casadi.vec(rate), force])
     assert float(on_mx(state, 0.004, 0.2, high)[1]) == pytest.approx(float(function(state, 0.004, 0.2, high)[1]))
@@ -144,21 +147,21 @@ def test_inverse_model_round_trips(file):
     low, high = damper.command_range
     grid = np.linspace(low, high, 401)
     rng = np.random.default_rng(3)
+    def force(state, stroke, velocity, command):
+        # the force once the command has taken effect (for the lagged model: psi = command)
+        at = np.array(state, dtype=float)
+        if isinstance(damper, CommandLag):
+            at[-1] = command
+        return float(function(at, stroke, velocity, command)[1])
+
     for state, stroke, velocity in _random_operating_points(damper, rng):
-
-        def force(command):
-            # the force once the command has taken effect (for the lagged model: psi = command)
-            at = np.array(state, dtype=float)
-            if isinstance(damper, CommandLag):
-                at[-1] = command
-            return float(function(at, stroke, velocity, command)[1])
-
-        reachable = [force(command) for command in grid]
+        reachable = [force(state, stroke, velocity, command) for command in grid]
         for desired in (rng.uniform(min(reachable), max(reachable)), max(reachable) + 300.0, min(reachable) - 300.0):
             command = float(inverse(state, stroke, velocity, desired))
             assert low <= command <= high
             nearest = min(reachable, key=lambda value: abs(value - desired))
-            assert abs(force(command) - desired) <= abs(nearest - desired) + 1e-6 * (1 + abs(desired))
+            assert abs(force(state, stroke, velocity, command) - desired) <= abs(nearest - desired) + 1e-6 * (
+                1 + abs(desired))
 
 
 def test_inverse_model_of_the_lagged_damper_reaches_psi_in_one_sample():
@@ -178,7 +181,8 @@ def test_inverse_model_embeds_in_an_mx_graph():
     damper = load_damper(FOLDER / "shen2005.toml")
     inverse = damper.inverse_model()
     symbols = [casadi.MX.sym("state", 2), casadi.MX.sym("x"), casadi.MX.sym("v"), casadi.MX.sym("f")]
-    graph = casadi.Function("graph", symbols, [damper.equations(symbols[0], symbols[1], symbols[2], inverse(*symbols))[1]])
+    graph = casadi.Function("graph", symbols,
+                            [damper.equations(symbols[0], symbols[1], symbols[2], inverse(*symbols))[1]])
     assert float(graph([0.0, 0.01], 0.0, 0.1, 120.0)) == pytest.approx(120.0)   # reachable: 99..147 N
 
 

@@ -117,7 +117,7 @@ def _offset_run(vehicle, controller, duration=0.3):
     time = loop.time_grid(duration)
     force = EngineUnbalance(mass=150.0, eccentricity=4.0e-5, angular_speed=2 * np.pi * 100.0).force(time)
     response = loop.simulate(time, {"engine_force": force})
-    s = sum(l * response[name] for l, name in zip(SURFACE, BODY_HEAVE))
+    s = sum(weight * response[name] for weight, name in zip(SURFACE, BODY_HEAVE))
     return response, s
 
 

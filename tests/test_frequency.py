@@ -144,7 +144,8 @@ def test_the_rear_wheel_lags_by_the_wheelbase_over_the_speed(frequency):
     row = list(plant.output_labels).index("pitch_acceleration")
     inputs = list(plant.input_labels)
     h = sum(np.exp(-1j * w * (front - c.x) / 20.0)
-            * (matrix[row, inputs.index(f"{c.name}_road")] + 1j * w * matrix[row, inputs.index(f"{c.name}_road_velocity")])
+            * (matrix[row, inputs.index(f"{c.name}_road")]
+               + 1j * w * matrix[row, inputs.index(f"{c.name}_road_velocity")])
             for c in corners)
     gain = rms(response["pitch_acceleration"][window]) / rms(response["front_road"][window])
     assert gain == pytest.approx(abs(h), rel=5e-3)

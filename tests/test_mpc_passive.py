@@ -144,7 +144,7 @@ def test_the_band_in_the_qp():
     mpc = MPC(force_max=1000.0, horizon=5, passivity=True, **WEIGHTS)
     loop, response = run(mpc, duration=0.3)
     band, envelope = instantaneous_band(SHEN), static_envelope(SHEN)
-    for k, (deviation, lower, upper, forces) in enumerate(replay(loop, mpc, response)):
+    for k, (_deviation, lower, upper, forces) in enumerate(replay(loop, mpc, response)):
         state = [response["damper_y"][k], response["damper_h"][k]]
         velocity = response["suspension_velocity"][k]
         low, high = (float(v) for v in passive_part(*band(state, response["suspension_deflection"][k], velocity),
@@ -183,7 +183,8 @@ def test_passivity_needs_an_mr_damper_and_the_inverse_map(loop, message):
 @pytest.mark.parametrize("old, new, message", [
     ("passivity = true", "passivity = 1", "designs.mpc_passive.passivity"),
     ('solver = "admm"', 'solver = "cvxopt"', "designs.mpc_passive.solver"),
-    ('force_map = "inverse"\npassivity = true', "passivity = true", "designs.mpc_passive.force_map': expected 'inverse'"),
+    ('force_map = "inverse"\npassivity = true', "passivity = true",
+     "designs.mpc_passive.force_map': expected 'inverse'"),
     ("tolerance = 1e-6              #", "tolerance = 0.0 #", "designs.mpc_passive.tolerance"),
 ])
 def test_design_file_keys_are_checked(tmp_path, old, new, message):
