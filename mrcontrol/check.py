@@ -111,7 +111,7 @@ def compare(results: dict, baseline: dict, tolerance: float = 0.01,
         The two evaluations differ in their scenarios, designs or signals (named).
     """
     if not (tolerance >= 0 and math.isfinite(tolerance)):
-        raise UserError(f"tolerance: expected a number >= 0, got {tolerance}")
+        raise UserError(f"expected a number >= 0, got {tolerance}", parameter="tolerance")
     found, expected = _figures(results, names[0]), _figures(baseline, names[1])
     for label, level in (("scenario", 1), ("design", 2), ("signal", 3)):
         ours = {key[:level] for key in found}
