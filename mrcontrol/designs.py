@@ -43,8 +43,8 @@ A design file (``designs/*.toml``) reads::
     comfort = ["body_acceleration"]                 # optional: ISO 2631-1 a_w, VDV, MTVV, band
     weighting = "Wk"                                # of those accelerations (Wk or Wd)
 
-    [published]                                     # optional: the paper's figures (mrcontrol.report)
-    [report]                                        # optional: report options (mrcontrol.report)
+    [published]                                     # optional: the paper's figures (mrcontrol.published)
+    [report]                                        # optional: report options (mrcontrol.published)
 
 A design may also name ``design_model``, the vehicle file it is designed on (seed
 001 designs on the rigid body and drives the flexible one). :func:`load_study`
@@ -71,6 +71,7 @@ from .dampers import Damper, load_damper
 from .errors import UserError
 from .indices import comfort, high_command_fraction, index_ratios, peak, settling_time, signal_indices
 from .params import ParameterError, Section
+from .published import Published, ReportOptions, read_published, read_report_options
 from .roads import CsvRoad, engine_force_from_section, road_from_section
 from .vehicles import Vehicle, read_parameters
 
@@ -132,9 +133,10 @@ class Study:
     damper_overrides: dict[str, tuple[tuple[str, object], ...]] = field(default_factory=dict)
     #: site of ``[dampers]`` -> its damper model, read once (with its overrides) by load_study
     damper_models: dict[str, Damper] = field(default_factory=dict)
-    #: the optional ``[published]`` and ``[report]`` tables, validated by mrcontrol.report
-    published: dict = field(default_factory=dict)
-    report: dict = field(default_factory=dict)
+    #: the optional ``[published]`` and ``[report]`` tables, read and checked by load_study
+    #: (:func:`mrcontrol.published.read_published`, :func:`~mrcontrol.published.read_report_options`)
+    published: Published = field(default_factory=Published)
+    report: ReportOptions = field(default_factory=ReportOptions)
     #: compile the closed loops (None: :func:`mrcontrol.compiled.default_compile`)
     compile: bool | None = None
 
@@ -450,9 +452,11 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
     top.done()
     if not signals:
         raise ParameterError(f"{path}: key 'scoring.signals': expected at least one signal")
-    return Study(path, meta, model, dampers, designs, scenarios, signals, baseline,
-                 comfort_signals, weighting, model_overrides, damper_overrides, damper_models,
-                 published.data if published else {}, report.data if report else {}, compile_loops)
+    study = Study(path, meta, model, dampers, designs, scenarios, signals, baseline, comfort_signals, weighting,
+                  model_overrides, damper_overrides, damper_models, compile=compile_loops)
+    # checked against the designs, scenarios and signals just read: every command refuses a bad table
+    return replace(study, published=read_published(published.data if published else {}, study),
+                   report=read_report_options(report.data if report else {}, study))
 
 
 def results_frame(results: dict):

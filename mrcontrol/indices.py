@@ -141,6 +141,29 @@ def d_rms(signal, dt: float, derivative=None) -> float:
     return rms(np.gradient(values, _positive(dt, "dt"), edge_order=2))
 
 
+def welch_psd(signal, dt: float, segment: float) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided PSD by Welch's method: ``(frequency in Hz, density in unit^2/Hz)``.
+
+    ``scipy.signal.welch`` with a Hann window, half overlap and each segment's mean
+    removed, on segments of ``segment`` seconds (``1 / segment`` Hz resolution), or the
+    whole signal where it is shorter, and at least 8 samples. The one Welch estimate of
+    the package: the report's PSD figures and the chattering share of the sliding-mode
+    laws use it.
+
+    Examples
+    --------
+    >>> t = np.arange(0.0, 8.0, 1e-3)
+    >>> frequency, density = welch_psd(np.sin(2 * np.pi * 5.0 * t), 1e-3, 4.0)
+    >>> float(frequency[density.argmax()]), float(frequency[1])
+    (5.0, 0.25)
+    """
+    import scipy.signal  # not at start-up: the command line's --help stays fast
+
+    values = _samples(signal)
+    length = min(values.size, max(8, int(round(segment / _positive(dt, "dt")))))
+    return scipy.signal.welch(values, fs=1.0 / dt, nperseg=length)
+
+
 def _positive(value: float, name: str) -> float:
     value = float(value)
     if not (math.isfinite(value) and value > 0):

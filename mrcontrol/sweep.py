@@ -393,6 +393,8 @@ def plot(rows: Sequence[Mapping], parameters: Sequence[Parameter], path: str | P
     """
     from matplotlib.figure import Figure
 
+    from .plotting import line_styles
+
     first, others = parameters[0], list(parameters[1:])
     swept = [p.column for p in parameters]
     quantities = [name for name in columns(rows) if "." in name and name not in swept
@@ -409,12 +411,13 @@ def plot(rows: Sequence[Mapping], parameters: Sequence[Parameter], path: str | P
     height = math.ceil(len(quantities) / width)
     figure = Figure(figsize=(6.0 * width, 3.2 * height), layout="constrained")
     axes = figure.subplots(height, width, squeeze=False).ravel()
+    styles = line_styles(len(lines))  # 15 lines do not repeat the 10 default colours
     for axis, quantity in zip(axes, quantities):
-        for (design, scenario, *rest), members in lines.items():
+        for style, ((design, scenario, *rest), members) in zip(styles, lines.items()):
             label = " ".join([design, scenario] + [f"{p.name}={v}" for p, v in zip(others, rest)])
             x = [row[first.column] for row in members]
             y = [row.get(quantity, math.nan) for row in members]
-            axis.plot(x, y, marker="o", markersize=3, label=label)
+            axis.plot(x, y, marker="o", markersize=3, label=label, **style)
         axis.set_xlabel(first.column)
         axis.set_ylabel(quantity, fontsize=8)
         axis.grid(True, alpha=0.3)

@@ -402,9 +402,7 @@ def realisations_of(study: Study, realisations: int | None) -> int:
         if realisations < 1:
             raise UserError(f"--realisations: expected a whole number >= 1, got {realisations}")
         return realisations
-    from .report import read_report_options
-
-    return read_report_options(study).realisations
+    return study.report.realisations
 
 
 # -- tuning ------------------------------------------------------------------------------------------

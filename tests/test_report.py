@@ -15,8 +15,9 @@ from mrcontrol.designs import load_study
 from mrcontrol.errors import UserError
 from mrcontrol.report import (
     Heading, Image, Items, Paragraph, PublishedFigure, SerialExecutor, Table,
-    build_report, compare, read_published, read_report_options, to_html, to_markdown, write_report,
+    build_report, compare, heading_jumps, read_published, read_report_options, to_html, to_markdown, write_report,
 )
+from mrcontrol.report import figures as report_figures
 
 REPO = Path(__file__).resolve().parents[1]
 BENCHMARK = REPO / "designs" / "benchmark_quarter_skyhook.toml"
@@ -130,11 +131,19 @@ def test_report_writes_markdown_html_json_and_figures(produced):
     for figure in results["figures"]:
         assert (produced / figure["file"]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     markdown = (produced / "report.md").read_text()
-    headings = ["## Natural frequencies", "## Scores", "## Published against reproduced",
-                "## Spread over road realisations", "## Figures"]
+    # read top-down: the summary and its chart first, then the details, the sources last
+    headings = ["## Summary", "## Scores", "## Published against reproduced", "## Spread over road realisations",
+                "## Natural frequencies", "## Figures", "## Sources and notes"]
     positions = [markdown.index(heading) for heading in headings]
     assert positions == sorted(positions)
     assert markdown.startswith("# Design report: report test study")
+    assert [line for line in markdown.splitlines() if line.startswith("## ")][0] == "## Summary"
+    summary = markdown[positions[0]:positions[1]]
+    assert "**2 of 4 published figures agree**" in summary and "![" in summary
+    assert (produced / "published_against_reproduced.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "| iso_c | skyhook |" in summary and "| passive |" not in summary   # designs against the baseline
+    levels = [len(line.split(" ")[0]) for line in markdown.splitlines() if line.startswith("#")]
+    assert all(b <= a + 1 for a, b in zip(levels, levels[1:]))   # no heading jumps a level
     assert "mrcontrol report" in markdown and "shen2005.toml" in markdown and "ISO 2631-1 comfort" in markdown
     page = (produced / "report.html").read_text()
     assert page.startswith("<!DOCTYPE html>") and page.count("<table>") == markdown.count("\n|---")
@@ -189,7 +198,7 @@ def test_failure_while_writing_leaves_the_folder_untouched(study_file, tmp_path,
             raise RuntimeError("disk full")
         path.write_bytes(b"png")
 
-    monkeypatch.setattr(report, "draw_figure", failing)
+    monkeypatch.setattr(report_figures, "draw_figure", failing)
     with pytest.raises(RuntimeError, match="disk full"):
         write_report(built, out)
     assert sorted(p.name for p in out.iterdir()) == ["results.json"]
@@ -337,8 +346,8 @@ def test_value_relative_tolerance_and_relative_to_another_run():
 
 
 def test_read_published_and_report_tables(study_file):
-    study = load_study(study_file)
-    published = read_published(study)
+    study = load_study(study_file)          # the tables are read and typed when the study loads
+    published = study.published
     assert published.source == "made-up figures" and published.tolerance == 0.10
     ratios = [f for f in published.figures if not f.relative_tolerance]
     assert [(f.index, f.value) for f in ratios] == [("rms", 0.75), ("max", 0.50)]   # nan: not published
@@ -346,8 +355,8 @@ def test_read_published_and_report_tables(study_file):
     rms, a_w = [f for f in published.figures if f.relative_tolerance]
     assert rms.value == pytest.approx(0.0125) and rms.reference is None            # 12.5 mm in SI
     assert a_w.reference == ("iso_c", "passive") and a_w.tolerance == 0.10
-    options = read_report_options(study)
-    assert options.realisations == 2
+    options = study.report
+    assert options.realisations == 2 and options.psd_band == (0.5, 80.0)
     assert options.figures[0].designs == ("skyhook",) and options.figures[0].stop == 0.5
     assert options.figures[1].designs == ("passive", "skyhook") and options.figures[1].kind == "psd"
 
@@ -456,3 +465,108 @@ def test_version_plain_help_and_a_scenario_that_does_not_swallow_the_design(caps
     # --scenario takes one name: the design file after it is the positional argument, not a scenario
     assert main(["report", "--scenario", "nowhere", str(BENCHMARK), "--out", "unused"]) == 2
     assert "no scenario 'nowhere'" in capsys.readouterr().err
+
+
+# -- the tables checked when the study loads (issue 15) ---------------------------------------------
+@pytest.mark.parametrize("extra, message", [
+    ("[published]\ntolerence = 0.1\n", "unknown key 'published.tolerence'"),
+    ("[published.ratios.iso_c.skyhook]\nbody_pitch = [1.0, 1.0, 1.0]\n", "published.ratios.iso_c.skyhook.body_pitch"),
+    ("[report]\npsd_band = [80.0, 0.5]\n", "report.psd_band"),
+    ("[[published.frequencies]]\nmodel = 'nowhere.toml'\nvalues = [1.0]\n", "published.frequencies[0].model"),
+])
+def test_a_bad_published_or_report_table_fails_simulate_at_once(tmp_path, capsys, extra, message):
+    path = write_study(tmp_path, extra)
+    assert main(["simulate", str(path), "--json"]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1 and message in captured.err and str(path) in captured.err
+    assert captured.out == "" and "Traceback" not in captured.err
+
+
+def test_notes_frequencies_and_band_of_the_tables(tmp_path):
+    """A ratio row may carry a note; [[published.frequencies]] names a vehicle file of the study."""
+    path = write_study(tmp_path, f"""
+[published.ratios.iso_c.skyhook]
+body_displacement = {{ ratios = [0.75, nan, 0.5], note = "a maximum is one extreme of one record" }}
+
+[[published.frequencies]]
+model = "{REPO / 'models' / 'sosthene2018_quarter.toml'}"
+values = [1.34, 16.4]
+source = "Table 2"
+
+[report]
+psd_band = [1.0, 40.0]
+""")
+    study = load_study(path)
+    assert [(f.index, f.value, f.note) for f in study.published.figures] == [
+        ("rms", 0.75, "a maximum is one extreme of one record"), ("d_rms", 0.5, "a maximum is one extreme of one record")]
+    (frequencies,) = study.published.frequencies
+    assert frequencies.values == (1.34, 16.4) and study.published.frequencies_of(study.model) == frequencies
+    assert study.report.psd_band == (1.0, 40.0)
+    # the raw readers themselves, on a table that is not in a file
+    assert read_published({}, study).figures == () and read_report_options({}, study).realisations == 1
+    with pytest.raises(UserError, match="published.ratios.iso_c.skyhook.body_displacement.ratios"):
+        read_published({"ratios": {"iso_c": {"skyhook": {"body_displacement": {"ratios": [1.0]}}}}}, study)
+
+
+def test_the_report_defines_d_rms_with_its_unit_and_shows_published_frequencies(tmp_path):
+    path = write_study(tmp_path, f"""
+[published.ratios.iso_c.skyhook]
+body_displacement = {{ ratios = [0.75, 0.5, 0.6], note = "made-up reason" }}
+
+[[published.frequencies]]
+model = "{REPO / 'models' / 'sosthene2018_quarter.toml'}"
+values = [1.34, 16.4]
+source = "Table 2"
+""")
+    built = build_report(load_study(path).with_overrides(duration=0.3), scenarios=["iso_c"])
+    text = to_markdown(built.blocks())
+    assert "**d_rms**, the rms of the signal's time derivative" in text
+    # units from the vehicle: a displacement in m, its d_rms in m/s; an acceleration's d_rms in m/s³
+    assert "| `body_displacement` | m |" in text and "| m/s |" in text
+    assert "| `body_acceleration` | m/s² |" in text and "| m/s³ |" in text
+    assert "ISO8608Road" not in text and "A random road of ISO 8608 class C at 20 m/s, for 0.3 s" in text
+    # Table 2's two-mass frequencies (1.342, 16.39 Hz, test_modes_of_the_model_in_the_report) beside the model's
+    assert "| mode | undamped (Hz) | published (Hz) | difference | flag |" in text
+    assert "| 1 | 1.342 | 1.34 | +0.1 % | ✓ |" in text
+    assert "made-up reason" in text and '<a id="published-1"></a>' in text
+    assert heading_jumps(built.blocks()) == []
+
+
+def test_vehicle_signal_units_name_rotations_forces_and_commands():
+    from mrcontrol.vehicles import load_vehicle
+
+    units = load_vehicle(REPO / "models" / "stutz2011_rigid.toml").signal_units({"front": "V", "rear": "V"})
+    assert (units["pitch"], units["pitch_rate"], units["pitch_acceleration"]) == ("rad", "rad/s", "rad/s²")
+    assert (units["driver_displacement"], units["seat_base_acceleration"]) == ("m", "m/s²")
+    assert (units["front_tyre_deflection"], units["front_road"], units["front_road_velocity"]) == ("m", "m", "m/s")
+    assert units["front_passive_force"] == units["front_damper_force"] == units["front_suspension_force"] == "N"
+    assert units["front_command"] == "V"
+
+
+def test_a_bump_shows_the_event_window():
+    """From 0.1 s before the bump to 0.25 s after the last settling time (docs/report.md)."""
+    study = load_study(BENCHMARK)
+    from dataclasses import replace
+
+    from mrcontrol.roads import Bump
+
+    bump = replace(study.scenarios["iso_c_20"], name="bump", road=Bump(height=0.05, width=0.5, start=0.5),
+                   duration=10.0)
+    study = replace(study, scenarios={"bump": bump})
+    entry = {"designs": [{"settling_time": {"a": 1.2, "b": 0.9}}, {"settling_time": {"a": 1.5, "b": 2.0}}]}
+    assert report.bump_window(study, "bump", entry, ("a",)) == pytest.approx((0.4, 1.75))
+    assert report.bump_window(study, "bump", entry, ("a", "b")) == pytest.approx((0.4, 2.25))
+    random = load_study(BENCHMARK)
+    assert report.bump_window(random, "iso_c_20", entry, ("a",)) == (0.0, None)   # a random road: all of it
+
+
+def test_figure_names_are_cut_between_words():
+    assert report.slug("MR-VSC front damper: desired and delivered force, voltage") == "MR-VSC_front_damper_desired_and"
+    assert report.slug("x" * 50) == "x" * 40 and report.slug("???") == "figure"
+
+
+def test_links_and_anchors_in_both_renderers():
+    blocks = [Paragraph("see [row 2](#published-2) and a [bracket"), Table(("a",), (("1",), ("2",)), ("", "published-2"))]
+    markdown, page = to_markdown(blocks), to_html(blocks, "T")
+    assert "[row 2](#published-2)" in markdown and '| <a id="published-2"></a>2 |' in markdown
+    assert '<a href="#published-2">row 2</a> and a [bracket' in page and '<tr id="published-2"><td>2</td>' in page

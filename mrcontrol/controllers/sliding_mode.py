@@ -78,7 +78,7 @@ def hurwitz(coefficients) -> bool:
 
 def _power_spectrum(signal, dt: float, cutoff: float, segment: float):
     """Welch PSD of ``signal`` without its mean: ``(frequency, density)``, or ``None`` if constant."""
-    import scipy.signal
+    from ..indices import welch_psd
 
     samples = np.asarray(signal, float)
     if not 0 < cutoff < 0.5 / dt:
@@ -86,8 +86,7 @@ def _power_spectrum(signal, dt: float, cutoff: float, segment: float):
     samples = samples - samples.mean()
     if not np.any(samples):
         return None
-    length = min(len(samples), max(8, int(round(segment / dt))))
-    return scipy.signal.welch(samples, fs=1.0 / dt, nperseg=length)
+    return welch_psd(samples, dt, segment)
 
 
 def high_frequency_share(signal, dt: float, cutoff: float, segment: float = 0.25) -> float:

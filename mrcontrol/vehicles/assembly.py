@@ -57,6 +57,12 @@ class _Link:
     damping: float
 
 
+#: the unit of a linear output by its kind
+LINEAR_UNITS = {"displacement": "m", "velocity": "m/s", "acceleration": "m/s²"}
+#: the unit of a rotation's output by its kind
+ANGULAR_UNITS = {"displacement": "rad", "velocity": "rad/s", "acceleration": "rad/s²"}
+
+
 @dataclass
 class Assembly:
     """A linear mechanical system being assembled, then turned into matrices.
@@ -79,6 +85,8 @@ class Assembly:
     outputs: dict[str, tuple[Point, str]] = field(default_factory=dict)
     #: output name -> (wheel point, road name) for tyre deflections
     tyre_outputs: dict[str, tuple[Point, str]] = field(default_factory=dict)
+    #: signal name (output or input) -> its SI unit
+    units: dict[str, str] = field(default_factory=dict)
 
     # -- building ------------------------------------------------------------
     def add_dof(self, name: str, mass: float) -> Point:
@@ -103,20 +111,25 @@ class Assembly:
         Adds the inputs ``road`` (displacement) and ``road + "_velocity"``.
         """
         self.roads[road] = (wheel, float(stiffness), float(damping))
+        self.units.update({road: "m", f"{road}_velocity": "m/s"})
 
     def add_force(self, name: str, upper: Point, lower: Point | None = None) -> None:
         """An input force pushing ``upper`` up and ``lower`` (if any) down."""
         self.force_inputs[name] = combine((1.0, upper), (-1.0, lower or {}))
+        self.units[name] = "N"
 
-    def add_output(self, name: str, point: Point, kind: str = "displacement") -> None:
-        """An output: the displacement, velocity or acceleration of ``point``."""
+    def add_output(self, name: str, point: Point, kind: str = "displacement", unit: str | None = None) -> None:
+        """An output: the displacement, velocity or acceleration of ``point``, in ``unit``
+        (default m, m/s or m/s² by ``kind``; a rotation's rad, rad/s, rad/s², a damper's N)."""
         if kind not in ("displacement", "velocity", "acceleration"):
             raise ValueError(kind)
         self.outputs[name] = (point, kind)
+        self.units[name] = unit if unit is not None else LINEAR_UNITS[kind]
 
     def add_tyre_output(self, name: str, wheel: Point, road: str) -> None:
         """An output: the tyre deflection, wheel point minus road displacement."""
         self.tyre_outputs[name] = (wheel, road)
+        self.units[name] = "m"
 
     # -- matrices ------------------------------------------------------------
     def vector(self, point: Point) -> np.ndarray:

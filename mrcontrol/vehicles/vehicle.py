@@ -23,6 +23,7 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,7 +32,7 @@ import numpy as np
 
 from .. import params
 from ..params import Meta, ParameterError, Section
-from .assembly import Assembly, Point, combine
+from .assembly import ANGULAR_UNITS, Assembly, Point, combine
 from .beam import FlexibleBody
 
 
@@ -290,9 +291,9 @@ class Vehicle:
         block = Assembly()
         point_at, rotations = self._add_body(block)
         for dof, rotation in rotations.items():
-            block.add_output(dof, rotation)
-            block.add_output(f"{dof}_rate", rotation, "velocity")
-            block.add_output(f"{dof}_acceleration", rotation, "acceleration")
+            block.add_output(dof, rotation, unit=ANGULAR_UNITS["displacement"])
+            block.add_output(f"{dof}_rate", rotation, "velocity", ANGULAR_UNITS["velocity"])
+            block.add_output(f"{dof}_acceleration", rotation, "acceleration", ANGULAR_UNITS["acceleration"])
 
         centre = point_at(0.0, 0.0)
         _add_motion_outputs(block, "body", centre)
@@ -311,7 +312,7 @@ class Vehicle:
             block.add_output(self.signal(corner.name, "suspension_velocity"), deflection, "velocity")
             # the force of the passive damper in tension (0 where an MR damper replaces it)
             block.add_output(self.signal(corner.name, "passive_force"), combine((damping, deflection)),
-                             "velocity")
+                             "velocity", "N")
             block.add_tyre_output(self.signal(corner.name, "tyre_deflection"), wheel, self.signal(corner.name, "road"))
 
         anchors: dict[str, Point] = {"body": centre}
@@ -365,6 +366,27 @@ class Vehicle:
             them all (the passive vehicle, and the active variant with its actuators).
         """
         return self.assembly(tuple(removed_dampers)).state_space()
+
+
+    def signal_units(self, command_units: Mapping[str, str] | None = None) -> dict[str, str]:
+        """Signal name -> its SI unit, for every signal the vehicle names: the plant's outputs
+        and inputs, and at each actuator site the damper or actuator force, the desired force
+        and (with ``command_units``, site -> the damper's command unit) the command.
+
+        Examples
+        --------
+        >>> from mrcontrol.vehicles import load_vehicle
+        >>> units = load_vehicle("models/stutz2011_rigid.toml").signal_units({"front": "V"})
+        >>> units["driver_acceleration"], units["pitch_rate"], units["front_tyre_deflection"], units["front_command"]
+        ('m/s²', 'rad/s', 'm', 'V')
+        """
+        units = dict(self.assembly().units)
+        for site in self.actuator_sites():
+            units[self.signal(site, "damper_force")] = "N"
+            units[self.signal(site, "desired_force")] = "N"
+        for site, unit in (command_units or {}).items():
+            units[self.signal(site, "command")] = unit
+        return units
 
 
 def _add_motion_outputs(block: Assembly, name: str, point: Point) -> None:

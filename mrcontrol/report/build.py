@@ -1,0 +1,232 @@
+"""Running a study for its report (:func:`build_report`) and writing the report (:func:`write_report`).
+
+:func:`build_report` plans the figures, hands one task per scenario and road realisation
+to an executor (:func:`mrcontrol.report.runs.run_realisation`), compares the published
+figures (:mod:`mrcontrol.report.compare`) and gathers everything in a
+:class:`~mrcontrol.report.model.Report`; :func:`write_report` writes it into a folder,
+whole or not at all.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import datetime
+import json
+import math
+import os
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from .. import params
+from ..designs import Study, pick_scenarios
+from ..errors import UserError
+from ..execution import run_tasks
+from ..fileio import atomic_directory
+from ..published import FIGURE_KINDS
+from ..roads import Bump
+from ..vehicles import modes
+from . import figures as drawing
+from .compare import compare, spread_of
+from .document import to_html, to_markdown
+from .figures import FigurePlan, slug
+from .model import COMPARISON_FIGURE, ModelModes, Report, SourceFile
+from .runs import is_random, run_realisation, signal_units, study_digest
+from .text import shown
+
+#: a bump's time history starts this long before the front wheel reaches the bump, s
+BUMP_LEAD = 0.1
+#: and ends this long after the last plotted signal settled (2 % of its peak), s
+BUMP_TAIL = 0.25
+
+
+def _files(study: Study) -> tuple[list[SourceFile], list[ModelModes]]:
+    """The vehicle and damper files of the study, and the modes of each vehicle file."""
+    roles: dict[str, list[str]] = {}
+    original: dict[str, Path] = {}
+    for path, role in ([(study.model, "study model")]
+                       + [(s.model, f"scenario {s.name}") for s in study.scenarios.values()]
+                       + [(d.design_model, f"design model of {d.name}") for d in study.designs.values()
+                          if d.design_model is not None]):
+        found = roles.setdefault(shown(path), [])
+        original.setdefault(shown(path), Path(path))
+        if role not in found and not (role.startswith("scenario") and "study model" in found):
+            found.append(role)
+    files, models = [], []
+    for path, found in roles.items():
+        vehicle = study.vehicle(original[path])
+        meta = vehicle.parameters.meta
+        files.append(SourceFile(path, "vehicle: " + ", ".join(found), meta))
+        models.append(ModelModes(path, meta.name, tuple(modes(vehicle)), study.published.frequencies_of(original[path])))
+    sites: dict[str, list[str]] = {}
+    for site, path in study.dampers.items():
+        sites.setdefault(shown(path), []).append(site)
+    for path, where in sites.items():
+        # load_study validated the file (with its overrides); only its [meta] is wanted here
+        files.append(SourceFile(path, "damper at " + ", ".join(where), params.load(path).meta()))
+    return files, models
+
+
+def bump_window(study: Study, scenario: str, entry: dict, signals: tuple[str, ...]) -> tuple[float, float | None]:
+    """The part of a bump's run its time history shows: from :data:`BUMP_LEAD` before the front
+    wheel reaches the bump to :data:`BUMP_TAIL` after the last of ``signals`` settled within 2 % of
+    its peak (:func:`mrcontrol.indices.settling_time`, every design); the whole run for another road."""
+    road = study.scenarios[scenario].road
+    if not isinstance(road, Bump):
+        return 0.0, None
+    settled = [design["settling_time"][s] for design in entry["designs"] for s in signals
+               if s in design.get("settling_time", {})]
+    duration = study.scenarios[scenario].duration
+    stop = min(duration, max(settled, default=duration) + BUMP_TAIL)
+    start = max(0.0, road.start - BUMP_LEAD)
+    return (start, stop) if stop > start else (0.0, None)
+
+
+def build_report(study: Study, realisations: int | None = None, scenarios: list[str] | None = None,
+                 executor: concurrent.futures.Executor | None = None, command: str = "",
+                 progress=None) -> Report:
+    """Run ``study`` and gather its report.
+
+    Parameters
+    ----------
+    study : Study
+        As :func:`mrcontrol.designs.load_study` gives it (``with_overrides`` for a shorter duration);
+        its ``[published]`` and ``[report]`` tables were checked when it loaded.
+    realisations : int, optional
+        Road realisations per scenario (seeds ``seed .. seed + N - 1``); default ``[report]
+        realisations``, else 1. Realisation 0 is the nominal road of the score tables.
+    scenarios : list of str, optional
+        Only these scenarios (default all); published figures and figures of the others are listed
+        as not compared / not drawn.
+    executor : concurrent.futures.Executor, optional
+        Runs the realisations (:func:`~mrcontrol.report.runs.run_realisation`); default
+        :class:`~mrcontrol.execution.SerialExecutor`. The results do not depend on it.
+    command : str
+        The command line shown in the report.
+    progress : callable, optional
+        ``progress(done, total)`` as the runs (scenario and realisation) finish.
+
+    Returns
+    -------
+    Report
+
+    Raises
+    ------
+    mrcontrol.errors.UserError
+        An unknown scenario or figure signal, a bad count.
+    """
+    published, options = study.published, study.report
+    count = options.realisations if realisations is None else realisations
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise UserError(f"--realisations: expected a whole number >= 1, got {count}")
+    names = pick_scenarios(study, scenarios)
+    own, plans, not_drawn = [], [], []
+    for name in names:
+        for kind in FIGURE_KINDS:
+            own.append(FigurePlan(f"Scenario {name}: {'time histories' if kind == 'time' else 'PSDs (Welch)'}",
+                                    name, study.signals, tuple(study.designs), kind,
+                                    filename=f"{slug(name)}_{kind}.png", band=options.psd_band))
+    for number, request in enumerate(options.figures, 1):
+        if request.scenario not in names:
+            not_drawn.append((request.title, f"scenario {request.scenario} not run"))
+            continue
+        plans.append(FigurePlan(**vars(request), filename=f"figure_{number}_{slug(request.title)}.png",
+                                band=options.psd_band))
+    traced: dict[str, dict[str, tuple[str, ...]]] = {name: {} for name in names}
+    for plan in own + plans:
+        for design in plan.designs:
+            wanted = traced[plan.scenario].get(design, ())
+            traced[plan.scenario][design] = tuple(dict.fromkeys(wanted + plan.signals))
+
+    counts = {name: count if is_random(study.scenarios[name]) else 1 for name in names}
+    tasks = [(name, k) for name in names for k in range(counts[name])]
+    digest = study_digest(study)
+    results = run_tasks(run_realisation, [(study, name, k, traced[name] if k == 0 else None, digest)
+                                          for name, k in tasks], executor, progress)
+    runs: dict[str, list[dict]] = {name: [] for name in names}
+    traces = {}
+    for (name, k), (entry, trace) in zip(tasks, results):
+        runs[name].append(entry)
+        if k == 0:
+            traces[name] = trace
+    seeds = {name: tuple(study.scenarios[name].seed + k for k in range(counts[name])) for name in names}
+    # the scenarios' own time histories of a bump: the window around the event (figures of
+    # [[report.figures]] keep the window the file gives)
+    for number, plan in enumerate(own):
+        if plan.kind == "time":
+            start, stop = bump_window(study, plan.scenario, runs[plan.scenario][0], plan.signals)
+            own[number] = replace(plan, start=start, stop=stop)
+    plans = own + plans
+
+    comparisons, not_compared = [], []
+    for figure in published.figures:
+        missing = [s for s in figure.scenarios if s not in runs]
+        if missing:
+            not_compared.append((figure, f"scenario {missing[0]} not run"))
+        else:
+            comparisons.append(compare(figure, runs))
+    files, models = _files(study)
+    evaluation = {"file": str(study.file), "baseline": study.baseline,
+                  "scenarios": [runs[name][0] for name in names]}
+    return Report(
+        study=study, command=command,
+        date=datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        realisations=count, seeds=seeds, files=tuple(files), models=tuple(models), evaluation=evaluation,
+        published=published, comparisons=tuple(comparisons), not_compared=tuple(not_compared),
+        spread=tuple(spread_of(study, runs, seeds)), figures=tuple(plans), not_drawn=tuple(not_drawn),
+        traces=traces, units={name: signal_units(study, study.scenarios[name].model) for name in names})
+
+
+def _jsonable(value):
+    """``value`` with numpy scalars as Python numbers and non-finite floats as ``None``."""
+    if isinstance(value, dict):
+        return {str(key): _jsonable(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(item) for item in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def check_report_folder(out_dir: str | os.PathLike) -> Path:
+    """``out_dir`` if a report may be written there (checked before anything runs): a new folder
+    in a writable folder, an empty folder or a previous report (a ``results.json``)."""
+    out = Path(out_dir)
+    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / "results.json").is_file())):
+        raise UserError(f"--out {out}: exists and is not a report folder (no results.json); "
+                        "give a new folder or remove it")
+    parent = out.resolve().parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise UserError(f"--out {out}: cannot write into {parent}")
+    return out
+
+
+def write_report(report: Report, out_dir: str | os.PathLike) -> Path:
+    """Write ``report`` into ``out_dir`` whole or not at all; returns the folder.
+
+    An existing ``out_dir`` is replaced only if it holds a previous report (a ``results.json``)
+    or nothing; on any failure it is left as it was.
+    """
+    out = check_report_folder(out_dir)
+    blocks = report.blocks()
+    with atomic_directory(out) as folder:
+        for plan in report.figures:
+            drawing.draw_figure(plan, report.traces[plan.scenario], folder / plan.filename)
+        if report.comparisons:
+            drawing.draw_comparison(list(report.comparisons), report.published.tolerance, folder / COMPARISON_FIGURE,
+                                    {number - 1: f"#{number}" for number in report.worst()})
+        (folder / "report.md").write_text(to_markdown(blocks), encoding="utf-8")
+        (folder / "report.html").write_text(to_html(blocks, report.title), encoding="utf-8")
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(folder, 0o777 & ~umask)  # a folder like any other, not mkdtemp's 0700
+        (folder / "results.json").write_text(
+            json.dumps(_jsonable(report.to_json()), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    return out
+
+
