@@ -194,11 +194,11 @@ def read_published(table: dict[str, Any], study: Study) -> Published:
     figures = []
     ratios = section.section("ratios", None)
     if ratios is not None:
-        for scenario in ratios.keys():
+        for scenario in ratios.data:
             if scenario not in study.scenarios:
                 raise ratios.error(scenario, f"a scenario of the study ({', '.join(study.scenarios)})", scenario)
             by_design = ratios.section(scenario)
-            for design in by_design.keys():
+            for design in by_design.data:
                 if design not in study.designs:
                     raise by_design.error(design, f"a design of the study ({', '.join(study.designs)})", design)
                 figures += _published_ratios(study, by_design.section(design), scenario, design, tolerance)
@@ -215,16 +215,26 @@ def read_published(table: dict[str, Any], study: Study) -> Published:
 def _published_ratios(study: Study, by_signal: Section, scenario: str, design: str,
                       tolerance: float) -> list[PublishedFigure]:
     """The ratios of one ``[published.ratios.SCENARIO.DESIGN]`` table: ``signal = [rms, max, d_rms]``,
-    or ``signal = { ratios = [rms, max, d_rms], note = "..." }`` where the row carries a note."""
+    or ``signal = { ratios = [rms, max, d_rms], note = "..." }`` where its rows carry a note (or
+    ``note = { max = "..." }``: a note on one index's row); a ``note`` key of the table itself is
+    shown on every row of that design."""
     figures = []
-    for signal in by_signal.keys():
+    common = by_signal.string("note", "")
+    for signal in by_signal.data:
+        if signal == "note":
+            continue
         if signal not in study.signals:
             raise by_signal.error(signal, f"a scored signal ({', '.join(study.signals)})", signal)
-        note = ""
+        notes = dict.fromkeys(SIGNAL_INDICES, "")
         if isinstance(by_signal.data.get(signal), dict):
             entry = by_signal.section(signal)
             numbers = entry.numbers("ratios", "")
-            note = entry.string("note", "")
+            if isinstance(entry.data.get("note"), dict):  # one note per index: note = { max = "..." }
+                by_index = entry.section("note")
+                notes.update({index: by_index.string(index, "") for index in SIGNAL_INDICES})
+                by_index.done()
+            else:
+                notes = dict.fromkeys(SIGNAL_INDICES, entry.string("note", ""))
             entry.done()
             where, name = entry, "ratios"
         else:
@@ -238,7 +248,8 @@ def _published_ratios(study: Study, by_signal: Section, scenario: str, design: s
                 figures.append(PublishedFigure(
                     label=f"{signal} {index} ratio, {design}, {scenario}", value=number, scenario=scenario,
                     design=design, signal=signal, index=index, tolerance=tolerance,
-                    reference=(scenario, study.baseline), note=note))
+                    reference=(scenario, study.baseline),
+                    note="; ".join(text for text in (notes[index], common) if text)))
     by_signal.done()
     return figures
 

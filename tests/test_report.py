@@ -570,3 +570,17 @@ def test_links_and_anchors_in_both_renderers():
     markdown, page = to_markdown(blocks), to_html(blocks, "T")
     assert "[row 2](#published-2)" in markdown and '| <a id="published-2"></a>2 |' in markdown
     assert '<a href="#published-2">row 2</a> and a [bracket' in page and '<tr id="published-2"><td>2</td>' in page
+
+
+def test_a_note_on_one_index_of_a_ratio_row(tmp_path):
+    path = write_study(tmp_path, """
+[published.ratios.iso_c.skyhook]
+note = "for the whole design"
+body_displacement = { ratios = [0.75, 0.5, 0.6], note = { max = "one extreme of one record" } }
+""")
+    notes = [f.note for f in load_study(path).published.figures]
+    assert notes == ["for the whole design", "one extreme of one record; for the whole design", "for the whole design"]
+    bad = write_study(tmp_path, '[published.ratios.iso_c.skyhook]\nbody_displacement = { ratios = [1, 1, 1], '
+                                'note = { peak = "x" } }\n')
+    with pytest.raises(UserError, match="published.ratios.iso_c.skyhook.body_displacement.note.peak"):
+        load_study(bad)

@@ -204,3 +204,21 @@ def test_progress_bar_on_a_terminal_and_plain_lines_elsewhere():
     assert terminal.getvalue().count("\r") == 21 and "[" + "#" * 30 + "] 20/20" in terminal.getvalue()
     lines = plain.getvalue().splitlines()
     assert len(lines) == 10 and lines[-1].startswith("sweep: 20/20 points") and "\r" not in plain.getvalue()
+
+
+def test_a_plot_of_15_lines_repeats_no_colour(tmp_path, monkeypatch):
+    """matplotlib's default cycle has 10 colours; 15 designs take tab20's (mrcontrol.plotting)."""
+    from matplotlib.figure import Figure
+
+    from mrcontrol import sweep
+
+    drawn = []
+    monkeypatch.setattr(Figure, "savefig", lambda figure, *args, **kwargs: drawn.append(figure))
+    parameter = sweep.Parameter("designs.skyhook.c_sky", (1.0, 2.0))
+    rows = [{"design": f"design_{n}", "scenario": "road", parameter.column: value, "x.rms": n * value}
+            for n in range(15) for value in parameter.values]
+    sweep.plot(rows, [parameter], tmp_path / "plot.png", indices=("rms",))
+    (axis,) = [axis for axis in drawn[0].axes if axis.get_visible()]
+    styles = {(line.get_color() if isinstance(line.get_color(), str) else tuple(line.get_color()), line.get_linestyle())
+              for line in axis.get_lines()}
+    assert len(axis.get_lines()) == 15 and len(styles) == 15

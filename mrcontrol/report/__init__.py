@@ -33,10 +33,21 @@ Examples
 
 from ..execution import SerialExecutor, local_executor, loop_cache, run_tasks
 from ..published import (
-    COMFORT_INDICES, FIGURE_KINDS, PSD_BAND, RATIO_TOLERANCE, SIGNAL_INDICES, VALUE_TOLERANCE, FigureRequest, Published,
-    PublishedFigure, PublishedFrequencies, ReportOptions, read_published, read_report_options,
+    COMFORT_INDICES,
+    FIGURE_KINDS,
+    PSD_BAND,
+    RATIO_TOLERANCE,
+    SIGNAL_INDICES,
+    VALUE_TOLERANCE,
+    FigureRequest,
+    Published,
+    PublishedFigure,
+    PublishedFrequencies,
+    ReportOptions,
+    read_published,
+    read_report_options,
 )
-from .build import bump_window, build_report, check_report_folder, write_report
+from .build import build_report, bump_window, check_report_folder, write_report
 from .compare import COMFORT_RATIOS, Comparison, Spread, compare, index_value, reproduce, spread_of
 from .document import Heading, Image, Items, Paragraph, Table, heading_jumps, to_html, to_markdown
 from .figures import PSD_SEGMENT, FigurePlan, draw_comparison, draw_figure, psd, slug

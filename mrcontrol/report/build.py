@@ -54,17 +54,17 @@ def _files(study: Study) -> tuple[list[SourceFile], list[ModelModes]]:
         if role not in found and not (role.startswith("scenario") and "study model" in found):
             found.append(role)
     files, models = [], []
-    for path, found in roles.items():
-        vehicle = study.vehicle(original[path])
+    for name, found in roles.items():
+        vehicle = study.vehicle(original[name])
         meta = vehicle.parameters.meta
-        files.append(SourceFile(path, "vehicle: " + ", ".join(found), meta))
-        models.append(ModelModes(path, meta.name, tuple(modes(vehicle)), study.published.frequencies_of(original[path])))
+        files.append(SourceFile(name, "vehicle: " + ", ".join(found), meta))
+        models.append(ModelModes(name, meta.name, tuple(modes(vehicle)), study.published.frequencies_of(original[name])))
     sites: dict[str, list[str]] = {}
-    for site, path in study.dampers.items():
-        sites.setdefault(shown(path), []).append(site)
-    for path, where in sites.items():
+    for site, damper_file in study.dampers.items():
+        sites.setdefault(shown(damper_file), []).append(site)
+    for name, where in sites.items():
         # load_study validated the file (with its overrides); only its [meta] is wanted here
-        files.append(SourceFile(path, "damper at " + ", ".join(where), params.load(path).meta()))
+        files.append(SourceFile(name, "damper at " + ", ".join(where), params.load(name).meta()))
     return files, models
 
 
@@ -171,7 +171,7 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
                   "scenarios": [runs[name][0] for name in names]}
     return Report(
         study=study, command=command,
-        date=datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        date=datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
         realisations=count, seeds=seeds, files=tuple(files), models=tuple(models), evaluation=evaluation,
         published=published, comparisons=tuple(comparisons), not_compared=tuple(not_compared),
         spread=tuple(spread_of(study, runs, seeds)), figures=tuple(plans), not_drawn=tuple(not_drawn),

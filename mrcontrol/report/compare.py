@@ -185,7 +185,7 @@ class Spread:
 def spread_of(study: Study, runs: dict[str, list[dict]], seeds: dict[str, tuple[int, ...]]) -> list[Spread]:
     """Every ratio to the baseline (and comfort ratio) of every other design, over the realisations."""
     rows = []
-    for scenario, entries in runs.items():
+    for scenario in runs:
         for design in study.designs:
             if design == study.baseline:
                 continue

@@ -170,8 +170,8 @@ class Report:
 
     def _summary_blocks(self) -> list:
         study = self.study
-        blocks = [Heading(2, "Summary")]
-        counted = {}
+        blocks: list = [Heading(2, "Summary")]
+        counted: dict[tuple[str, str], tuple[int, int]] = {}
         for c in self.comparisons:
             key = (c.figure.scenario, c.figure.design)
             agree, total = counted.get(key, (0, 0))
@@ -180,7 +180,7 @@ class Report:
         header += [f"`{s}` a_w ratio" for s in study.comfort]
         if self.comparisons:
             header.append("published figures agreeing")
-        rows = []
+        rows: list[tuple[str, ...]] = []
         for entry in self.evaluation["scenarios"]:
             baseline = next(d for d in entry["designs"] if d["name"] == study.baseline)
             for scored in entry["designs"]:
@@ -212,11 +212,11 @@ class Report:
         if worst:
             blocks.append(Paragraph("The worst disagreements (|difference| over the tolerance):"))
             items = []
-            for row in worst:
-                c = self.comparisons[row - 1]
-                items.append(f"[#{row} {c.figure.label}](#{anchor(row)}): published {number(c.figure.value)}, "
-                             f"reproduced {number(c.reproduced)} ({c.flag})"
-                             + (f"; {c.figure.note}" if c.figure.note else ""))
+            for place in worst:
+                c = self.comparisons[place - 1]
+                items.append(f"[#{place} {c.figure.label}](#{anchor(place)}): published {number(c.figure.value)}, "
+                             f"reproduced {number(c.reproduced)} ({c.flag}"
+                             + ("; the row gives a note)" if c.figure.note else ")"))
             blocks.append(Items(tuple(items)))
         blocks.append(Image(COMPARISON_FIGURE, "Published against reproduced: one marker per figure; the grey band "
                                                f"is the tolerance ±{self.published.tolerance:g} of the ratios, the "
@@ -226,7 +226,7 @@ class Report:
 
     def _score_blocks(self) -> list:
         study = self.study
-        blocks = [Heading(2, "Scores"), Paragraph(
+        blocks: list = [Heading(2, "Scores"), Paragraph(
             "Per design: the rms, the largest absolute value (max) and **d_rms**, the rms of the signal's time "
             "derivative (the model's own derivative output where it has one, else second-order central "
             "differences; mrcontrol.indices.d_rms), in the unit of that derivative; then each over the same index "
@@ -240,7 +240,7 @@ class Report:
                                     f"{scenario.seed}, vehicle `{shown(scenario.model)}`."))
             for scored in entry["designs"]:
                 blocks.append(Heading(4, scored["name"]))
-                rows = []
+                rows: list[tuple[str, ...]] = []
                 for signal, values in scored["indices"].items():
                     ratio = scored["relative"][signal]
                     unit = self._unit(name, signal)
@@ -262,23 +262,24 @@ class Report:
                                      "crest factor", "band", "a_w ratio"), tuple(rows)))
             if any("achieved_fraction" in scored for scored in entry["designs"]):
                 blocks.append(Heading(4, "How far each design is from the clairvoyant bound"))
-                rows = tuple((scored["name"], scored["bound"], number(scored["objective"]),
-                              number(scored["achieved_fraction"])) for scored in entry["designs"])
-                blocks.append(Table(("design", "bound", "objective J", "achieved fraction"), rows))
+                bound_rows = tuple((scored["name"], scored["bound"], number(scored["objective"]),
+                                    number(scored["achieved_fraction"])) for scored in entry["designs"])
+                blocks.append(Table(("design", "bound", "objective J", "achieved fraction"), bound_rows))
                 blocks.append(Paragraph(f"J is the bound's objective (weighted mean squares) on each design's run; "
                                         f"the achieved fraction is (J_{study.baseline} - J) / (J_{study.baseline} "
                                         f"- J_bound): 0 for the baseline, 1 for the bound."))
         return blocks
 
     def _published_blocks(self) -> list:
-        blocks = [Heading(2, "Published against reproduced")]
+        blocks: list = [Heading(2, "Published against reproduced")]
         if not self.comparisons and not self.not_compared:
             return blocks + [Paragraph("The design file has no [published] table.")]
         blocks.append(Paragraph(
             f"Tolerance: ±{number(self.published.tolerance)} for ratios to the baseline, relative for other values; "
             "a ratio must also lie on the published side of 1. Reproduced on the nominal road"
             + (f"; min–max over the {self.realisations} realisations beside it." if self.realisations > 1 else ".")))
-        header = ("#", "figure", "published", "reproduced", "difference", "tolerance", "flag", "source / note")
+        header: tuple[str, ...] = ("#", "figure", "published", "reproduced", "difference", "tolerance", "flag",
+                                   "source / note")
         if self.realisations > 1:
             header = header[:4] + ("realisations min–max",) + header[4:]
         rows = []
@@ -304,7 +305,7 @@ class Report:
         return blocks
 
     def _spread_blocks(self) -> list:
-        blocks = [Heading(2, "Spread over road realisations")]
+        blocks: list = [Heading(2, "Spread over road realisations")]
         if self.realisations == 1:
             return blocks + [Paragraph("One road realisation per scenario: run with `--realisations N` (or set "
                                        "[report] realisations) to see how much of each ratio is the road's "
@@ -335,7 +336,7 @@ class Report:
         return blocks
 
     def _mode_blocks(self) -> list:
-        blocks = [Heading(2, "Natural frequencies"),
+        blocks: list = [Heading(2, "Natural frequencies"),
                   Paragraph("The passive vehicle of each file; the dominant degree of freedom holds the largest share "
                             "of the mode's kinetic energy. Where the design file's [published.frequencies] gives "
                             "the paper's undamped frequencies (lowest first), they stand beside the model's.")]
@@ -368,7 +369,7 @@ class Report:
         return blocks
 
     def _figure_blocks(self) -> list:
-        blocks = [Heading(2, "Figures"), Paragraph(
+        blocks: list = [Heading(2, "Figures"), Paragraph(
             "Every design overlaid. A bump's own time histories show the event: from "
             "0.1 s before the front wheel reaches it to 0.25 s after the last signal settled within 2 % of its "
             "peak. PSDs: Welch's method (Hann window, 4 s segments, 0.25 Hz resolution, half overlap), drawn "
@@ -383,7 +384,7 @@ class Report:
 
     def _source_blocks(self) -> list:
         study, meta = self.study, self.study.meta
-        blocks = [Heading(2, "Sources and notes"), Heading(3, "Design file")]
+        blocks: list = [Heading(2, "Sources and notes"), Heading(3, "Design file")]
         if meta.source:
             blocks.append(Paragraph(f"Source: {sentence(meta.source)}"))
         designs = "; ".join(f"{name}: {d.controller.name}, {d.actuation}, {number(1 / d.sample_time)} Hz"
@@ -395,7 +396,7 @@ class Report:
         if meta.notes:
             blocks.append(Items(tuple(meta.notes)))
         blocks.append(Heading(3, "Model and damper files"))
-        blocks.append(Items(tuple((f"`{f.path}` ({f.role}): {sentence(f.meta.name or 'no name')} "
-                                   f"Source: {sentence(f.meta.source or 'not given')}", f.meta.notes)
+        blocks.append(Items(tuple(((f"`{f.path}` ({f.role}): {sentence(f.meta.name or 'no name')} "
+                                    f"Source: {sentence(f.meta.source or 'not given')}"), f.meta.notes)
                                   for f in self.files)))
         return blocks

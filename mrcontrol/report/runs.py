@@ -102,7 +102,7 @@ def run_realisation(study: Study, scenario: str, offset: int,
     nominal = study.scenarios[scenario]
     shifted = replace(nominal, seed=nominal.seed + offset)
     moved = replace(study, scenarios={**study.scenarios, scenario: shifted})
-    responses = {}
+    responses: dict = {}
     entry = moved.evaluate([scenario], cache, responses)["scenarios"][0]
     traces = {}
     units = signal_units(study, nominal.model) if trace_signals else {}

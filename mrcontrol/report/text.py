@@ -6,8 +6,8 @@ never by its class name.
 
 Examples
 --------
->>> number(0.0159312), number(54.3449), number(1.0), percent(-0.1126)
-('0.01593', '54.34', '1', '-11.3 %')
+>>> number(0.0159312), number(54.3449), number(1.0), percent(-0.1126), percent(-0.0001)
+('0.01593', '54.34', '1', '-11.3 %', '0.0 %')
 >>> from mrcontrol.roads import Bump, ISO8608Road
 >>> describe_road(ISO8608Road("C"), 20.0)
 'a random road of ISO 8608 class C at 20 m/s'
@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 #: significant digits of every number the report prints
 DIGITS = 4
@@ -31,7 +32,8 @@ def number(value: float | None) -> str:
 
 def percent(value: float) -> str:
     """A signed fraction as a percentage with one decimal (``-0.1126`` -> ``-11.3 %``)."""
-    return f"{100 * value:+.1f} %"
+    shown_value = round(100 * value, 1)
+    return f"{shown_value + 0.0:+.1f} %" if shown_value else "0.0 %"  # never "-0.0 %"
 
 
 def shown(path: str | Path) -> str:
@@ -50,21 +52,22 @@ def plural(count: int, word: str) -> str:
 
 
 def words(name: str) -> str:
-    """A CamelCase name in lower-case words (``PowerLawRoad`` -> ``power law road``)."""
+    """A CamelCase name in lower-case words (``PowerLawRoad`` -> ``power law road``).
+
+    >>> words("PowerLawRoad"), words("ISO8608Road")
+    ('power law road', 'ISO 8608 road')
+    """
     found: list[str] = []
     for char in name:
-        if char.isupper() and found and not found[-1][-1:].isupper():
+        starts = not found or (char.isupper() and not found[-1][-1:].isupper())
+        if starts or char.isdigit() != found[-1][-1:].isdigit():
             found.append(char)
-        elif found and char.isdigit() != found[-1][-1:].isdigit():
-            found.append(char)
-        elif found:
-            found[-1] += char
         else:
-            found.append(char)
+            found[-1] += char
     return " ".join(part.lower() if not part.isupper() else part for part in found)
 
 
-def describe_road(road: object, speed: float) -> str:
+def describe_road(road: Any, speed: float) -> str:
     """The road of a scenario, driven at ``speed`` (m/s), in words."""
     kind = type(road).__name__
     at = f"at {number(speed)} m/s"
