@@ -34,7 +34,7 @@ from .designs import Design, Study, load_study, pick_scenarios
 from .errors import UserError
 from .fileio import atomic_write
 from .sweep import Parameter, parse_parameter
-from .tune import Evaluator, candidate_study, parse_objective, realisations_of
+from .tune import Evaluator, candidate_study, parse_objective
 
 #: controller -> the gain its family sweeps and the values (CHOICE, docs/tuning.md): gains
 #: from 0 to about twice the critical damping of a car body on its suspension (2 sqrt(k m),
@@ -201,7 +201,7 @@ def pareto(path: str | Path, axes: str | Sequence[str], design: str | None = Non
     if design == study.baseline:
         raise UserError(f"{design} is the baseline of {path}; sweep another design", parameter="design")
     chosen = tuple(pick_scenarios(study, list(scenarios) if scenarios else None))
-    evaluator = Evaluator(chosen, realisations_of(study, realisations), study.comfort[0] if study.comfort else None,
+    evaluator = Evaluator(chosen, study.report.realisations_or(realisations), study.comfort[0] if study.comfort else None,
                           executor, progress)
     candidates = _candidates(path, study, design, parameters, duration, compile)
     keys = [{name: value for name, value in point.settings} if point.kind != "passive"

@@ -396,17 +396,6 @@ def candidate_study(path: str | Path, design: str, overrides: Mapping, duration:
     return replace(study, designs={name: d for name, d in study.designs.items() if name in kept})
 
 
-def realisations_of(study: Study, realisations: int | None) -> int:
-    """``realisations``, else the study's ``[report] realisations`` (1 by default)."""
-    if realisations is not None:
-        if realisations < 1:
-            raise UserError(f"expected a whole number >= 1, got {realisations}", parameter="realisations")
-        return realisations
-    from .report import read_report_options
-
-    return read_report_options(study).realisations
-
-
 # -- tuning ------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class TuneResult:
@@ -497,7 +486,7 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
     for limit in limits:
         limit.expression.check(base, "constraints")
     chosen = tuple(pick_scenarios(base, list(scenarios) if scenarios else None))
-    evaluator = Evaluator(chosen, realisations_of(base, realisations), base.comfort[0] if base.comfort else None,
+    evaluator = Evaluator(chosen, base.report.realisations_or(realisations), base.comfort[0] if base.comfort else None,
                           executor)
     for bound in bounds:  # the file takes both ends (a gain below zero, an alpha above 1...)
         for value in (bound.low, bound.high):
