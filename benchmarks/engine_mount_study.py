@@ -161,8 +161,7 @@ def sensitivity() -> dict:
     """
     names = ["road_engine_25hz", "road_engine_100hz", "engine_25hz", "engine_100hz"]
     base = load_study(DESIGN).with_overrides(duration=2.0)
-    base.closed_loop("dsmc")
-    eta = base.designs["dsmc"].controller.switching_gain_
+    eta = base.closed_loop("dsmc").law.design.switching_gain
     passive = run_all(base, ["passive_mount"], names)
     out = {}
     for pole in (0.5, 1.1, 4.0):

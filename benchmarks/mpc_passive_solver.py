@@ -34,13 +34,13 @@ from mrcontrol.designs import load_study
 DESIGN = Path(__file__).resolve().parents[1] / "designs/controllers_quarter.toml"
 
 
-def replay(loop, mpc, response):
+def replay(loop, response):
     """Each sample's QP data and the law's plan, running the law again along the measurements."""
     law = loop.law
     measured = np.vstack([response[name] for name in law.measurements])
     state, rows = law.initial_state, []
     for k, t in enumerate(response.time):
-        deviation, lower, upper, _ = (np.asarray(v).ravel() for v in mpc.qp_data_(state, measured[:, k], t))
+        deviation, lower, upper, _ = (np.asarray(v).ravel() for v in law.design.qp_data(state, measured[:, k], t))
         state = np.asarray(law.function(state, measured[:, k], t)[0]).ravel()
         rows.append((deviation, lower, upper, state[-lower.size:]))
     return rows
@@ -71,15 +71,15 @@ def measure(study, scenario, spec, solver: str, compile_: bool) -> dict:
     start = time.perf_counter()
     response = study_run.run(scenario, "mpc_passive", cache)
     run = time.perf_counter() - start
-    design = controller.design_
+    design = loop.law.design.design
     result = {"solver": solver, "compiled": compile_, "build_s": build, "run_s": run,
               "samples": len(response.time), "variables": design.hessian.shape[0]}
     if solver == "osqp":
-        callback = controller.callback_
+        callback = loop.law.design.callback
         iterations = np.array(callback.iterations)
         result.update(per_qp_ms=1e3 * callback.seconds / callback.calls, iterations_mean=float(iterations.mean()),
                       iterations_max=int(iterations.max()))
-    rows = replay(loop, controller, response)
+    rows = replay(loop, response)
     if solver == "admm" and not compile_:
         solver_function = design.solver(bounded=True).map(len(rows))
         arguments = [np.array([r[i] for r in rows]).T for i in range(3)]

@@ -32,6 +32,7 @@ import scipy.sparse
 
 from mrcontrol.controllers import mpc as mpc_module
 from mrcontrol.controllers.base import ControlLaw
+from mrcontrol.controllers.mpc import MPCResult
 from mrcontrol.dampers.band import instantaneous_band, passive_part, static_envelope
 from mrcontrol.designs import load_study
 
@@ -88,12 +89,12 @@ class VariantMPC(mpc_module.MPC):
         self._linearisation = (slopes[0], slopes[1], predicted_all)
         return lower, upper
 
-    def _osqp_law(self, context, design, state, deviation, lower, upper, warm, solution, next_state, commands):
+    def _osqp_law(self, context, design, qp_data, state, deviation, lower, upper, warm, solution, next_state,
+                  commands):
         if self.variant != "linearised":
-            return super()._osqp_law(context, design, state, deviation, lower, upper, warm, solution, next_state,
-                                     commands)
+            return super()._osqp_law(context, design, qp_data, state, deviation, lower, upper, warm, solution,
+                                     next_state, commands)
         callback = LinearisedCallback(design, self.tolerance)
-        self.callback_ = callback
         t = ca.SX.sym("t")
         measured = context.measurement_vector()
         sites = tuple(s for s in context.actuators if s in context.desired)
@@ -106,7 +107,8 @@ class VariantMPC(mpc_module.MPC):
         return ControlLaw(ca.Function(self.name, symbols, [next_law_state, command], names, ["next_state", "command"]),
                           tuple(context.measured), tuple(context.actuators), context.sample_time,
                           np.zeros(state.numel()),
-                          ca.Function("desired", symbols, [asked], names, ["desired_force"]), sites)
+                          ca.Function("desired", symbols, [asked], names, ["desired_force"]), sites,
+                          MPCResult(design, qp_data, callback))
 
 
 class LinearisedCallback(mpc_module.OSQPCallback):
@@ -143,16 +145,19 @@ class LinearisedCallback(mpc_module.OSQPCallback):
         return [ca.DM(solution.x if solution.x is not None else np.clip(warm, lower, upper))]
 
 
-def score(study, spec, seeds) -> list[float]:
-    ratios = []
+def score(study, spec, seeds) -> tuple[list[float], object]:
+    """The variant's a_w ratios to passive on each seed, and its OSQP callback (None without one:
+    the loops are built once and kept for every seed, so the callback counts every seed's QPs)."""
+    ratios, cache = [], {}
     for seed in seeds:
         scenario = replace(study.scenarios["iso_c_20"], seed=seed)
         one = replace(study, scenarios={"iso_c_20": scenario},
                       designs={"passive": study.designs["passive"], "variant": spec})
-        results = one.evaluate()["scenarios"][0]["designs"]
-        a_w = {d["name"]: d["comfort"]["body_acceleration"]["a_w"] for d in results}
+        (results,) = one.evaluate(cache=cache).scenarios
+        a_w = {d.name: d.comfort["body_acceleration"].a_w for d in results.designs}
         ratios.append(a_w["variant"] / a_w["passive"])
-    return ratios
+    loops = [loop for key, loop in cache.items() if key[0] == "variant"]
+    return ratios, loops[0].law.design.callback if loops else None
 
 
 def main() -> None:
@@ -177,8 +182,7 @@ def main() -> None:
                                     force_weight=base.force_weight, tolerance=base.tolerance, passivity=True,
                                     solver="osqp" if variant == "linearised" else "admm")
             controller.variant = variant
-        ratios = score(study, replace(spec, controller=controller), range(1, 6))
-        callback = getattr(controller, "callback_", None)
+        ratios, callback = score(study, replace(spec, controller=controller), range(1, 6))
         per_qp = f"{1e3 * callback.seconds / callback.calls:.2f}" if callback else "-"
         print(f"| {variant} | {np.mean(ratios):.3f} ± {np.std(ratios, ddof=1):.3f} | {per_qp} |", flush=True)
 

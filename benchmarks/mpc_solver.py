@@ -60,7 +60,7 @@ def main() -> None:
         cache = {("mpc_active", str(study.model)): loop}
         response, seconds = timed(lambda: study_run.run(scenario, "mpc_active", cache))
         results[name] = seconds
-    design = spec.controller.design_
+    design = loop.law.design.design
     problems = [design.qp(deviation) for deviation in design.recorded_deviations(response, vehicle).T]
 
     def solve_all():

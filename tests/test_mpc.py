@@ -41,8 +41,8 @@ def osqp(design, deviation):
 def test_without_active_limits_the_law_is_the_discrete_lqr(vehicle):
     # a terminal cost from the discrete Riccati equation makes any horizon infinite
     mpc = MPC(force_max=1e9, horizon=5, deflection_weight=1e3, tyre_weight=1e4)
-    ClosedLoop(vehicle, actuators=vehicle.corner_names, controller=mpc, force_map="active", keep_passive=False)
-    design = mpc.design_
+    loop = ClosedLoop(vehicle, actuators=vehicle.corner_names, controller=mpc, force_map="active", keep_passive=False)
+    design = loop.law.design.design
     solver = design.solver()
     for deviation in np.random.default_rng(3).normal(size=(10, len(design.states))) * 0.01:
         forces = np.asarray(solver(deviation)).ravel()[: design.forces]
@@ -54,7 +54,7 @@ def test_without_active_limits_the_law_is_the_discrete_lqr(vehicle):
 def test_every_qp_of_a_run_is_the_osqp_solution(vehicle, force_max):
     mpc = MPC(force_max=force_max, deflection_weight=1e3)
     loop, response = run(vehicle, mpc, force_map="active", keep_passive=False)
-    design = mpc.design_
+    design = loop.law.design.design
     applied = np.vstack([-response[vehicle.signal(c, "desired_force")] for c in vehicle.corner_names])
     found = np.array([osqp(design, d)[: design.forces] for d in design.recorded_deviations(response, vehicle).T]).T
     limited = np.abs(found) > 0.999 * force_max

@@ -48,7 +48,7 @@ def replay(loop, mpc, response):
     state = law.initial_state
     rows = []
     for k, t in enumerate(response.time):
-        deviation, lower, upper, _ = (np.asarray(v).ravel() for v in mpc.qp_data_(state, measured[:, k], t))
+        deviation, lower, upper, _ = (np.asarray(v).ravel() for v in law.design.qp_data(state, measured[:, k], t))
         state = np.asarray(law.function(state, measured[:, k], t)[0]).ravel()
         rows.append((deviation, lower, upper, state[-lower.size:]))
     return rows
@@ -64,7 +64,7 @@ def osqp(hessian, gradient, lower, upper):
 def test_horizon_one_with_passivity_is_the_clipped_lqr_on_every_sample():
     mpc = MPC(force_max=1e5, horizon=1, passivity=True, **WEIGHTS)
     loop, response = run(mpc)
-    design = mpc.design_
+    design = loop.law.design.design
     # the band from the damper model at each recorded sample, by hand: the force at 0 A and
     # at 2.5 A at the recorded internal state, the part of it that opposes the stroke velocity
     force = SHEN.function()
@@ -92,7 +92,7 @@ def test_where_the_band_does_not_bind_the_law_is_the_unconstrained_mpc():
     # unconstrained, the MPC with the Riccati terminal cost is the discrete LQR (tests/test_mpc.py)
     mpc = MPC(force_max=1000.0, horizon=5, passivity=True, **WEIGHTS)
     loop, response = run(mpc)
-    design = mpc.design_
+    design = loop.law.design.design
     free = 0
     for deviation, lower, upper, forces in replay(loop, mpc, response):
         margin = 1e-3 * (upper - lower).clip(min=1e-9)
@@ -119,15 +119,14 @@ def test_predicted_cost_from_horizon_1_to_5_to_20_on_the_same_state():
     long = MPC(force_max=1000.0, horizon=20, passivity=True, **WEIGHTS)
     loop, response = run(long, duration=0.5)
     rows = replay(loop, long, response)
+    design = loop.law.design.design
     deviation, lower, upper, _ = rows[400]
     costs = {}
     for horizon in (1, 5, 20):
         mpc = MPC(force_max=1000.0, horizon=horizon, passivity=True, **WEIGHTS)
-        ClosedLoop(QUARTER, dampers={"wheel": SHEN}, controller=mpc, force_map="inverse")
-        design = mpc.design_
+        design = ClosedLoop(QUARTER, dampers={"wheel": SHEN}, controller=mpc, force_map="inverse").law.design.design
         hessian, gradient, low, high = design.qp(deviation, lower[:horizon], upper[:horizon])
         costs[horizon] = design.predicted_cost(deviation, osqp(hessian, gradient, low, high))
-    design = long.design_
     # the clipped LQR's plan: u_k = clip(-K x_k) to the same bands, then the terminal cost
     x, plan = deviation.copy(), []
     for k in range(20):
@@ -162,8 +161,8 @@ def test_the_band_in_the_qp():
 def test_the_osqp_callback_solves_the_same_qps():
     mpc = MPC(force_max=1000.0, horizon=5, passivity=True, solver="osqp", tolerance=1e-8, **WEIGHTS)
     loop, response = run(mpc, duration=0.2)
-    assert mpc.callback_.calls == len(response.time)    # one QP per sample (the desired force is cached)
-    design = mpc.design_
+    assert loop.law.design.callback.calls == len(response.time)    # one QP per sample (the desired force is cached)
+    design = loop.law.design.design
     for deviation, lower, upper, forces in replay(loop, mpc, response)[::10]:
         reference = osqp(*design.qp(deviation, lower, upper))
         assert np.abs(forces - reference).max() < 1e-3

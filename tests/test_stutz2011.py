@@ -22,7 +22,8 @@ import scipy.linalg
 from mrcontrol.closedloop import ClosedLoop
 from mrcontrol.controllers import LQG, ModelFollowingVSC, ReferenceLQR
 from mrcontrol.controllers.lqg import design_kalman, design_lqg
-from mrcontrol.controllers.lqr import design_reference_model, nominal_model
+from mrcontrol.controllers.lqr import design_reference_model
+from mrcontrol.controllers.nominal import nominal_model
 from mrcontrol.controllers.vsc import design_vsc
 from mrcontrol.dampers import load_damper
 from mrcontrol.designs import load_study
@@ -145,7 +146,7 @@ def test_sampled_reference_model_follows_its_continuous_prediction(rigid):
         state, _ = law.function(state, measured, t)
         state = np.asarray(state).ravel()
     recorded = np.array(recorded).T
-    reference = controller.design_.reference.closed_loop()
+    reference = law.design.reference.closed_loop()
     inputs = np.array([wheels[name] for name in reference.input_labels])
     expected = control.forced_response(reference, time, inputs).states
     assert abs(expected).max() > 1e-3
@@ -169,8 +170,8 @@ def test_clipped_law_asks_for_zero_or_two_volts_with_the_paper_sign(rigid, contr
     # Eq. (38) with u the force on the body: V = Vmax when (u - u_MR) u_MR > 0, u_MR the
     # damper's force on the body (-tension) -- the same as (F_d - F) F > 0 in tension
     if isinstance(controller, LQG):
-        gain = controller.design_.gain
-        index = [law.measurements.index(name) for name in controller.design_.states]
+        gain = law.design.design.gain
+        index = [law.measurements.index(name) for name in law.design.design.states]
         body_force = -gain @ measured[index]
         for i, corner in enumerate(("front", "rear")):
             on_body = -measured[law.measurements.index(f"{corner}_damper_force")]

@@ -8,8 +8,12 @@ controller asks the :class:`BuildContext` for the signals it needs by name
 a desired force into a damper command with :meth:`BuildContext.command_for_force`
 (the clipped law, the inverse damper model, or an ideal actuator).
 
-Controllers follow scikit-learn's habit: the constructor stores the
-hyperparameters; :meth:`Controller.build` does the work.
+Controllers follow scikit-learn's rule: the constructor stores the parameters, each
+under its own name, and nothing else; :meth:`Controller.build` does the work and
+returns what it designed (the law, with the design it came from in
+:attr:`ControlLaw.design`), leaving the controller as it was constructed. One
+controller may serve many closed loops, and what identifies it (its pickle, its
+``repr``) does not depend on whether it was built.
 """
 
 from __future__ import annotations
@@ -28,9 +32,13 @@ from ..errors import UserError
 FORCE_MAPS = ("clipped", "inverse", "active")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ControlLaw:
     """A sampled controller: ``function(state, measurements, t) -> (next_state, command)``.
+
+    Two laws are equal (``==``) when they compute the same: the same CasADi functions
+    (serialised), measurements, actuators, sample time and initial state; their
+    :attr:`design` is what they came from and is not compared.
 
     Attributes
     ----------
@@ -49,6 +57,22 @@ class ControlLaw:
         the law asked of each damper before the force map, recorded as ``<site>_desired_force``.
     desired_sites : tuple of str
         The sites with a desired force (those whose command came from a force map).
+    design : object or None
+        What the controller designed to make this law (e.g. the reference model of
+        ``reference_lqr``, the gains of ``lqg``, the QP of ``mpc``); ``None`` for a law
+        written from its parameters alone.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> x, y, t = ca.SX.sym("x", 0, 1), ca.SX.sym("y"), ca.SX.sym("t")
+    >>> function = lambda: ca.Function("gain", [x, y, t], [x, 2 * y], ["state", "measurements", "t"],
+    ...                                ["next_state", "command"])
+    >>> law = ControlLaw(function(), ("body_velocity",), ("wheel",), 1e-3, np.zeros(0))
+    >>> law == ControlLaw(function(), ("body_velocity",), ("wheel",), 1e-3, np.zeros(0))
+    True
+    >>> law == ControlLaw(function(), ("body_velocity",), ("wheel",), 2e-3, np.zeros(0))
+    False
     """
 
     function: ca.Function
@@ -58,6 +82,23 @@ class ControlLaw:
     initial_state: np.ndarray
     desired: ca.Function | None = None
     desired_sites: tuple[str, ...] = ()
+    design: object = None
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, ControlLaw):
+            return NotImplemented
+        return (self.measurements == other.measurements and self.actuators == other.actuators
+                and self.sample_time == other.sample_time and self.desired_sites == other.desired_sites
+                and np.array_equal(self.initial_state, other.initial_state)
+                and _serialised(self.function) == _serialised(other.function)
+                and _serialised(self.desired) == _serialised(other.desired))
+
+    __hash__ = object.__hash__
+
+
+def _serialised(function: ca.Function | None) -> str | None:
+    """What a CasADi function computes, as text (``None`` for none)."""
+    return None if function is None else function.serialize()
 
 
 @dataclass
@@ -164,11 +205,13 @@ class BuildContext:
         raise UserError(f"force_map must be one of {', '.join(FORCE_MAPS)}, got {self.force_map!r}")
 
 
-    def law(self, name: str, state: ca.SX, time: ca.SX, next_state, commands, initial_state) -> ControlLaw:
+    def law(self, name: str, state: ca.SX, time: ca.SX, next_state, commands, initial_state,
+            design: object = None) -> ControlLaw:
         """The :class:`ControlLaw` of a law built in this context, with its desired forces.
 
         ``state`` and ``time`` are the law's symbols, ``next_state`` and ``commands`` (one per
-        actuator) expressions of them and of the measured signals.
+        actuator) expressions of them and of the measured signals; ``design`` is what the
+        controller designed (:attr:`ControlLaw.design`).
         """
         inputs = [state, self.measurement_vector(), time]
         names = ["state", "measurements", "t"]
@@ -179,11 +222,24 @@ class BuildContext:
         desired = (ca.Function(f"{name}_desired_force", inputs, [ca.vertcat(*[self.desired[s] for s in sites])],
                                names, ["desired_force"]) if sites else None)
         return ControlLaw(function, tuple(self.measured), tuple(self.actuators), self.sample_time,
-                          np.asarray(initial_state, float), desired, sites)
+                          np.asarray(initial_state, float), desired, sites, design)
 
 
 class Controller:
-    """Base class: the constructor stores hyperparameters; :meth:`build` makes the law."""
+    """Base class: the constructor stores its parameters; :meth:`build` makes the law.
+
+    A subclass stores every argument of its constructor under the argument's name and
+    nothing else (:meth:`get_params` reads them back), and its :meth:`build` writes nothing
+    on ``self``: what it designed goes on the law it returns.
+
+    Examples
+    --------
+    >>> from mrcontrol.controllers import Skyhook
+    >>> Skyhook(c_sky=2500.0)
+    Skyhook(c_sky=2500.0)
+    >>> Skyhook(c_sky=2500.0).get_params()
+    {'c_sky': 2500.0}
+    """
 
     #: the name a design file uses for this controller
     name = ""
@@ -224,10 +280,37 @@ class Controller:
             arguments[name] = section.number(name, unit, minimum=low, maximum=high, expected=expected)
         return cls(**arguments)
 
+    @classmethod
+    def _parameter_names(cls) -> tuple[str, ...]:
+        return tuple(argument.name for argument in inspect.signature(cls).parameters.values()
+                     if argument.kind not in (argument.VAR_POSITIONAL, argument.VAR_KEYWORD))
+
+    def get_params(self) -> dict:
+        """The constructor's arguments, by name, as this controller stores them."""
+        return {name: getattr(self, name) for name in self._parameter_names()}
+
+    def __repr__(self) -> str:
+        """The class and the constructor's arguments that differ from their defaults
+        (scikit-learn's ``print_changed_only``)."""
+        defaults = {argument.name: argument.default for argument in inspect.signature(type(self)).parameters.values()}
+        shown = [f"{name}={value!r}" for name, value in self.get_params().items()
+                 if not _same(value, defaults.get(name, inspect.Parameter.empty))]
+        return f"{type(self).__name__}({', '.join(shown)})"
+
     def build(self, context: BuildContext) -> ControlLaw:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _stateless(self, context: BuildContext, commands: list) -> ControlLaw:
-        """A :class:`ControlLaw` of a law without internal state."""
+    def _stateless(self, context: BuildContext, commands: list, design: object = None) -> ControlLaw:
+        """A :class:`ControlLaw` of a law without internal state (``design``: what it came from)."""
         state = ca.SX(0, 1)
-        return context.law(self.name, state, ca.SX.sym("t"), state, commands, np.zeros(0))
+        return context.law(self.name, state, ca.SX.sym("t"), state, commands, np.zeros(0), design)
+
+
+def _same(value, default) -> bool:
+    """Whether a stored argument is its default (arrays and other types compare by value)."""
+    if default is inspect.Parameter.empty:
+        return False
+    try:
+        return type(value) is type(default) and bool(np.all(value == default))
+    except (TypeError, ValueError):
+        return False

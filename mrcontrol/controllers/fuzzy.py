@@ -216,9 +216,16 @@ class Fuzzy(Controller):
             raise UserError(f"fuzzy controller: subdivisions must be a positive integer, got {subdivisions}")
         if interpolation not in ("linear", "bspline"):
             raise UserError(f"fuzzy controller: interpolation must be 'linear' or 'bspline', got {interpolation!r}")
-        self.inference = FuzzyInference(float(deflection_range), float(velocity_range), float(force_range))
+        self.deflection_range, self.velocity_range = float(deflection_range), float(velocity_range)
+        self.force_range = float(force_range)
+        _ = self.inference  # the universes checked at once
         self.subdivisions = int(subdivisions)
         self.interpolation = interpolation
+
+    @property
+    def inference(self) -> FuzzyInference:
+        """The Mamdani inference of the three universes."""
+        return FuzzyInference(self.deflection_range, self.velocity_range, self.force_range)
 
     @classmethod
     def from_section(cls, section) -> Fuzzy:
@@ -229,7 +236,7 @@ class Fuzzy(Controller):
 
     def desired_force(self, context: BuildContext, corner: str, surface: ca.Function) -> ca.SX:
         """The surface at the corner's deflection and velocity, each clipped to its universe."""
-        x_max, v_max = self.inference.deflection_range, self.inference.velocity_range
+        x_max, v_max = self.deflection_range, self.velocity_range
         deflection = ca.fmin(ca.fmax(context.signal(corner, "suspension_deflection"), -x_max), x_max)
         velocity = ca.fmin(ca.fmax(context.signal(corner, "suspension_velocity"), -v_max), v_max)
         return surface(ca.vertcat(deflection, velocity))

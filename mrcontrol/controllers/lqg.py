@@ -1,6 +1,6 @@
 """LQG with the road shaping filter in the state (seed 001, Eqs. 39-50), and a Kalman filter.
 
-Stutz & Rochinha (2011) augment the nominal model (:func:`.lqr.nominal_model`) with
+Stutz & Rochinha (2011) augment the nominal model (:func:`.nominal.nominal_model`) with
 the first-order road filter of each wheel, ``z' = -a v z + xi`` (Eqs. 41-42, the
 framework's :meth:`~mrcontrol.roads.ShapingFilterRoad.shaping_filter`), and minimise
 (Eq. 46)
@@ -27,7 +27,7 @@ Examples
 --------
 >>> from mrcontrol.vehicles import load_vehicle
 >>> from mrcontrol.roads import PAVED
->>> from mrcontrol.controllers.lqr import nominal_model
+>>> from mrcontrol.controllers.nominal import nominal_model
 >>> design = design_lqg(nominal_model(load_vehicle("models/stutz2011_rigid.toml")), PAVED, 20.0,
 ...                     (1.0, 2.0, 2e4, 2.5e4, 1e-6))
 >>> design.states[-2:], design.gain.shape
@@ -46,11 +46,11 @@ import scipy.linalg
 from ..errors import UserError
 from ..roads import ShapingFilterRoad
 from .base import BuildContext, ControlLaw, Controller
-from .lqr import (
+from .nominal import (
     BODY_SENSORS,
     NOMINAL_MODES,
     NominalModel,
-    _check_weights,
+    check_weights,
     commands_for_body_forces,
     design_nominal,
     measured_states,
@@ -155,7 +155,7 @@ def design_lqg(nominal: NominalModel, road: ShapingFilterRoad, speed: float,
         tyre deflections, control forces.
     """
     p1, p2, p3, p4, p5 = p
-    _check_weights(p1=p1, p2=p2, p3=p3, p4=p4, p5=p5)
+    check_weights(p1=p1, p2=p2, p3=p3, p4=p4, p5=p5)
     if not p5 > 0:
         raise UserError(f"lqg: weight p5 must be positive (it weights the control force), got {p5}")
     if not speed > 0:
@@ -225,6 +225,22 @@ def design_kalman(design: LQGDesign, sample_time: float, measurements: tuple[str
     return KalmanFilter(discrete.A, discrete.B, discrete.C, discrete.D, gain, covariance, tuple(measurements))
 
 
+@dataclass(frozen=True)
+class LQGResult:
+    """What :meth:`LQG.build` designed (the law's :attr:`~.base.ControlLaw.design`).
+
+    Attributes
+    ----------
+    design : LQGDesign
+        The augmented model and its gain.
+    kalman : KalmanFilter or None
+        The filter of ``estimator = "kalman"`` (``None`` with the road known).
+    """
+
+    design: LQGDesign
+    kalman: KalmanFilter | None = None
+
+
 class LQG(Controller):
     """LQG of seed 001 (LQG and MR-LQG): road filter in the state, Eqs. (39)-(50).
 
@@ -239,11 +255,11 @@ class LQG(Controller):
     estimator : str
         ``road_known`` (the paper: vehicle and road states measured) or ``kalman``.
     nominal : str
-        With MR dampers: ``as_built`` or ``passive`` (see :data:`.lqr.NOMINAL_MODES`).
+        With MR dampers: ``as_built`` or ``passive`` (see :data:`.nominal.NOMINAL_MODES`).
     stroke_noise, acceleration_noise : float
         The Kalman filter's sensor noise, standard deviation per sample (m, m/s^2).
     sensors : str
-        With ``road_known``: where the body states are measured (:data:`.lqr.BODY_SENSORS`).
+        With ``road_known``: where the body states are measured (:data:`.nominal.BODY_SENSORS`).
     """
 
     name = "lqg"
@@ -257,15 +273,26 @@ class LQG(Controller):
                  stroke_noise: float = 1e-4, acceleration_noise: float = 0.05, sensors: str = "corners"):
         if estimator not in ESTIMATORS:
             raise UserError(f"lqg: estimator must be one of {', '.join(ESTIMATORS)}, got {estimator!r}")
-        self.p = (p1, p2, p3, p4, p5)
+        self.p1, self.p2, self.p3, self.p4, self.p5 = p1, p2, p3, p4, p5
         self.speed = speed
-        try:
-            self.road = ShapingFilterRoad(road_coefficient, road_variance)
-        except ValueError as error:
-            raise UserError(f"lqg: {error}") from None
+        self.road_coefficient, self.road_variance = road_coefficient, road_variance
+        _ = self.road  # the road filter's values checked at once
         self.estimator, self.nominal = estimator, nominal
         self.stroke_noise, self.acceleration_noise = stroke_noise, acceleration_noise
         self.sensors = sensors
+
+    @property
+    def p(self) -> tuple[float, float, float, float, float]:
+        """The weights ``(p1, ..., p5)`` of Eq. (46)."""
+        return (self.p1, self.p2, self.p3, self.p4, self.p5)
+
+    @property
+    def road(self) -> ShapingFilterRoad:
+        """The road filter the design assumes."""
+        try:
+            return ShapingFilterRoad(self.road_coefficient, self.road_variance)
+        except ValueError as error:
+            raise UserError(f"lqg: {error}") from None
 
     def measurements(self, nominal: NominalModel) -> tuple[tuple[str, ...], tuple[float, ...]]:
         """What the Kalman filter measures, with each sensor's noise: the strokes, then the
@@ -279,7 +306,7 @@ class LQG(Controller):
     def build(self, context: BuildContext) -> ControlLaw:
         nominal = design_nominal(context, self.nominal)
         design = design_lqg(nominal, self.road, self.speed, self.p)
-        self.design_ = design
+        kalman = None
         gain = ca.DM(design.gain)
         time = ca.SX.sym("t")
         if self.estimator == "road_known":
@@ -290,7 +317,6 @@ class LQG(Controller):
         else:
             names, noise = self.measurements(nominal)
             kalman = design_kalman(design, context.sample_time, names, noise)
-            self.kalman_ = kalman
             n, n_u = len(design.states), len(design.forces)
             state = ca.SX.sym("estimate", n + n_u)
             predicted, previous = state[:n], state[n:]
@@ -306,4 +332,4 @@ class LQG(Controller):
             next_state = ca.vertcat(ca.mtimes(ca.DM(kalman.Ad), estimate) + ca.mtimes(ca.DM(kalman.Bd), held), force)
             commands = commands_for_body_forces(context, nominal.corners, ca.vertsplit(force))
             initial = np.zeros(n + n_u)
-        return context.law(self.name, state, time, next_state, commands, initial)
+        return context.law(self.name, state, time, next_state, commands, initial, LQGResult(design, kalman))

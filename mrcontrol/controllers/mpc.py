@@ -1,6 +1,6 @@
 """Linear model predictive control with force limits; its QP solved in the loop by ADMM.
 
-At every sample the law solves, on the nominal vehicle (:func:`~mrcontrol.controllers.lqr.nominal_model`,
+At every sample the law solves, on the nominal vehicle (:func:`~mrcontrol.controllers.nominal.nominal_model`,
 discretised with the forces held over ``prediction_step``),
 
 ``min sum_{k<N} (x_k' Q x_k + 2 x_k' S u_k + u_k' R u_k) + x_N' P x_N``
@@ -10,7 +10,7 @@ and applies ``u_0``. The states ``x`` are deviations from the static equilibrium
 road under each wheel now (``wheel_displacement - tyre_deflection``), held over the
 horizon. ``Q, R, S`` weigh the body accelerations (heave, and pitch and roll), the
 suspension and tyre deflections and the forces, ``z' W z + r u'u`` with the outputs'
-dependence on ``u`` in the cross term (:func:`~mrcontrol.controllers.lqr.quadratic_cost`),
+dependence on ``u`` in the cross term (:func:`~mrcontrol.controllers.nominal.quadratic_cost`),
 times ``prediction_step`` (a rectangle rule). ``P`` is the discrete Riccati solution of
 that cost, so without active limits the law is the discrete LQR, whatever the horizon.
 
@@ -48,7 +48,8 @@ Examples
 ...                   controller=mpc, force_map="active")
 >>> loop.law.measurements
 ('body_displacement', 'body_velocity', 'wheel_displacement', 'wheel_velocity', 'tyre_deflection')
->>> mpc.design_.iterations, round(mpc.design_.condition, 2)
+>>> design = loop.law.design.design
+>>> design.iterations, round(design.condition, 2)
 (26, 3.74)
 """
 
@@ -63,8 +64,8 @@ import numpy as np
 
 from ..errors import UserError
 from .base import BuildContext, ControlLaw, Controller
-from .lqr import (BODY_SENSORS, NOMINAL_MODES, NominalModel, commands_for_body_forces, design_nominal,
-                  measured_states, quadratic_cost, ride_cost_rows)
+from .nominal import (BODY_SENSORS, NOMINAL_MODES, NominalModel, commands_for_body_forces, design_nominal,
+                      measured_states, quadratic_cost, ride_cost_rows)
 
 #: OSQP's over-relaxation and its regularisation of the x-update (Stellato et al. 2020).
 RELAXATION = 1.6
@@ -348,6 +349,27 @@ def design_mpc(nominal: NominalModel, roads: tuple[str, ...], *, horizon: int, p
                      states, roads, constant, float(size), stroke_velocity, prediction_step)
 
 
+@dataclass(frozen=True)
+class MPCResult:
+    """What :meth:`MPC.build` designed (the law's :attr:`~.base.ControlLaw.design`).
+
+    Attributes
+    ----------
+    design : MPCDesign
+        The condensed QP and its solver.
+    qp_data : casadi.Function or None
+        ``(state, measurements, t) -> (deviation, lower, upper, warm)``: each sample's QP, to check a
+        run's QPs offline (tests, benchmarks); ``None`` for the unbounded unrolled law.
+    callback : OSQPCallback or None
+        With ``solver = "osqp"``: the callback the law calls (it counts the calls and
+        iterations, and must live as long as the law).
+    """
+
+    design: MPCDesign
+    qp_data: ca.Function | None = None
+    callback: OSQPCallback | None = None
+
+
 def stroke_deflections(nominal: NominalModel) -> tuple[str, ...]:
     """The suspension deflections of the driven corners, in the order of ``nominal.forces``."""
     return tuple(force.replace("suspension_force", "suspension_deflection") for force in nominal.forces)
@@ -453,14 +475,14 @@ class MPC(Controller):
                             force_max=self.force_max, acceleration_weight=self.acceleration_weight,
                             rotation_weight=self.rotation_weight, deflection_weight=self.deflection_weight,
                             tyre_weight=self.tyre_weight, force_weight=self.force_weight, tolerance=self.tolerance)
-        self.design_ = design
         states = measured_states(context, nominal, design.states, self.sensors)
         roads = ca.vertcat(*[context.signal(corner, "wheel_displacement") - context.signal(corner, "tyre_deflection")
                              for corner in vehicle.corner_names])
         deviation = states - ca.mtimes(ca.DM(design.equilibrium), roads)
         if not self.passivity and self.solver == "admm":
             forces = design.solver()(deviation)[: design.forces]
-            return self._stateless(context, commands_for_body_forces(context, nominal.corners, ca.vertsplit(forces)))
+            return self._stateless(context, commands_for_body_forces(context, nominal.corners, ca.vertsplit(forces)),
+                                   design=MPCResult(design))
         size = design.hessian.shape[0]
         state = ca.SX.sym("state", (design.horizon + 1) * design.forces * self.passivity + size)
         previous_velocities, previous_forces = ca.vertsplit(state, [0, state.numel() - size, state.numel()])
@@ -476,17 +498,17 @@ class MPC(Controller):
             next_state.insert(0, ca.mtimes(ca.DM(velocity_free), deviation) + ca.mtimes(ca.DM(velocity_forced), solution))
         commands = commands_for_body_forces(context, nominal.corners, ca.vertsplit(solution[: design.forces]))
         # what each sample's QP is, for checking a run's QPs offline (tests, benchmarks)
-        self.qp_data_ = ca.Function("mpc_qp_data", [state, context.measurement_vector(), ca.SX.sym("t")],
-                                    [deviation, lower, upper, previous_forces],
-                                    ["state", "measurements", "t"], ["deviation", "lower", "upper", "warm"])
+        qp_data = ca.Function("mpc_qp_data", [state, context.measurement_vector(), ca.SX.sym("t")],
+                              [deviation, lower, upper, previous_forces],
+                              ["state", "measurements", "t"], ["deviation", "lower", "upper", "warm"])
         if self.solver == "admm":
             admm = design.solver(bounded=True)(deviation, lower, upper)
             substituted = ca.substitute([ca.vertcat(*next_state), ca.vertcat(*commands)], [solution], [admm])
             for corner in list(context.desired):
                 context.desired[corner] = ca.substitute(context.desired[corner], solution, admm)
             return context.law(self.name, state, ca.SX.sym("t"), substituted[0], substituted[1],
-                               np.zeros(state.numel()))
-        return self._osqp_law(context, design, state, deviation, lower, upper, previous_forces, solution,
+                               np.zeros(state.numel()), MPCResult(design, qp_data))
+        return self._osqp_law(context, design, qp_data, state, deviation, lower, upper, previous_forces, solution,
                               ca.vertcat(*next_state), ca.vertcat(*commands))
 
     @staticmethod
@@ -525,10 +547,11 @@ class MPC(Controller):
                 upper[k][c] = ca.fmax(ca.fmin(-low, force_max), -force_max)
         return ca.vertcat(*[v for row in lower for v in row]), ca.vertcat(*[v for row in upper for v in row])
 
-    def _osqp_law(self, context, design, state, deviation, lower, upper, warm, solution, next_state, commands):
-        """The law with OSQP's callback between two SX parts, as an MX function."""
+    def _osqp_law(self, context, design, qp_data, state, deviation, lower, upper, warm, solution, next_state,
+                  commands):
+        """The law with OSQP's callback between two SX parts, as an MX function (the callback,
+        which must outlive the functions that call it, kept on the law's design)."""
         callback = OSQPCallback(design, self.tolerance)
-        self.callback_ = callback   # the callback must outlive the functions that call it
         time = ca.SX.sym("t")
         measured = context.measurement_vector()
         sites = tuple(site for site in context.actuators if site in context.desired)
@@ -542,4 +565,4 @@ class MPC(Controller):
         function = ca.Function(self.name, symbols, [next_law_state, command], names, ["next_state", "command"])
         desired_function = ca.Function(f"{self.name}_desired_force", symbols, [asked], names, ["desired_force"])
         return ControlLaw(function, tuple(context.measured), tuple(context.actuators), context.sample_time,
-                          np.zeros(state.numel()), desired_function, sites)
+                          np.zeros(state.numel()), desired_function, sites, MPCResult(design, qp_data, callback))

@@ -197,11 +197,11 @@ class Hybrid(Skyhook):
     ranges = {"c_sky": (0.0, None), "c_ground": (0.0, None), "alpha": (0.0, 1.0)}
 
     def __init__(self, c_sky: float, c_ground: float, alpha: float = 0.5):
-        self.sky, self.ground, self.alpha = Skyhook(c_sky), Groundhook(c_ground), alpha
+        self.c_sky, self.c_ground, self.alpha = c_sky, c_ground, alpha
 
     def desired_force(self, context: BuildContext, corner: str):
-        return (self.alpha * self.sky.desired_force(context, corner)
-                + (1 - self.alpha) * self.ground.desired_force(context, corner))
+        return (self.alpha * Skyhook(self.c_sky).desired_force(context, corner)
+                + (1 - self.alpha) * Groundhook(self.c_ground).desired_force(context, corner))
 
 
 def _two_state(context: BuildContext, name: str, corner: str, on) -> ca.SX:

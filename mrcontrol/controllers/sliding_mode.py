@@ -276,6 +276,26 @@ def yield_command(context: BuildContext, site: str, desired_force):
     return context.actuators[site].inverse_model()(state, context.measure(stroke_name), reading, desired_force)
 
 
+@dataclass(frozen=True)
+class SlidingModeDesign:
+    """What a sliding-mode law's :meth:`~_SlidingModeBase.build` designed (the law's
+    :attr:`~.base.ControlLaw.design`).
+
+    Attributes
+    ----------
+    model : SurfaceModel
+        The surface's dynamics on the design plant.
+    switching_gain : float
+        ``eta`` (seed 000, Eq. 3.11), in the units of the surface per second.
+    force_limit : float
+        The largest force the law asks, N (``inf`` for an unlimited ideal actuator).
+    """
+
+    model: SurfaceModel
+    switching_gain: float
+    force_limit: float
+
+
 class _SlidingModeBase(Controller):
     """What the dynamic and the plain law share: surface, switching gain, measurements."""
 
@@ -370,14 +390,13 @@ class _SlidingModeBase(Controller):
         plant = self._design_plant(context)
         actuator = context.vehicle.actuator_sites()[site][0]
         model = surface_model(plant, self.signals, self.surface, actuator, self.dynamic, self.disturbance)
-        self.model_ = model
-        self.switching_gain_ = eta = self.switching_gain(model)
+        eta = self.switching_gain(model)
         # the layer's own rate eta / phi must be resolved by the sample (s_{k+1} = (1 - T eta/phi) s_k)
         if context.sample_time * eta / self.boundary_layer > 1.0:
             raise UserError(f"{self.name}: boundary_layer {self.boundary_layer:g} is too thin for the switching "
                             f"gain {eta:.4g} at the sample time {context.sample_time:g} s: it needs "
                             f"boundary_layer >= {context.sample_time * eta:.4g}")
-        self.force_limit_ = limit = self._force_limit(context, site)
+        limit = self._force_limit(context, site)
 
         surface = sum(l * context.measure(name) for l, name in zip(self.surface, self.signals))
         estimate = ca.mtimes(ca.DM(model.estimator), ca.vertcat(*[context.measure(n) for n in model.state_outputs]))
@@ -415,7 +434,8 @@ class _SlidingModeBase(Controller):
                 commands.append(context.command_for_force(site, desired))
             else:
                 commands.append(0.0 if damper is None else damper.command_range[0])
-        return context.law(self.name, state, ca.SX.sym("t"), next_state, commands, np.zeros(state.numel()))
+        return context.law(self.name, state, ca.SX.sym("t"), next_state, commands, np.zeros(state.numel()),
+                           SlidingModeDesign(model, eta, limit))
 
 
 class DynamicSlidingMode(_SlidingModeBase):

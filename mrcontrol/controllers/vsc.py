@@ -28,7 +28,7 @@ with the measured wheel motions held over each sample (ZOH).
 Examples
 --------
 >>> from mrcontrol.vehicles import load_vehicle
->>> from mrcontrol.controllers.lqr import nominal_model
+>>> from mrcontrol.controllers.nominal import nominal_model
 >>> nominal = nominal_model(load_vehicle("models/stutz2011_rigid.toml"))
 >>> design = design_vsc(nominal, nominal, r=(1.0, 2.0, 2.35e4, 1e-6))
 >>> design.lyapunov.round(3).tolist()
@@ -45,15 +45,13 @@ import scipy.linalg
 
 from ..errors import UserError
 from .base import BuildContext, ControlLaw, Controller
-from .lqr import (
+from .lqr import REFERENCE_COSTS, ReferenceModel, design_reference_model
+from .nominal import (
     BODY_SENSORS,
     NOMINAL_MODES,
-    REFERENCE_COSTS,
     NominalModel,
-    ReferenceModel,
     commands_for_body_forces,
     design_nominal,
-    design_reference_model,
     measured_states,
     measured_vector,
 )
@@ -184,11 +182,11 @@ class ModelFollowingVSC(Controller):
         ``full`` (Eq. 33), or one part alone: ``equivalent``, ``linear``, ``nonlinear``.
     nominal : str
         The nominal model (of the plant and of the reference model) with MR dampers:
-        ``as_built`` (their passive dampers removed) or ``passive`` (:data:`.lqr.NOMINAL_MODES`).
+        ``as_built`` (their passive dampers removed) or ``passive`` (:data:`.nominal.NOMINAL_MODES`).
     cost : str
         The reference model's cost: ``vehicle`` or ``body`` (:data:`.lqr.REFERENCE_COSTS`).
     sensors : str
-        Where the body states are measured: ``corners`` or ``centre`` (:data:`.lqr.BODY_SENSORS`).
+        Where the body states are measured: ``corners`` or ``centre`` (:data:`.nominal.BODY_SENSORS`).
     """
 
     name = "vsc"
@@ -200,14 +198,18 @@ class ModelFollowingVSC(Controller):
                  nominal: str = "as_built", cost: str = "vehicle", sensors: str = "corners"):
         if part not in VSC_PARTS:
             raise UserError(f"vsc: part must be one of {', '.join(VSC_PARTS)}, got {part!r}")
-        self.r = (r1, r2, r3, r4)
+        self.r1, self.r2, self.r3, self.r4 = r1, r2, r3, r4
         self.rho, self.delta, self.phi, self.part, self.nominal = rho, delta, phi, part, nominal
         self.cost, self.sensors = cost, sensors
+
+    @property
+    def r(self) -> tuple[float, float, float, float]:
+        """The weights ``(r1, r2, r3, r4)`` of the reference model's ``J_m``."""
+        return (self.r1, self.r2, self.r3, self.r4)
 
     def build(self, context: BuildContext) -> ControlLaw:
         plant = design_nominal(context, self.nominal)
         design = design_vsc(plant, plant, self.r, self.rho, self.delta, self.phi, self.cost)
-        self.design_ = design
         sampled = design.reference.sampled(context.sample_time)
         body = measured_states(context, plant, plant.body, self.sensors)
         wheels = measured_vector(context, plant.wheels)
@@ -216,4 +218,5 @@ class ModelFollowingVSC(Controller):
         force = design.force(error, design.known_signal(body, wheels, state), self.part)
         commands = commands_for_body_forces(context, plant.corners, ca.vertsplit(force))
         next_state = ca.mtimes(ca.DM(sampled.A), state) + ca.mtimes(ca.DM(sampled.B), wheels)
-        return context.law(self.name, state, ca.SX.sym("t"), next_state, commands, np.zeros(len(plant.body)))
+        return context.law(self.name, state, ca.SX.sym("t"), next_state, commands, np.zeros(len(plant.body)),
+                           design)

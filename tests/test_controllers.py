@@ -1,0 +1,124 @@
+"""Controllers are not changed by their users (scikit-learn's clone rule, issue 15 item 4).
+
+Construction stores the parameters, each under its own name; ``build`` returns the law with
+what it designed on it and writes nothing on the controller, so one controller can serve many
+closed loops and a study's digest does not depend on when it is taken.
+"""
+
+from __future__ import annotations
+
+import copy
+import pickle
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mrcontrol.closedloop import ClosedLoop
+from mrcontrol.controllers import REGISTRY, HybridOnOff, Playback, ReferenceLQR, SkyhookCommand
+from mrcontrol.controllers.lqg import LQGResult
+from mrcontrol.controllers.lqr import ReferenceModel
+from mrcontrol.controllers.mpc import MPCResult
+from mrcontrol.controllers.sliding_mode import SlidingModeDesign
+from mrcontrol.controllers.vsc import VSCDesign
+from mrcontrol.dampers import load_damper
+from mrcontrol.designs import load_study
+from mrcontrol.report import study_digest
+from mrcontrol.vehicles import load_vehicle
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the design files whose designs are built here (between them every kind but the ones below)
+FILES = ("controllers_quarter", "darus2009", "engine_mount", "savaresi2010", "sosthene2018", "stutz2011")
+#: kinds no design file uses, built on the quarter car
+QUARTER = load_vehicle(ROOT / "models" / "sosthene2018_quarter.toml")
+SHEN = load_damper(ROOT / "models" / "dampers" / "shen2005.toml")
+EXTRA = {
+    "reference_lqr": (ReferenceLQR(r3=1e4, sensors="centre"), {"actuators": ("wheel",), "force_map": "active"}),
+    "skyhook_command": (SkyhookCommand(c_sky=2500.0, force_max=1500.0), {"dampers": {"wheel": SHEN}}),
+    "hybrid_on_off": (HybridOnOff(alpha=0.3), {"dampers": {"wheel": SHEN}}),
+    "playback": (Playback(np.array([[0.0, 1.0, 2.5]])), {"dampers": {"wheel": SHEN}}),
+}
+#: what each model-based kind's law carries as its design
+DESIGNS = {"reference_lqr": ReferenceModel, "vsc": VSCDesign, "lqg": LQGResult, "mpc": MPCResult,
+           "dsmc": SlidingModeDesign, "smc": SlidingModeDesign}
+
+
+def _file_designs() -> list[tuple[str, object, str]]:
+    """``(file, study, design)`` of every design built here."""
+    found = []
+    for file in FILES:
+        study = load_study(ROOT / "designs" / f"{file}.toml")
+        found += [(file, study, name) for name, design in study.designs.items()
+                  if design.controller.name != "clairvoyant"]   # solved on each road, never built (test_bound.py)
+    return found
+
+
+FILE_DESIGNS = _file_designs()
+
+
+def _identity(controller):
+    """What a user sees of a controller: its repr, its attributes, its pickle."""
+    return repr(controller), {k: repr(v) for k, v in vars(controller).items()}, pickle.dumps(controller)
+
+
+def _check_unchanged_by_build(controller, build):
+    before = _identity(controller)
+    first = build()
+    assert _identity(controller) == before          # repr, vars and pickle as constructed
+    second = build()
+    assert first is not second and first == second  # the same law from the same controller
+    assert _identity(controller) == before
+    # construction stores the parameters only: a controller made from them is the same
+    remade = type(controller)(**controller.get_params())
+    assert _identity(remade)[:2] == before[:2]
+    return first
+
+
+@pytest.mark.parametrize("study, name", [pytest.param(study, name, id=f"{file}-{name}")
+                                         for file, study, name in FILE_DESIGNS])
+def test_build_leaves_the_controller_of_every_design_as_constructed(study, name):
+    controller = study.designs[name].controller
+    law = _check_unchanged_by_build(controller, lambda: study.closed_loop(name).law)
+    expected = DESIGNS.get(controller.name)
+    assert isinstance(law.design, expected) if expected else law.design is None
+
+
+@pytest.mark.parametrize("kind", sorted(EXTRA))
+def test_build_leaves_the_other_kinds_as_constructed(kind):
+    controller, loop = EXTRA[kind]
+    law = _check_unchanged_by_build(controller, lambda: ClosedLoop(QUARTER, controller=controller, **loop).law)
+    assert isinstance(law.design, DESIGNS[kind]) if kind in DESIGNS else law.design is None
+
+
+def test_every_kind_is_checked():
+    covered = {study.designs[name].controller.name for _, study, name in FILE_DESIGNS} | set(EXTRA)
+    assert set(REGISTRY) - {"clairvoyant"} <= covered
+
+
+def test_repr_shows_the_parameters_that_differ_from_the_defaults():
+    assert repr(ReferenceLQR(r3=1e4, sensors="centre")) == "ReferenceLQR(r3=10000.0, sensors='centre')"
+    assert repr(SkyhookCommand(2500.0, 1500.0)) == "SkyhookCommand(c_sky=2500.0, force_max=1500.0)"
+    assert repr(HybridOnOff()) == "HybridOnOff()"
+
+
+def test_laws_differ_where_the_parameters_do():
+    # the equality the tests above rely on can fail: another weight gives another law
+    build = lambda controller: ClosedLoop(QUARTER, controller=controller, actuators=("wheel",),  # noqa: E731
+                                          force_map="active").law
+    assert build(ReferenceLQR(r3=1e4, sensors="centre")) != build(ReferenceLQR(r3=2e4, sensors="centre"))
+    assert build(ReferenceLQR(r3=1e4, sensors="centre")) == build(ReferenceLQR(r3=1e4, sensors="centre"))
+
+
+def test_the_study_digest_is_the_same_before_and_after_evaluating():
+    # mpc's build wrote its design (and lqg's, vsc's, ...) on the controller, which changed the
+    # pickle the digest is taken of: it had to be taken before any build (issue 15)
+    study = load_study(ROOT / "designs" / "controllers_quarter.toml").with_overrides(duration=0.05, compile=False)
+    study = replace(study, designs={name: study.designs[name] for name in ("passive", "mpc_active", "mpc_passive")},
+                    scenarios={"iso_c_20": study.scenarios["iso_c_20"]})
+    pristine = copy.deepcopy(study.designs)
+    before = study_digest(study)
+    study.evaluate()
+    assert study_digest(study) == before
+    assert before != str(id(study.designs))        # a real digest, not the fallback of an unpicklable study
+    assert pickle.dumps(study.designs) == pickle.dumps(pristine)
