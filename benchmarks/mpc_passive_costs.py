@@ -53,8 +53,8 @@ def main() -> None:
         scenario = replace(study.scenarios["iso_c_20"], seed=seed)
         one = replace(study, scenarios={"iso_c_20": scenario}, designs=designs)
         responses = {}
-        for result in one.evaluate(responses=responses)["scenarios"][0]["designs"]:
-            a_w[result["name"]].append(result["comfort"]["body_acceleration"]["a_w"])
+        for result in one.evaluate(responses=responses).scenarios[0].designs:
+            a_w[result.name].append(result.comfort["body_acceleration"].a_w)
         for (_, name), response in responses.items():
             costs[name].append(realised_cost(response, weights))
     print("| design | realised cost ratio | a_w ratio |")

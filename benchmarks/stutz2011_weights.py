@@ -39,7 +39,7 @@ import numpy as np
 from mrcontrol.controllers import ReferenceLQR
 from mrcontrol.designs import load_study
 from mrcontrol.fileio import atomic_write
-from mrcontrol.indices import index_ratios, signal_indices
+from mrcontrol.indices import INDEX_NAMES, index_ratios, signal_indices
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "designs" / "stutz2011.toml"
@@ -61,7 +61,6 @@ TABLE4 = {
                "seat_base_acceleration": (0.71, 0.69, 0.74), "front_suspension_deflection": (1.14, 1.14, 1.47),
                "front_tyre_deflection": (1.31, 1.08, 1.03)},
 }
-INDICES = ("rms", "max", "d_rms")
 #: "the same improvement on ride comfort": point-B ratios this close count as the same
 #: (the spread of a 10 s ratio between road realisations is of this order)
 COMFORT_TOLERANCE = 0.02
@@ -74,18 +73,18 @@ def ratios(study, designs: dict, seeds: range) -> dict:
     cache, runs = {}, []
     for seed in seeds:
         study_seed = replace(study, scenarios={"paved_rigid": replace(scenario, seed=seed)})
-        runs.append(study_seed.evaluate(["paved_rigid"], cache=cache)["scenarios"][0]["designs"])
+        runs.append(study_seed.evaluate(["paved_rigid"], cache=cache).scenario("paved_rigid"))
     mean = {}
-    for entry in runs[0]:
-        name = entry["name"]
-        mean[name] = {s: {i: float(np.mean([[d for d in run if d["name"] == name][0]["relative"][s][i]
-                                            for run in runs])) for i in INDICES} for s in SIGNALS}
+    for entry in runs[0].designs:
+        name = entry.name
+        mean[name] = {s: {i: float(np.mean([getattr(run.design(name).signals[s].ratios, i) for run in runs]))
+                          for i in INDEX_NAMES} for s in SIGNALS}
     return mean
 
 
 def table4_error(measured: dict, column: str) -> float:
     """Largest absolute difference from a column of Table 4 (rms and d_rms: the max is one extreme)."""
-    return max(abs(measured[s][i] - TABLE4[column][s][k]) for s in TABLE4[column] for k, i in enumerate(INDICES)
+    return max(abs(measured[s][i] - TABLE4[column][s][k]) for s in TABLE4[column] for k, i in enumerate(INDEX_NAMES)
                if i != "max")
 
 
@@ -230,7 +229,7 @@ def kalman_drop(scenarios=("paved_rigid", "paved_flexible")) -> None:
                                            {s: response.derivative(s) for s in SIGNALS[:5]})
         for label in ("LQG", "LQG, Kalman", "MR-LQG", "MR-LQG, Kalman"):
             relative = index_ratios(scores[label], scores["passive"])
-            cells = " | ".join("/".join(f"{relative[s][i]:.2f}" for i in INDICES) for s in SIGNALS[:5])
+            cells = " | ".join("/".join(f"{relative[s][i]:.2f}" for i in INDEX_NAMES) for s in SIGNALS[:5])
             print(f"| {name} | {label} | {cells} |")
 
 

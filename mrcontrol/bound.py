@@ -51,6 +51,7 @@ from .closedloop import ClosedLoop, Response
 from .controllers.clairvoyant import FORCE, Clairvoyant, Playback
 from .controllers.skyhook import Passive
 from .errors import UserError
+from .results import BoundFigures
 
 
 @dataclass(frozen=True)
@@ -364,8 +365,9 @@ def bound_of(study, design: str) -> str | None:
 
 
 def achieved_fractions(study, responses: dict) -> dict:
-    """``design -> {"bound", "objective", "achieved_fraction"}`` over one scenario's ``responses``
-    (design -> Response), for a study with a clairvoyant design (else empty).
+    """``design -> BoundFigures`` (:class:`mrcontrol.results.BoundFigures`: the bound, its objective on the
+    design's run, the achieved fraction) over one scenario's ``responses`` (design -> Response), for a
+    study with a clairvoyant design (else empty).
 
     ``achieved_fraction = (J_baseline - J_design) / (J_baseline - J_bound)``, each ``J`` the bound's
     objective on that design's run: 0 for the baseline, 1 for the bound; ``None`` when the bound
@@ -381,5 +383,5 @@ def achieved_fractions(study, responses: dict) -> dict:
         baseline = objective_value(responses[study.baseline], objective)
         best = objective_value(responses[bound], objective)
         fraction = (baseline - value) / (baseline - best) if baseline - best > 1e-12 * abs(baseline) else None
-        result[design] = {"bound": bound, "objective": value, "achieved_fraction": fraction}
+        result[design] = BoundFigures(bound, value, fraction)
     return result

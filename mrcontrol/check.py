@@ -1,7 +1,8 @@
 """A gate for CI: every index of an evaluation that got worse than a baseline's by more than a tolerance.
 
 Both files are outputs of ``mrcontrol simulate --json`` or a report's ``results.json`` (its
-``scenarios`` member is the same evaluation). Compared, for every scenario, design and scored
+``scenarios`` member is the same evaluation); :func:`compare` also takes an
+:class:`~mrcontrol.results.Evaluation` itself. Compared, for every scenario, design and scored
 signal: ``rms``, ``max`` and ``d_rms`` (lower is better), the ISO 2631-1 ``a_w``, ``vdv`` and
 ``mtvv`` of the comfort signals (lower is better) and, where the study has a clairvoyant bound,
 ``achieved_fraction`` (higher is better). A change is relative to the baseline's value.
@@ -25,6 +26,7 @@ from pathlib import Path
 
 from .errors import UserError
 from .indices import INDEX_NAMES
+from .results import Evaluation
 
 #: comfort figures compared (lower is better); the band is a word and the crest factor no merit
 COMFORT_COMPARED = ("a_w", "vdv", "mtvv")
@@ -76,8 +78,14 @@ def read_evaluation(path: str | Path) -> dict:
     return data
 
 
-def _figures(evaluation: dict, where: str) -> dict:
-    """``{(scenario, design, signal, index): value}`` of an evaluation."""
+def _figures(evaluation: Evaluation | dict, where: str) -> dict:
+    """``{(scenario, design, signal, index): value}`` of an evaluation.
+
+    A file's evaluation is read as it is (one of an older mrcontrol may lack the figures
+    this one adds), a typed one through its JSON.
+    """
+    if isinstance(evaluation, Evaluation):
+        evaluation = evaluation.to_json()
     found = {}
     try:
         for scenario in evaluation["scenarios"]:
@@ -97,7 +105,7 @@ def _figures(evaluation: dict, where: str) -> dict:
     return found
 
 
-def compare(results: dict, baseline: dict, tolerance: float = 0.01,
+def compare(results: Evaluation | dict, baseline: Evaluation | dict, tolerance: float = 0.01,
             names: tuple[str, str] = ("results", "baseline")) -> tuple[list[Change], list[Change]]:
     """Every compared figure, and those that got worse by more than ``tolerance`` (relative).
 

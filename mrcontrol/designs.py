@@ -71,6 +71,7 @@ from .dampers import Damper, load_damper
 from .errors import UserError
 from .indices import comfort, high_command_fraction, index_ratios, peak, settling_time, signal_indices
 from .params import ParameterError, Section
+from .results import ComfortFigures, DamperFigures, DesignResult, Evaluation, Indices, ScenarioResult, SignalResult
 from .roads import CsvRoad, engine_force_from_section, road_from_section
 from .vehicles import Vehicle, read_parameters
 
@@ -216,10 +217,11 @@ class Study:
         return time, disturbances, parameters
 
     def evaluate(self, scenarios: list[str] | None = None, cache: dict | None = None,
-                 responses: dict | None = None) -> dict:
-        """Score every design on each scenario: ``{"scenarios": [{"name", "designs": [...]}]}``.
+                 responses: dict | None = None) -> Evaluation:
+        """Score every design on each scenario (:class:`~mrcontrol.results.Evaluation`;
+        its ``to_json()`` is the output of ``mrcontrol simulate --json``).
 
-        A scenario's entry also has ``"warnings"`` where a run had to do something it says
+        A scenario's result also has ``warnings`` where a run had to do something it says
         (a rerun with a finer sub-step, :meth:`ClosedLoop.simulate`). ``cache`` keeps the
         built closed loops between calls; ``responses``, if given, is filled with
         ``(scenario, design) -> Response``. The road is realised once per scenario and
@@ -239,8 +241,8 @@ class Study:
                 signals = {s: response[s] for s in self.signals}
                 derivatives = {s: response.derivative(s) for s in self.signals if response.derivative(s) is not None}
                 scored[design] = signal_indices(signals, dt, derivatives)
-                if self.comfort:
-                    comforts[design] = {s: comfort(response[s], dt, self.weighting) for s in self.comfort}
+                comforts[design] = {s: ComfortFigures.from_json(comfort(response[s], dt, self.weighting))
+                                    for s in self.comfort}
             baseline = scored[self.baseline]
             still = [s for s in self.signals if any(baseline[s][index] == 0 for index in baseline[s])]
             if still:
@@ -254,29 +256,27 @@ class Study:
 
             fractions = achieved_fractions(self, runs)
             for design, indices in scored.items():
-                entry = {"name": design, "indices": indices, "relative": index_ratios(indices, baseline)}
-                if self.comfort:
-                    entry["comfort"] = comforts[design]
-                entry.update(self._response_figures(design, scenario, runs[design]))
-                entry.update(fractions.get(design, {}))
-                entries.append(entry)
-            results.append({"name": name, "designs": entries, **({"warnings": warnings} if warnings else {})})
-        return {"file": str(self.file), "baseline": self.baseline, "scenarios": results}
+                ratios = index_ratios(indices, baseline)
+                settling, dampers = self._response_figures(design, scenario, runs[design])
+                signals = {s: SignalResult(s, Indices.from_json(indices[s]), Indices.from_json(ratios[s]), settling[s])
+                           for s in indices}
+                entries.append(DesignResult(design, signals, comforts[design], dampers, fractions.get(design)))
+            results.append(ScenarioResult(name, tuple(entries), tuple(warnings)))
+        return Evaluation(str(self.file), self.baseline, tuple(results))
 
-    def _response_figures(self, design: str, scenario: Scenario, response: Response) -> dict:
+    def _response_figures(self, design: str, scenario: Scenario,
+                          response: Response) -> tuple[dict[str, float], dict[str, DamperFigures]]:
         """A run's settling times (:func:`~mrcontrol.indices.settling_time`) of the scored
         signals, and each MR damper's peak force and fraction of the time at its highest command."""
         dt = response.time[1] - response.time[0]
-        figures = {"settling_time": {s: settling_time(response[s], dt) for s in self.signals}}
+        settling = {s: settling_time(response[s], dt) for s in self.signals}
         vehicle = self.vehicle(scenario.model)
         models = self.dampers_on(vehicle) if self.designs[design].actuation == "mr" else {}
-        dampers = {site: {"peak_force": peak(response[vehicle.signal(site, "damper_force")]),
-                          "high_command_fraction": high_command_fraction(
-                              response[vehicle.signal(site, "command")], model.command_range[1])}
+        dampers = {site: DamperFigures(peak(response[vehicle.signal(site, "damper_force")]),
+                                       high_command_fraction(response[vehicle.signal(site, "command")],
+                                                             model.command_range[1]))
                    for site, model in models.items()}
-        if dampers:
-            figures["dampers"] = dampers
-        return figures
+        return settling, dampers
 
     # -- overrides from the command line ----------------------------------------
     def with_overrides(self, duration: float | None = None, seed: int | None = None,
@@ -455,32 +455,10 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
                  published.data if published else {}, report.data if report else {}, compile_loops)
 
 
-def results_frame(results: dict):
-    """An evaluation (:meth:`Study.evaluate`) in long form, as a ``pandas.DataFrame`` (needs pandas).
-
-    One row per scenario, design, signal (or damper site) and figure: columns ``scenario``,
-    ``design``, ``signal``, ``index`` (``rms``, ``max``, ``d_rms``, the comfort figures,
-    ``settling_time``, ``peak_force``, ``high_command_fraction``), ``value`` and ``ratio``
-    (to the baseline, where there is one).
-    """
-    import pandas
-
-    rows = []
-    for scenario in results["scenarios"]:
-        for design in scenario["designs"]:
-            key = {"scenario": scenario["name"], "design": design["name"]}
-            for signal, values in design["indices"].items():
-                rows += [{**key, "signal": signal, "index": index, "value": value,
-                          "ratio": design["relative"][signal][index]} for index, value in values.items()]
-            for signal, values in design.get("comfort", {}).items():
-                rows += [{**key, "signal": signal, "index": index, "value": value, "ratio": None}
-                         for index, value in values.items() if index != "band"]
-            for signal, value in design.get("settling_time", {}).items():
-                rows.append({**key, "signal": signal, "index": "settling_time", "value": value, "ratio": None})
-            for site, values in design.get("dampers", {}).items():
-                rows += [{**key, "signal": site, "index": index, "value": value, "ratio": None}
-                         for index, value in values.items()]
-    return pandas.DataFrame(rows, columns=["scenario", "design", "signal", "index", "value", "ratio"])
+def results_frame(results: Evaluation | dict):
+    """An evaluation (:meth:`Study.evaluate`, or the JSON of ``simulate --json``) in long form, as a
+    ``pandas.DataFrame`` (needs pandas): :meth:`mrcontrol.results.Evaluation.to_pandas`."""
+    return (results if isinstance(results, Evaluation) else Evaluation.from_json(results)).to_pandas()
 
 
 def pick_scenarios(study: Study, names: list[str] | None) -> list[str]:
@@ -491,23 +469,23 @@ def pick_scenarios(study: Study, names: list[str] | None) -> list[str]:
     return list(names or study.scenarios)
 
 
-def format_table(results: dict) -> str:
+def format_table(results: Evaluation) -> str:
     """The scores as text: one table per scenario, ratios to the baseline beside the values."""
     lines = []
-    for scenario in results["scenarios"]:
-        lines.append(f"scenario {scenario['name']} (ratios to {results['baseline']})")
+    for scenario in results.scenarios:
+        lines.append(f"scenario {scenario.name} (ratios to {results.baseline})")
         header = f"{'design':<16} {'signal':<30} {'rms':>11} {'max':>11} {'d_rms':>11}   ratio rms / max / d_rms"
         lines.append(header)
-        for design in scenario["designs"]:
-            for signal, values in design["indices"].items():
-                ratio = design["relative"][signal]
-                lines.append(f"{design['name']:<16} {signal:<30} {values['rms']:>11.4g} {values['max']:>11.4g} "
-                             f"{values['d_rms']:>11.4g}   {ratio['rms']:.3f} / {ratio['max']:.3f} / {ratio['d_rms']:.3f}")
-        for design in scenario["designs"]:
-            if "achieved_fraction" in design:
-                fraction = design["achieved_fraction"]
-                lines.append(f"{design['name']:<16} objective of bound '{design['bound']}' {design['objective']:.4g}, "
+        for design in scenario.designs:
+            for signal in design.signals.values():
+                values, ratio = signal.indices, signal.ratios
+                lines.append(f"{design.name:<16} {signal.name:<30} {values.rms:>11.4g} {values.max:>11.4g} "
+                             f"{values.d_rms:>11.4g}   {ratio.rms:.3f} / {ratio.max:.3f} / {ratio.d_rms:.3f}")
+        for design in scenario.designs:
+            if design.bound is not None:
+                fraction = design.bound.achieved_fraction
+                lines.append(f"{design.name:<16} objective of bound '{design.bound.bound}' "
+                             f"{design.bound.objective:.4g}, "
                              f"achieved fraction {'-' if fraction is None else format(fraction, '.3f')}")
         lines.append("")
     return "\n".join(lines)
-

@@ -152,6 +152,8 @@ def _positive(value: float, name: str) -> float:
 INDEX_NAMES = ("rms", "max", "d_rms")
 #: The ISO 2631-1 figures :func:`comfort` gives of a comfort signal, in column order.
 COMFORT_INDEX_NAMES = ("a_w", "vdv", "mtvv", "crest_factor", "band")
+#: Those of them that are numbers (the band is a word).
+COMFORT_NUMBER_NAMES = tuple(name for name in COMFORT_INDEX_NAMES if name != "band")
 
 
 def signal_indices(signals: Mapping[str, object], dt: float,

@@ -454,8 +454,8 @@ class Trace:
 def study_digest(study: Study) -> str:
     """A digest of what ``study``'s loops are built from (overrides change it).
 
-    Take it before any loop is built: building a design stores what it designed on its
-    controller (``design_``, as scikit-learn's fitted attributes), which changes the pickle.
+    The same whenever it is taken: a controller's ``build`` leaves it as constructed
+    (mrcontrol.controllers.base), so building or running the study does not change the pickle.
     """
     try:
         return hashlib.sha256(pickle.dumps((study.model, study.dampers, study.designs, study.model_overrides,
@@ -486,7 +486,7 @@ def run_realisation(study: Study, scenario: str, offset: int,
     trace_signals : dict, optional
         Design -> the signals whose time histories to return.
     digest : str, optional
-        :func:`study_digest` of ``study`` taken before any of its loops was built.
+        :func:`study_digest` of ``study`` (taken once by the caller; computed here if not given).
 
     Returns
     -------
@@ -500,7 +500,7 @@ def run_realisation(study: Study, scenario: str, offset: int,
     shifted = replace(nominal, seed=nominal.seed + offset)
     moved = replace(study, scenarios={**study.scenarios, scenario: shifted})
     responses = {}
-    entry = moved.evaluate([scenario], cache, responses)["scenarios"][0]
+    entry = moved.evaluate([scenario], cache, responses).to_json()["scenarios"][0]
     traces = {}
     for design, names in (trace_signals or {}).items():
         response = responses[(scenario, design)]

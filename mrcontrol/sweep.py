@@ -51,13 +51,10 @@ from .designs import load_study, pick_scenarios
 from .errors import UserError
 from .fileio import atomic_write
 from .indices import COMFORT_INDEX_NAMES, INDEX_NAMES
+from .results import Evaluation
 
-#: The indices of every scored signal, in column order.
-SIGNAL_INDICES = INDEX_NAMES
-#: ...and their ratios to the baseline design.
-RATIO_INDICES = tuple(f"{index}_ratio" for index in SIGNAL_INDICES)
-#: The ISO 2631-1 figures of every comfort signal, in column order.
-COMFORT_INDICES = COMFORT_INDEX_NAMES
+#: The columns of the ratios of a scored signal's indices (``INDEX_NAMES``) to the baseline design's.
+RATIO_INDICES = tuple(f"{index}_ratio" for index in INDEX_NAMES)
 #: Where a swept name may start: the keys of a design file that the study reads and checks.
 SWEPT_TABLES = ("model", "dampers", "designs", "scenarios", "sample_rate")
 
@@ -233,20 +230,23 @@ def run_point(task: Task) -> list[dict]:
     return rows_of(results, task.point)
 
 
-def rows_of(results: dict, point: Mapping) -> list[dict]:
-    """The rows of one :meth:`Study.evaluate` result, each starting with ``point``."""
+def rows_of(results: Evaluation, point: Mapping) -> list[dict]:
+    """The rows of one :meth:`Study.evaluate` result, each starting with ``point``: the
+    indices of every scored signal (``INDEX_NAMES``), their ratios, and the comfort figures
+    (``COMFORT_INDEX_NAMES``) of every comfort signal."""
     rows = []
-    for scenario in results["scenarios"]:
-        for design in scenario["designs"]:
-            row = {**point, "scenario": scenario["name"], "design": design["name"]}
-            for signal, values in design["indices"].items():
-                for index in SIGNAL_INDICES:
-                    row[f"{signal}.{index}"] = values[index]
-                for index in SIGNAL_INDICES:
-                    row[f"{signal}.{index}_ratio"] = design["relative"][signal][index]
-            for signal, values in design.get("comfort", {}).items():
-                for index in COMFORT_INDICES:
-                    row[f"{signal}.{index}"] = values[index]
+    for scenario in results.scenarios:
+        for design in scenario.designs:
+            row = {**point, "scenario": scenario.name, "design": design.name}
+            for signal in design.signals.values():
+                values, ratios = signal.indices.to_json(), signal.ratios.to_json()
+                for index in INDEX_NAMES:
+                    row[f"{signal.name}.{index}"] = values[index]
+                for index in INDEX_NAMES:
+                    row[f"{signal.name}.{index}_ratio"] = ratios[index]
+            for name, figures in design.comfort.items():
+                for index in COMFORT_INDEX_NAMES:
+                    row[f"{name}.{index}"] = getattr(figures, index)
             rows.append(row)
     return rows
 
@@ -352,8 +352,8 @@ def run_tasks(tasks: Sequence[Task], executor: Executor | None = None,
 def quantity_names(study) -> list[str]:
     """The columns of scored quantities a sweep of ``study`` gives (``<signal>.<index>``)."""
     names = [f"{signal}.{index}" for signal in study.signals
-             for index in SIGNAL_INDICES + RATIO_INDICES]
-    return names + [f"{signal}.{index}" for signal in study.comfort for index in COMFORT_INDICES]
+             for index in INDEX_NAMES + RATIO_INDICES]
+    return names + [f"{signal}.{index}" for signal in study.comfort for index in COMFORT_INDEX_NAMES]
 
 
 def columns(rows: Sequence[Mapping]) -> list[str]:

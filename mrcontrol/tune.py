@@ -66,10 +66,11 @@ from .controllers import REGISTRY
 from .designs import Study, load_study, pick_scenarios
 from .errors import UserError
 from .fileio import atomic_write
-from .indices import COMFORT_INDEX_NAMES, INDEX_NAMES
+from .indices import COMFORT_INDEX_NAMES, COMFORT_NUMBER_NAMES, INDEX_NAMES
+from .results import DesignResult
 
 #: the indices a name ``SIGNAL.INDEX`` may end with (not the band: it is a word)
-QUANTITY_INDICES = INDEX_NAMES + COMFORT_INDEX_NAMES[:-1]
+QUANTITY_INDICES = INDEX_NAMES + COMFORT_NUMBER_NAMES
 #: what an infeasible candidate scores, times (1 + its total violation)
 PENALTY = 1e6
 #: the default number of candidate evaluations of :func:`tune`
@@ -184,9 +185,9 @@ def _node(tree, what: str, text: str) -> tuple:
             _fail(what, text, f"{tree.value!r} is not a number")
         return ("number", float(tree.value))
     if isinstance(tree, ast.Name):
-        if tree.id not in COMFORT_INDEX_NAMES[:-1]:
+        if tree.id not in COMFORT_NUMBER_NAMES:
             _fail(what, text, f"unknown name {tree.id!r}; expected SIGNAL.INDEX ({', '.join(QUANTITY_INDICES)}), "
-                              f"or {', '.join(COMFORT_INDEX_NAMES[:-1])} of the comfort signal")
+                              f"or {', '.join(COMFORT_NUMBER_NAMES)} of the comfort signal")
         return ("quantity", None, tree.id)
     if isinstance(tree, ast.Attribute):
         if not isinstance(tree.value, ast.Name):
@@ -316,15 +317,12 @@ def parse_bound(spec: str, design: str) -> Bound:
 
 
 # -- evaluating candidates ---------------------------------------------------------------------------
-def _scored(entry: dict, design: str) -> dict:
-    """signal -> index -> value of one design in a scenario entry of Study.evaluate."""
-    for scored in entry["designs"]:
-        if scored["name"] == design:
-            table = {signal: dict(values) for signal, values in scored["indices"].items()}
-            for signal, values in scored.get("comfort", {}).items():
-                table.setdefault(signal, {}).update(values)
-            return table
-    raise KeyError(design)
+def _scored(scored: DesignResult) -> dict:
+    """signal -> index -> value of one design's result (its indices and comfort figures)."""
+    table = {name: signal.indices.to_json() for name, signal in scored.signals.items()}
+    for name, figures in scored.comfort.items():
+        table.setdefault(name, {}).update(figures.to_json())
+    return table
 
 
 def evaluate_task(study: Study, scenario: str, offset: int, scope: str, key: Mapping) -> dict:
@@ -337,10 +335,10 @@ def evaluate_task(study: Study, scenario: str, offset: int, scope: str, key: Map
     """
     nominal = study.scenarios[scenario]
     moved = replace(study, scenarios={scenario: replace(nominal, seed=nominal.seed + offset)})
-    entry = moved.evaluate([scenario], execution.loop_cache(scope, key))["scenarios"][0]
+    (entry,) = moved.evaluate([scenario], execution.loop_cache(scope, key)).scenarios
     designs = [name for name in study.designs if name != study.baseline]
     design = designs[0] if designs else study.baseline
-    return {"design": _scored(entry, design), "baseline": _scored(entry, study.baseline)}
+    return {"design": _scored(entry.design(design)), "baseline": _scored(entry.design(study.baseline))}
 
 
 @dataclass(frozen=True)

@@ -39,8 +39,8 @@ def test_simulate_json_has_every_design_and_comfort_key(capsys):
 
 def _seat_a_w(c_sky: float, duration: float = 4.0, scenario: str = "highway_80") -> float:
     study = load_study(AJAYI, {"designs.skyhook.c_sky": c_sky}).with_overrides(duration=duration)
-    result = study.evaluate([scenario])["scenarios"][0]["designs"]
-    return {d["name"]: d["comfort"]["seat_acceleration"]["a_w"] for d in result}
+    (result,) = study.evaluate([scenario]).scenarios
+    return {d.name: d.comfort["seat_acceleration"].a_w for d in result.designs}
 
 
 def test_ideal_skyhook_seat_comfort_improves_as_the_gain_rises():
@@ -61,13 +61,12 @@ def test_every_design_scales_with_the_square_root_of_the_roughness():
     # every state is scaled), so every response scales by that factor. This is why the paper's one
     # value (0.22 m/s^2 on all three roads) cannot come from its model.
     study = load_study(AJAYI).with_overrides(duration=1.0)
-    results = {s["name"]: {d["name"]: d for d in s["designs"]}
-               for s in study.evaluate(["highway_80", "gravel_80"])["scenarios"]}
+    results = study.evaluate(["highway_80", "gravel_80"])
     ratio = math.sqrt(4.4e-6 / 4.8e-7)
     for design in DESIGNS:
         for signal in COMFORT:
-            smooth = results["highway_80"][design]["comfort"][signal]["a_w"]
-            gravel = results["gravel_80"][design]["comfort"][signal]["a_w"]
+            smooth = results.scenario("highway_80").design(design).comfort[signal].a_w
+            gravel = results.scenario("gravel_80").design(design).comfort[signal].a_w
             assert gravel / smooth == pytest.approx(ratio, rel=1e-6), (design, signal)
 
 

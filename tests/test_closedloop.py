@@ -164,7 +164,7 @@ def test_the_fast_bump_runs_at_the_default_sub_step_as_with_16():
                                            indices_of(reference, study.signals)) < 0.005
     # the skyhook's first run diverged: it was run again with twice the sub-steps, and said so
     assert found.substeps > study.closed_loop("skyhook").substeps and "diverged" in found.notes[0]
-    warnings = study.evaluate()["scenarios"][0]["warnings"]
+    warnings = study.evaluate().scenarios[0].warnings
     assert any(w.startswith("design 'skyhook', scenario 'bump': ") for w in warnings)
 
 

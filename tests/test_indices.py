@@ -383,14 +383,15 @@ def test_high_command_fraction_and_the_evaluated_figures_in_long_form():
     assert high_command_fraction([0.0, 2.5, 1.0, 2.5, 2.5], 2.5) == 0.6
     study = load_study("designs/benchmark_quarter_skyhook.toml").with_overrides(duration=1.0)
     results = study.evaluate()
-    skyhook = results["scenarios"][0]["designs"][1]
+    skyhook = results.scenarios[0].designs[1]
     response = study.run(study.scenarios["iso_c_20"], "skyhook")
-    assert skyhook["dampers"]["wheel"]["peak_force"] == np.abs(response["damper_force"]).max()
-    assert skyhook["dampers"]["wheel"]["high_command_fraction"] == np.mean(response["command"] == 2.5)
-    frame = results_frame(results)
+    assert skyhook.dampers["wheel"].peak_force == np.abs(response["damper_force"]).max()
+    assert skyhook.dampers["wheel"].high_command_fraction == np.mean(response["command"] == 2.5)
+    frame = results.to_pandas()
     assert isinstance(frame, pandas.DataFrame)
     row = frame[(frame.design == "skyhook") & (frame.signal == "body_acceleration") & (frame["index"] == "rms")]
-    assert row.value.item() == skyhook["indices"]["body_acceleration"]["rms"]
-    assert row.ratio.item() == skyhook["relative"]["body_acceleration"]["rms"]
-    assert set(frame["index"]) >= {"rms", "max", "d_rms", "settling_time", "peak_force", "high_command_fraction"}
+    assert row.value.item() == skyhook.signals["body_acceleration"].indices.rms
+    assert row.ratio.item() == skyhook.signals["body_acceleration"].ratios.rms
+    assert set(frame["index"]) == {"rms", "max", "d_rms", "settling_time", "peak_force", "high_command_fraction"}
+    assert results_frame(results.to_json()).equals(frame)      # the same from a simulate --json file
     assert response.to_pandas()["damper_force"].to_numpy().tolist() == response["damper_force"].tolist()

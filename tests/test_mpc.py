@@ -82,8 +82,8 @@ def test_on_a_level_road_at_rest_the_law_asks_no_force():
 
 def test_mpc_on_the_quarter_car_beats_passive_and_its_mr_version_the_passive_car():
     study = load_study(CONTROLLERS).with_overrides(duration=3.0)
-    results = study.evaluate()["scenarios"][0]["designs"]
-    ratio = {d["name"]: d["relative"]["body_acceleration"]["rms"] for d in results}
+    results = study.evaluate().scenarios[0].designs
+    ratio = {d.name: d.signals["body_acceleration"].ratios.rms for d in results}
     # docs/controllers.md, seeds 1-5 over 10 s: 0.734 +- 0.011 (active) and 0.961 +- 0.006 (MR)
     assert ratio["mpc_active"] < 0.8
     assert ratio["mpc_mr"] < 1.0

@@ -197,8 +197,8 @@ def test_design_file_keys_are_checked(tmp_path, old, new, message):
 def test_on_the_benchmark_the_band_in_the_qp_beats_the_clipped_mpc_in_comfort():
     study = load_study(CONTROLLERS).with_overrides(duration=3.0)
     study = replace(study, designs={name: study.designs[name] for name in ("passive", "mpc_mr", "mpc_passive")})
-    results = study.evaluate()["scenarios"][0]["designs"]
-    a_w = {d["name"]: d["comfort"]["body_acceleration"]["a_w"] for d in results}
+    results = study.evaluate().scenarios[0].designs
+    a_w = {d.name: d.comfort["body_acceleration"].a_w for d in results}
     # docs/controllers.md, seeds 1-5 over 10 s: a_w ratio 0.961 +- 0.005 (mpc_passive), 0.963 +- 0.002 (mpc_mr);
     # on this 3-s run of seed 1: 0.962 and 0.966
     assert a_w["mpc_passive"] < a_w["mpc_mr"] < a_w["passive"]

@@ -146,14 +146,13 @@ def test_results_hold_the_study_evaluation_and_the_seeds(produced, study_file):
     """Scores are Study.evaluate() on the nominal seeds; realisation k uses seed + k."""
     results = json.loads((produced / "results.json").read_text())
     study = load_study(study_file)
-    assert results["scenarios"] == json.loads(json.dumps(study.evaluate()))
+    assert results["scenarios"] == json.loads(json.dumps(study.evaluate().to_json()))
     assert results["study"]["scenarios"]["iso_c"]["seeds"] == [1, 2]
     assert results["study"]["scenarios"]["iso_d"]["seeds"] == [5, 6]
-    shifted = load_study(study_file).with_overrides(seed=2).evaluate(["iso_c"])["scenarios"][0]
-    skyhook = next(d for d in shifted["designs"] if d["name"] == "skyhook")
+    skyhook = load_study(study_file).with_overrides(seed=2).evaluate(["iso_c"]).scenario("iso_c").design("skyhook")
     row = next(s for s in results["spread"] if (s["scenario"], s["design"], s["signal"], s["index"])
                == ("iso_c", "skyhook", "body_displacement", "rms"))
-    assert row["values"][1] == skyhook["relative"]["body_displacement"]["rms"]
+    assert row["values"][1] == skyhook.signals["body_displacement"].ratios.rms
     assert row["mean"] == pytest.approx(sum(row["values"]) / 2)
     assert row["std"] == pytest.approx(abs(row["values"][0] - row["values"][1]) / math.sqrt(2))
     # the published comparisons of the file, nan skipped: 2 ratios + 2 values

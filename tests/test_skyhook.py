@@ -158,7 +158,7 @@ def test_the_peer_laws_from_a_design_file(tmp_path):
     assert study.designs["tie"].controller.on_at_zero is True
     assert study.designs["mapped"].controller.force_max == 1500.0
     results = study.with_overrides(duration=0.5).evaluate()
-    assert [d["name"] for d in results["scenarios"][0]["designs"]] == ["passive", "skyhook", "tie", "mapped", "hybrid"]
+    assert [d.name for d in results.scenarios[0].designs] == ["passive", "skyhook", "tie", "mapped", "hybrid"]
     with pytest.raises(UserError, match="on_at_zero.*true or false"):
         bad = tmp_path / "bad.toml"
         bad.write_text(text.replace("on_at_zero = true", "on_at_zero = 1"))

@@ -13,7 +13,8 @@ from mrcontrol.cli import main
 from mrcontrol.cli.sweep import Progress
 from mrcontrol.designs import load_study
 from mrcontrol.errors import UserError
-from mrcontrol.sweep import COMFORT_INDICES, SIGNAL_INDICES, parse_parameter, sweep
+from mrcontrol.indices import COMFORT_INDEX_NAMES, INDEX_NAMES
+from mrcontrol.sweep import parse_parameter, sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 AJAYI = ROOT / "designs/ajayi.toml"
@@ -48,11 +49,11 @@ def test_serial_and_parallel_sweeps_agree_to_the_bit(tmp_path, capsys):
         (c, v, d) for c in ("5000", "10000") for v in ("10", "20") for d in ("passive", "skyhook")]
     study = load_study(AJAYI, {"designs.skyhook.c_sky": 10000, "scenarios.highway_80.speed": 20})
     study = study.with_overrides(duration=0.5)
-    expected = study.evaluate(["highway_80"])["scenarios"][0]["designs"][1]
-    assert expected["name"] == "skyhook"
+    expected = study.evaluate(["highway_80"]).scenarios[0].designs[1]
+    assert expected.name == "skyhook"
     row = rows[-1]
-    assert float(row["body_acceleration.rms"]) == expected["indices"]["body_acceleration"]["rms"]
-    assert float(row["upper_body_acceleration.a_w"]) == expected["comfort"]["upper_body_acceleration"]["a_w"]
+    assert float(row["body_acceleration.rms"]) == expected.signals["body_acceleration"].indices.rms
+    assert float(row["upper_body_acceleration.a_w"]) == expected.comfort["upper_body_acceleration"].a_w
 
 
 def test_a_sweep_on_a_local_dask_cluster_gives_the_serial_csv_to_the_bit(tmp_path, capsys):
@@ -75,7 +76,7 @@ def test_csv_columns_and_baseline_ratios(tmp_path):
     study = load_study(BENCHMARK)
     expected = ["scenarios.iso_c_20.speed", "scenario", "design"]
     for signal in study.signals:
-        expected += [f"{signal}.{i}" for i in SIGNAL_INDICES] + [f"{signal}.{i}_ratio" for i in SIGNAL_INDICES]
+        expected += [f"{signal}.{i}" for i in INDEX_NAMES] + [f"{signal}.{i}_ratio" for i in INDEX_NAMES]
     assert list(rows[0]) == expected
     assert [(r["scenarios.iso_c_20.speed"], r["design"]) for r in rows] == [
         (10, "passive"), (10, "skyhook"), (20, "passive"), (20, "skyhook")]
@@ -101,12 +102,11 @@ def test_comfort_columns_and_units_and_wildcards(tmp_path, capsys):
     rows = read_rows(out)
     assert list(rows[0])[:3] == ["scenarios.*.speed [km/h]", "scenario", "design"]
     for signal in load_study(AJAYI).comfort:
-        assert all(f"{signal}.{index}" in rows[0] for index in COMFORT_INDICES)
+        assert all(f"{signal}.{index}" in rows[0] for index in COMFORT_INDEX_NAMES)
     # 72 km/h is 20 m/s: the km/h value reached the scenario
     study = load_study(AJAYI, {"scenarios.gravel_80.speed": 20.0}).with_overrides(duration=0.5)
-    expected = study.evaluate(["gravel_80"])["scenarios"][0]["designs"]
-    skyhook = next(d for d in expected if d["name"] == "skyhook")
-    assert float(rows[-1]["seat_acceleration.a_w"]) == skyhook["comfort"]["seat_acceleration"]["a_w"]
+    skyhook = study.evaluate(["gravel_80"]).scenario("gravel_80").design("skyhook")
+    assert float(rows[-1]["seat_acceleration.a_w"]) == skyhook.comfort["seat_acceleration"].a_w
 
 
 def test_a_damper_key_sweep_builds_each_loop_from_its_damper():
@@ -117,9 +117,8 @@ def test_a_damper_key_sweep_builds_each_loop_from_its_damper():
     for c_max, row in on_off.items():
         study = load_study(AJAYI, {"dampers.corners.command_max": c_max}).with_overrides(duration=0.5)
         assert study.closed_loop("on_off").dampers["front"].command_range == (0.0, c_max)
-        expected = study.evaluate(["highway_80"])["scenarios"][0]["designs"]
-        direct = next(d for d in expected if d["name"] == "on_off")
-        assert row["body_acceleration.rms"] == direct["indices"]["body_acceleration"]["rms"]
+        direct = study.evaluate(["highway_80"]).scenario("highway_80").design("on_off")
+        assert row["body_acceleration.rms"] == direct.signals["body_acceleration"].indices.rms
     assert on_off[5000]["body_acceleration.rms"] != on_off[20000]["body_acceleration.rms"]
 
 

@@ -160,7 +160,7 @@ def test_constraints_bind_and_the_tuned_file_simulates_as_the_override(tmp_path,
     def scores(study):
         from dataclasses import replace
         study = replace(study, designs={n: d for n, d in study.designs.items() if n in keep})
-        return [d["indices"] for d in study.evaluate()["scenarios"][0]["designs"]]
+        return [d.signals for d in study.evaluate().scenarios[0].designs]
 
     assert scores(tuned) == scores(original)
     assert run(capsys, "simulate", out, "--duration", "0.2", "--no-compile")[0] == 0

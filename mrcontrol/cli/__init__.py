@@ -65,11 +65,16 @@ def compile_choice(args) -> bool | None:
     return False if getattr(args, "no_compile", False) else None
 
 
-def print_warnings(results: dict) -> None:
-    """The warnings of a :meth:`~mrcontrol.designs.Study.evaluate` result, one line each on standard error."""
-    for scenario in results.get("scenarios", []):
-        for warning in scenario.get("warnings", []):
-            print(f"mrcontrol: warning: {warning}", file=sys.stderr)
+def print_warnings(results) -> None:
+    """The warnings of a :meth:`~mrcontrol.designs.Study.evaluate` result (an
+    :class:`~mrcontrol.results.Evaluation`, or its JSON as a report holds it), one line each on
+    standard error."""
+    if isinstance(results, dict):
+        warnings = [w for scenario in results.get("scenarios", []) for w in scenario.get("warnings", [])]
+    else:
+        warnings = list(results.warnings())
+    for warning in warnings:
+        print(f"mrcontrol: warning: {warning}", file=sys.stderr)
 
 
 def print_json(data) -> None:

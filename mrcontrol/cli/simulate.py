@@ -28,7 +28,7 @@ def run(args) -> int:
     results = study.evaluate(pick_scenarios(study, args.scenario))
     print_warnings(results)
     if args.json:
-        print_json(results)
+        print_json(results.to_json())
     else:
         print(format_table(results))
     return 0

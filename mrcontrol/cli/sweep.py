@@ -8,12 +8,11 @@ from pathlib import Path
 
 from . import add_compile_option, add_executor_option, compile_choice
 from ..errors import UserError
-from ..indices import COMFORT_INDEX_NAMES, INDEX_NAMES
+from ..indices import COMFORT_NUMBER_NAMES, INDEX_NAMES
 from .progress import Progress  # noqa: F401 - where it was before
 
 #: the quantities --plot-index may name
-PLOT_INDICES = (INDEX_NAMES + tuple(f"{index}_ratio" for index in INDEX_NAMES)
-                + COMFORT_INDEX_NAMES[:-1])  # not the band: it is a word
+PLOT_INDICES = INDEX_NAMES + tuple(f"{index}_ratio" for index in INDEX_NAMES) + COMFORT_NUMBER_NAMES
 
 
 def _workers(text: str) -> int:
