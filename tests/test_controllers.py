@@ -122,3 +122,29 @@ def test_the_study_digest_is_the_same_before_and_after_evaluating():
     assert study_digest(study) == before
     assert before != str(id(study.designs))        # a real digest, not the fallback of an unpicklable study
     assert pickle.dumps(study.designs) == pickle.dumps(pristine)
+
+
+def test_no_controller_method_but_the_constructor_assigns_to_self():
+    # the rule above, read from the source, so that a new controller is held to it before it is built here
+    import ast
+    import importlib
+    import inspect
+
+    from mrcontrol.controllers import Controller
+
+    found = []
+    for path in sorted((ROOT / "mrcontrol" / "controllers").glob("*.py")):
+        module = importlib.import_module(f"mrcontrol.controllers.{path.stem}")
+        for cls in (node for node in ast.walk(ast.parse(path.read_text())) if isinstance(node, ast.ClassDef)):
+            kind = getattr(module, cls.name, None)
+            if not (inspect.isclass(kind) and issubclass(kind, Controller)):
+                continue
+            for method in (n for n in cls.body if isinstance(n, ast.FunctionDef) and n.name != "__init__"):
+                for node in ast.walk(method):
+                    if isinstance(node, (ast.Assign, ast.AugAssign, ast.AnnAssign)):
+                        targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+                        found += [f"{path.name}: {cls.name}.{method.name} sets self.{part.attr}"
+                                  for target in targets for part in ast.walk(target)
+                                  if isinstance(part, ast.Attribute) and isinstance(part.value, ast.Name)
+                                  and part.value.id == "self"]
+    assert found == []
