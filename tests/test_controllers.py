@@ -148,3 +148,29 @@ def test_no_controller_method_but_the_constructor_assigns_to_self():
                                   if isinstance(part, ast.Attribute) and isinstance(part.value, ast.Name)
                                   and part.value.id == "self"]
     assert found == []
+
+
+def test_the_report_finds_its_loops_again_whenever_it_takes_the_digest(monkeypatch):
+    # run_realisation keys the process's loop cache by the digest it takes itself when none is given:
+    # the second realisation finds the first one's loops (when mpc's build wrote on the controller, the
+    # second digest differed and every loop was built again: four, not two)
+    import mrcontrol.designs
+    from mrcontrol.execution import clear_loops
+    from mrcontrol.report import run_realisation
+
+    built = []
+
+    class Counted(ClosedLoop):
+        def __init__(self, *args, **kwargs):
+            built.append(kwargs.get("controller"))
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(mrcontrol.designs, "ClosedLoop", Counted)
+    study = load_study(ROOT / "designs" / "controllers_quarter.toml").with_overrides(duration=0.05, compile=False)
+    study = replace(study, designs={name: study.designs[name] for name in ("passive", "mpc_active")},
+                    scenarios={"iso_c_20": study.scenarios["iso_c_20"]})
+    clear_loops()
+    first, _ = run_realisation(study, "iso_c_20", 0)
+    second, _ = run_realisation(study, "iso_c_20", 1)
+    clear_loops()
+    assert len(built) == 2 and first != second          # one loop per design, two roads
