@@ -25,11 +25,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import UserError
-from .indices import INDEX_NAMES
+from .indices import COMFORT_NUMBER_NAMES, INDEX_NAMES
 from .results import Evaluation
 
-#: comfort figures compared (lower is better); the band is a word and the crest factor no merit
-COMFORT_COMPARED = ("a_w", "vdv", "mtvv")
+#: comfort figures compared (lower is better): a_w, vdv, mtvv; the band is a word and the crest factor no merit
+COMFORT_COMPARED = tuple(name for name in COMFORT_NUMBER_NAMES if name != "crest_factor")
 #: design figures where higher is better
 HIGHER_IS_BETTER = ("achieved_fraction",)
 
