@@ -1,7 +1,8 @@
 """A gate for CI: every index of an evaluation that got worse than a baseline's by more than a tolerance.
 
 Both files are outputs of ``mrcontrol simulate --json`` or a report's ``results.json`` (its
-``scenarios`` member is the same evaluation). Compared, for every scenario, design and scored
+``scenarios`` member is the same evaluation); :func:`compare` also takes an
+:class:`~mrcontrol.results.Evaluation` itself. Compared, for every scenario, design and scored
 signal: ``rms``, ``max`` and ``d_rms`` (lower is better), the ISO 2631-1 ``a_w``, ``vdv`` and
 ``mtvv`` of the comfort signals (lower is better) and, where the study has a clairvoyant bound,
 ``achieved_fraction`` (higher is better). A change is relative to the baseline's value.
@@ -24,10 +25,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import UserError
-from .indices import INDEX_NAMES
+from .indices import COMFORT_NUMBER_NAMES, INDEX_NAMES
+from .results import Evaluation
 
-#: comfort figures compared (lower is better); the band is a word and the crest factor no merit
-COMFORT_COMPARED = ("a_w", "vdv", "mtvv")
+#: comfort figures compared (lower is better): a_w, vdv, mtvv; the band is a word and the crest factor no merit
+COMFORT_COMPARED = tuple(name for name in COMFORT_NUMBER_NAMES if name != "crest_factor")
 #: design figures where higher is better
 HIGHER_IS_BETTER = ("achieved_fraction",)
 
@@ -80,8 +82,14 @@ def read_evaluation(path: str | Path) -> dict:
 FigureKey = tuple[str, str, str, str]
 
 
-def _figures(evaluation: dict, where: str) -> dict[FigureKey, float]:
-    """``{(scenario, design, signal, index): value}`` of an evaluation."""
+def _figures(evaluation: Evaluation | dict, where: str) -> dict[FigureKey, float]:
+    """``{(scenario, design, signal, index): value}`` of an evaluation.
+
+    A file's evaluation is read as it is (one of an older mrcontrol may lack the figures
+    this one adds), a typed one through its JSON.
+    """
+    if isinstance(evaluation, Evaluation):
+        evaluation = evaluation.to_json()
     found: dict[FigureKey, float] = {}
     try:
         for scenario in evaluation["scenarios"]:
@@ -101,7 +109,7 @@ def _figures(evaluation: dict, where: str) -> dict[FigureKey, float]:
     return found
 
 
-def compare(results: dict, baseline: dict, tolerance: float = 0.01,
+def compare(results: Evaluation | dict, baseline: Evaluation | dict, tolerance: float = 0.01,
             names: tuple[str, str] = ("results", "baseline")) -> tuple[list[Change], list[Change]]:
     """Every compared figure, and those that got worse by more than ``tolerance`` (relative).
 

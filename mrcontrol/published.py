@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from . import params
-from .indices import COMFORT_INDEX_NAMES, INDEX_NAMES
+from .indices import COMFORT_NUMBER_NAMES, INDEX_NAMES
 from .params import Section
 
 if TYPE_CHECKING:  # pragma: no cover - types only: designs imports this module
@@ -38,7 +38,7 @@ if TYPE_CHECKING:  # pragma: no cover - types only: designs imports this module
 #: indices of each scored signal (ratios to the baseline in the design file's tables)
 SIGNAL_INDICES = INDEX_NAMES
 #: ISO 2631-1 figures of each comfort signal that a published value may name
-COMFORT_INDICES = COMFORT_INDEX_NAMES[:-1]  # not the band: it is a word
+COMFORT_INDICES = COMFORT_NUMBER_NAMES
 FIGURE_KINDS = ("time", "psd")
 #: absolute tolerance of a published ratio to the baseline
 RATIO_TOLERANCE = 0.10

@@ -41,8 +41,8 @@ def osqp(design, deviation):
 def test_without_active_limits_the_law_is_the_discrete_lqr(vehicle):
     # a terminal cost from the discrete Riccati equation makes any horizon infinite
     mpc = MPC(force_max=1e9, horizon=5, deflection_weight=1e3, tyre_weight=1e4)
-    ClosedLoop(vehicle, actuators=vehicle.corner_names, controller=mpc, force_map="active", keep_passive=False)
-    design = mpc.design_
+    loop = ClosedLoop(vehicle, actuators=vehicle.corner_names, controller=mpc, force_map="active", keep_passive=False)
+    design = loop.law.design.design
     solver = design.solver()
     for deviation in np.random.default_rng(3).normal(size=(10, len(design.states))) * 0.01:
         forces = np.asarray(solver(deviation)).ravel()[: design.forces]
@@ -54,7 +54,7 @@ def test_without_active_limits_the_law_is_the_discrete_lqr(vehicle):
 def test_every_qp_of_a_run_is_the_osqp_solution(vehicle, force_max):
     mpc = MPC(force_max=force_max, deflection_weight=1e3)
     loop, response = run(vehicle, mpc, force_map="active", keep_passive=False)
-    design = mpc.design_
+    design = loop.law.design.design
     applied = np.vstack([-response[vehicle.signal(c, "desired_force")] for c in vehicle.corner_names])
     found = np.array([osqp(design, d)[: design.forces] for d in design.recorded_deviations(response, vehicle).T]).T
     limited = np.abs(found) > 0.999 * force_max
@@ -82,8 +82,8 @@ def test_on_a_level_road_at_rest_the_law_asks_no_force():
 
 def test_mpc_on_the_quarter_car_beats_passive_and_its_mr_version_the_passive_car():
     study = load_study(CONTROLLERS).with_overrides(duration=3.0)
-    results = study.evaluate()["scenarios"][0]["designs"]
-    ratio = {d["name"]: d["relative"]["body_acceleration"]["rms"] for d in results}
+    results = study.evaluate().scenarios[0].designs
+    ratio = {d.name: d.signals["body_acceleration"].ratios.rms for d in results}
     # docs/controllers.md, seeds 1-5 over 10 s: 0.734 +- 0.011 (active) and 0.961 +- 0.006 (MR)
     assert ratio["mpc_active"] < 0.8
     assert ratio["mpc_mr"] < 1.0
