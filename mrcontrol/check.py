@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import UserError
+from .fileio import read_text
 from .indices import INDEX_NAMES
 
 #: comfort figures compared (lower is better); the band is a word and the crest factor no merit
@@ -61,11 +62,10 @@ class Change:
 def read_evaluation(path: str | Path) -> dict:
     """The evaluation in a ``simulate --json`` file or a report's ``results.json``."""
     path = Path(path)
+    text = read_text(path, "a JSON file")
     try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise UserError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError, ValueError) as error:
+        data = json.loads(text)
+    except ValueError as error:
         raise UserError(f"{path}: not a JSON file of mrcontrol simulate --json or a report's results.json "
                         f"({error})") from None
     if isinstance(data, dict) and isinstance(data.get("scenarios"), dict):  # results.json

@@ -37,7 +37,6 @@ A passive quarter car over a half-sine bump:
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -47,6 +46,7 @@ from . import compiled
 from .controllers.base import BuildContext, ControlLaw, Controller
 from .controllers.skyhook import Passive
 from .errors import UserError
+from .limits import MEMORY_ENV, memory_budget  # noqa: F401 - the one budget, re-exported
 from .vehicles import Vehicle
 
 
@@ -114,24 +114,6 @@ UNROLLED_SUBSTEPS = 8
 #: bytes a run holds per recorded signal and sample, an estimate: four doubles (the recorded
 #: array, the response's signals, the indices' and the report's work arrays)
 BYTES_PER_SIGNAL_SAMPLE = 32
-#: environment variable setting the memory budget of one run, in bytes
-MEMORY_ENV = "MRCONTROL_MEMORY_BUDGET"
-
-
-def memory_budget() -> float:
-    """The most a run may hold (bytes): ``$MRCONTROL_MEMORY_BUDGET``, else half the machine's memory."""
-    chosen = os.environ.get(MEMORY_ENV, "").strip()
-    if chosen:
-        try:
-            return float(chosen)
-        except ValueError:
-            raise UserError(f"${MEMORY_ENV}: expected a number of bytes, got {chosen!r}") from None
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
-        return 8e9
-
-
 #: where a run starts (ClosedLoop's ``start``)
 STARTS = ("equilibrium", "zero")
 

@@ -303,7 +303,8 @@ def road_inputs(vehicle: Vehicle, road, time, speed: float, seed: int) -> dict:
     wheel lagging the front axle by its distance behind it over ``speed``."""
     corners = vehicle.parameters.corners
     front = max(c.x for c in corners)
-    profile = road.realise(time, speed=speed, wheel_delays=[(front - c.x) / speed for c in corners], seed=seed)
+    profile = road.realise(time, speed=speed, wheel_delays=[(front - c.x) / speed for c in corners], seed=seed,
+                           wheel_names=vehicle.corner_names)  # a road file's columns are matched by these names
     inputs = {}
     for i, corner in enumerate(corners):
         inputs[vehicle.signal(corner.name, "road")] = profile.displacement[i]

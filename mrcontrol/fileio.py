@@ -19,14 +19,16 @@ import itertools
 import math
 import os
 import shutil
+import stat
 import tempfile
 import warnings
 from pathlib import Path
-from typing import IO, Iterator
+from typing import IO, Iterator, Mapping
 
 import numpy as np
 
 from .errors import UserError
+from .limits import MEMORY_ENV, file_limit
 
 
 def check_output_file(path: str | os.PathLike) -> Path:
@@ -123,7 +125,11 @@ def read_csv_rows(path: str | os.PathLike) -> list[tuple[int, list[str]]]:
     A missing, unreadable or undecodable file is a :class:`~mrcontrol.errors.UserError`
     naming it.
     """
-    text = read_text(path)
+    return read_csv_rows_of(read_text(path), path)
+
+
+def read_csv_rows_of(text: str, path: str | os.PathLike) -> list[tuple[int, list[str]]]:
+    """:func:`read_csv_rows` of the ``text`` of file ``path`` (named in an error)."""
     try:
         return [(number, row) for number, row in enumerate(csv.reader(io.StringIO(text, newline="")), 1)
                 if any(cell.strip() for cell in row)]
@@ -131,16 +137,46 @@ def read_csv_rows(path: str | os.PathLike) -> list[tuple[int, list[str]]]:
         raise UserError(f"{path}: cannot read ({error})") from None
 
 
-def read_text(path: str | os.PathLike) -> str:
-    """The text of ``path`` (UTF-8, an optional byte-order mark dropped); a missing, unreadable
-    or undecodable file is a :class:`~mrcontrol.errors.UserError` naming it."""
+def check_input_file(path: str | os.PathLike, what: str = "a file") -> Path:
+    """``path`` if it is a regular file no larger than :func:`mrcontrol.limits.file_limit`.
+
+    Every reader of a user's file (parameter and design files, CSV records, JSON results)
+    goes through this check first: a missing file, a folder, a device, a pipe or a socket,
+    or a file larger than the bound is one :class:`~mrcontrol.errors.UserError` naming it
+    (``what`` says what was expected, e.g. ``"a TOML file"``).
+
+    Examples
+    --------
+    >>> check_input_file("/dev/zero", "a CSV file")
+    Traceback (most recent call last):
+    ...
+    mrcontrol.errors.UserError: /dev/zero: not a regular file (a device, pipe or socket); expected a CSV file
+    """
     path = Path(path)
     try:
-        return path.read_text(encoding="utf-8-sig")
+        status = path.stat()
     except FileNotFoundError:
         raise UserError(f"{path}: no such file, cannot read it") from None
-    except IsADirectoryError:
-        raise UserError(f"{path}: is a folder, cannot read it as a CSV file") from None
+    except OSError as error:
+        raise UserError(f"{path}: cannot read ({error.strerror or error})") from None
+    if stat.S_ISDIR(status.st_mode):
+        raise UserError(f"{path}: is a folder, expected {what}")
+    if not stat.S_ISREG(status.st_mode):
+        raise UserError(f"{path}: not a regular file (a device, pipe or socket); expected {what}")
+    limit = file_limit()
+    if status.st_size > limit:
+        raise UserError(f"{path}: {status.st_size / 1e6:.4g} MB, more than the {limit / 1e6:.4g} MB a file read "
+                        f"may be (1/16 of the memory budget, ${MEMORY_ENV})")
+    return path
+
+
+def read_text(path: str | os.PathLike, what: str = "a CSV file") -> str:
+    """The text of ``path`` (UTF-8, an optional byte-order mark dropped), checked first by
+    :func:`check_input_file`; a missing, unreadable or undecodable file is a
+    :class:`~mrcontrol.errors.UserError` naming it."""
+    path = check_input_file(path, what)
+    try:
+        return path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as error:
         raise UserError(f"{path}: cannot read ({error})") from None
 
@@ -164,15 +200,23 @@ def numeric_table(path: str | os.PathLike) -> tuple[list[str], np.ndarray] | Non
     >>> numeric_table(path) is None
     True
     """
-    text = read_text(path)
+    fast = _fast_table(read_text(path))
+    return None if fast is None else (list(fast[0]), fast[1])
+
+
+def _fast_table(text: str) -> tuple[tuple[str, ...], np.ndarray, np.ndarray] | None:
+    """``(header, values, line numbers)`` of a CSV text of finite numbers, else None (:func:`numeric_table`)."""
     if '"' in text:
         return None
     lines = text.splitlines()
     start = next((i for i, line in enumerate(lines) if line.strip()), None)
     if start is None:
         return None
-    header = [name.strip() for name in lines[start].split(",")]
-    body = list(filter(str.strip, lines[start + 1:]))
+    header = tuple(name.strip() for name in lines[start].split(","))
+    if len(set(header)) != len(header) or not all(header):
+        return None
+    numbers = [i + 1 for i, line in enumerate(lines[start + 1:], start + 1) if line.strip()]
+    body = [lines[i - 1] for i in numbers]
     if not body or set(map(str.count, body, itertools.repeat(","))) != {len(header) - 1}:
         return None
     try:
@@ -183,7 +227,72 @@ def numeric_table(path: str | os.PathLike) -> tuple[list[str], np.ndarray] | Non
         return None
     if values.size != len(body) * len(header) or not np.isfinite(values).all():
         return None
-    return header, values.reshape(len(body), len(header))
+    return header, values.reshape(len(body), len(header)), np.array(numbers, dtype=int)
+
+
+def read_numeric_csv(path: str | os.PathLike, expected: str, units: Mapping[str, str] | None = None
+                     ) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """A CSV file of numbers: its header, its rows of finite numbers and their line numbers.
+
+    The one reader of the numeric CSV files (road profiles, acceleration records): the fast
+    :func:`numeric_table`, else row by row with :func:`read_csv_rows`, which names the line
+    and column of what is wrong. The header must have distinct, non-empty names; every row
+    as many cells as the header, each a finite number. What the columns must be (their
+    names, how many rows, time increasing) is the caller's to check.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    expected : str
+        The header the file should have, for messages (``"time,acceleration"``).
+    units : mapping, optional
+        Column -> its unit, for messages (``{"time": "s", "*": "m"}``: ``"*"`` for every other column).
+
+    Returns
+    -------
+    header : tuple of str
+    values : numpy.ndarray, shape (rows, columns)
+    lines : numpy.ndarray of int
+        The line (from 1) of each row.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "record.csv"
+    >>> _ = path.write_text("time,acceleration\\n0,0.5\\n\\n0.1,x\\n")
+    >>> read_numeric_csv(path, "time,acceleration", {"time": "s", "acceleration": "m/s^2"})
+    Traceback (most recent call last):
+    ...
+    mrcontrol.errors.UserError: ...record.csv: line 4, column 'acceleration': expected a number in m/s^2, got 'x'
+    """
+    units = units or {}
+    text = read_text(path)
+    fast = _fast_table(text)
+    if fast is not None:
+        return fast
+    rows = read_csv_rows_of(text, path)
+    if not rows:
+        raise UserError(f"{path}: empty, expected a header row '{expected}'")
+    header = tuple(name.strip() for name in rows[0][1])
+    if len(set(header)) != len(header) or not all(header):
+        raise UserError(f"{path}: line {rows[0][0]}: column names must be distinct and non-empty, got "
+                        f"'{','.join(header)}'; expected '{expected}'")
+    values = []
+    for line, row in rows[1:]:
+        if len(row) != len(header):
+            raise UserError(f"{path}: line {line}: {len(row)} values, expected {len(header)} ({','.join(header)})")
+        numbers = []
+        for column, cell in zip(header, row):
+            value = finite_number(cell)
+            if value is None:
+                unit = units.get(column, units.get("*"))
+                raise UserError(f"{path}: line {line}, column '{column}': expected a number"
+                                f"{' in ' + unit if unit else ''}, got {cell.strip()!r}")
+            numbers.append(value)
+        values.append(numbers)
+    table = np.array(values, dtype=float).reshape(len(values), len(header))
+    return header, table, np.array([line for line, _ in rows[1:]], dtype=int)
 
 
 def finite_number(text: str) -> float | None:

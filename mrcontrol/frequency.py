@@ -48,6 +48,7 @@ import numpy as np
 from .designs import Study, road_inputs
 from .errors import UserError
 from .indices import rms
+from .limits import TASK_BYTES, check_count
 from .roads import SineRoad
 
 #: m/s, the road's velocity amplitude at every frequency (CHOICE, module docstring)
@@ -70,8 +71,9 @@ def parse_frequencies(text: str) -> np.ndarray:
         start, stop, count = float(match[1]), float(match[2]), int(match[3])
     except (TypeError, ValueError):
         raise UserError(f"--frequencies {text!r}: expected START:STOP:COUNT in Hz, e.g. {DEFAULT_FREQUENCIES}") from None
-    if not (0 < start and (start < stop or (start == stop and count == 1)) and count >= 1):
-        raise UserError(f"--frequencies {text!r}: expected 0 < START < STOP (Hz) and COUNT >= 1")
+    if not (0 < start and (start < stop or (start == stop and count == 1)) and count >= 1 and math.isfinite(stop)):
+        raise UserError(f"--frequencies {text!r}: expected 0 < START < STOP (Hz, finite) and COUNT >= 1")
+    check_count("--frequencies COUNT", count, TASK_BYTES)
     return np.geomspace(start, stop, count) if count > 1 else np.array([start])
 
 

@@ -48,7 +48,7 @@ __all__ = [
     "GridError", "uniform_sample_time",
     "ISO2631_WEIGHTINGS", "weighting_filter", "weighting_gain", "frequency_weighted",
     "vibration_dose_value", "running_rms", "mtvv", "crest_factor",
-    "COMFORT_BANDS", "comfort_bands", "comfort_band", "comfort",
+    "COMFORT_BANDS", "comfort_bands", "comfort_band", "comfort", "comfort_warnings",
 ]
 
 
@@ -714,14 +714,63 @@ def comfort(acceleration, dt: float, weighting: str = "Wk",
         ``crest_factor``, ``band`` (:func:`comfort_band` of ``a_w``),
         ``weighting`` and ``duration`` (``n * dt``, s).
     """
-    weighted = frequency_weighted(acceleration, dt, weighting)
-    a_w = rms(weighted)
+    with np.errstate(over="ignore", invalid="ignore"):
+        weighted = frequency_weighted(acceleration, dt, weighting)
+        figures = (rms(weighted), vibration_dose_value(weighted, dt), mtvv(weighted, dt, integration_time),
+                   crest_factor(weighted))
+    if not all(math.isfinite(value) for value in figures[:3]):
+        from .errors import UserError
+
+        raise UserError(f"the comfort figures overflow (a_w {figures[0]:.3g}, VDV {figures[1]:.3g} m/s^1.75): "
+                        f"expected an acceleration in m/s^2 whose fourth power is a finite double "
+                        f"(largest |sample| {float(np.max(np.abs(acceleration))):.3g})")
+    a_w = figures[0]
     return {
         "weighting": weighting,
         "duration": weighted.size * dt,
         "a_w": a_w,
-        "vdv": vibration_dose_value(weighted, dt),
-        "mtvv": mtvv(weighted, dt, integration_time),
-        "crest_factor": crest_factor(weighted),
+        "vdv": figures[1],
+        "mtvv": figures[2],
+        "crest_factor": figures[3],
         "band": comfort_band(a_w),
     }
+
+
+#: a record shorter than this many periods of the weighting's band-limiting high pass
+#: (f1 = 0.4 Hz: 2.5 s) has not seen the band's lowest frequency once
+LOWEST_PERIODS = 1.0
+
+
+def comfort_warnings(samples: int, dt: float, weighting: str = "Wk", integration_time: float = 1.0) -> list[str]:
+    """What makes the comfort figures of a record of ``samples`` at ``dt`` doubtful.
+
+    - sampled too slowly for the weighting's band: below twice its band-limiting low pass
+      ``f2`` (ISO 2631-1:1997 Table A.2: 100 Hz, so 200 Hz), frequencies of the band are
+      lost or aliased (Nyquist);
+    - shorter than the running-rms window of the MTVV (``integration_time``, 1 s,
+      ISO 2631-1 6.3.1) or than one period of the band-limiting high pass ``f1``
+      (0.4 Hz: 2.5 s): the MTVV or the weighted rms is not what the standard means.
+
+    Examples
+    --------
+    >>> comfort_warnings(10000, 1e-3)
+    []
+    >>> comfort_warnings(17, 1e-3)[0]
+    'the record is 0.017 s long, shorter than the 1 s running-rms window of the MTVV (ISO 2631-1 6.3.1)'
+    >>> comfort_warnings(40, 1.0)[0]
+    'sampled at 1 Hz, below 200 Hz (twice the 100 Hz upper band limit f2 of Wk, ISO 2631-1 Table A.2): the weighting band is not resolved'
+    """
+    corners = ISO2631_WEIGHTINGS[weighting]
+    rate, duration = 1.0 / dt, samples * dt
+    warnings = []
+    if rate < 2 * corners["f2"]:
+        warnings.append(f"sampled at {rate:.4g} Hz, below {2 * corners['f2']:g} Hz (twice the {corners['f2']:g} Hz "
+                        f"upper band limit f2 of {weighting}, ISO 2631-1 Table A.2): the weighting band is not "
+                        f"resolved")
+    if duration < integration_time:
+        warnings.append(f"the record is {duration:.4g} s long, shorter than the {integration_time:g} s running-rms "
+                        f"window of the MTVV (ISO 2631-1 6.3.1)")
+    elif duration < LOWEST_PERIODS / corners["f1"]:
+        warnings.append(f"the record is {duration:.4g} s long, shorter than one period ({1 / corners['f1']:g} s) of "
+                        f"the {corners['f1']:g} Hz lower band limit f1 of {weighting} (ISO 2631-1 Table A.2)")
+    return warnings

@@ -111,15 +111,15 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     dict
         Its content.
     """
+    from .fileio import read_text
+
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ParameterError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise ParameterError(f"{path}: is a folder, expected a TOML file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise ParameterError(f"{path}: cannot be read ({error})") from None
+        text = read_text(path, "a TOML file")
+    except ParameterError:
+        raise
+    except UserError as error:
+        raise ParameterError(str(error)) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -274,12 +274,24 @@ class Section:
         expected = "a number >= 0" + (f" in {unit}" if unit else "")
         return self.number(name, unit, default, minimum=0.0, expected=expected)
 
-    def integer(self, name: str, default: Any = _MISSING, *, minimum: int = 1) -> int:
-        """A whole number of at least ``minimum``."""
-        expected = f"a whole number >= {minimum}"
+    def integer(self, name: str, default: Any = _MISSING, *, minimum: int = 1, maximum: int | None = None) -> int:
+        """A whole number of at least ``minimum`` (and at most ``maximum``).
+
+        A count (``minimum >= 1``) without a ``maximum`` is also checked against the memory
+        budget, at :data:`mrcontrol.limits.TASK_BYTES` a unit
+        (:func:`mrcontrol.limits.check_count`): a typo of a few zeros is refused by name.
+        """
+        expected = f"a whole number >= {minimum}" if maximum is None else f"a whole number {minimum}..{maximum}"
         raw = self._raw(name, default, expected)
-        if isinstance(raw, bool) or not isinstance(raw, int) or raw < minimum:
+        if isinstance(raw, bool) or not isinstance(raw, int) or raw < minimum or (maximum is not None and raw > maximum):
             raise self.error(name, expected, raw)
+        if minimum >= 1 and maximum is None and raw is not default:
+            from .limits import TASK_BYTES, check_count
+
+            try:
+                check_count(f"{self.file}: key '{self.key(name)}'", raw, TASK_BYTES)
+            except UserError as error:
+                raise ParameterError(str(error)) from None
         return raw
 
     def string(self, name: str, default: Any = _MISSING, *, choices: tuple[str, ...] | None = None) -> str:

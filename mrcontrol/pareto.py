@@ -33,6 +33,7 @@ from .controllers import REGISTRY
 from .designs import Design, Study, load_study, pick_scenarios
 from .errors import UserError
 from .fileio import atomic_write
+from .limits import TASK_BYTES, check_count
 from .sweep import Parameter, parse_parameter
 from .tune import Evaluator, candidate_study, parse_objective, realisations_of
 
@@ -119,6 +120,8 @@ def _candidates(path: Path, study: Study, design: str | None, parameters: Sequen
             if len(parts) != 3 or parts[:2] != ["designs", design]:
                 raise UserError(f"--param {parameter.name}: expected a key of --design {design}, "
                                 f"designs.{design}.KEY")
+        check_count("--param grid points (the product of the COUNTs)", math.prod(len(p.values) for p in parameters),
+                    TASK_BYTES)
         for values in itertools.product(*[p.values for p in parameters]):
             overrides = {p.name: p.setting(v) for p, v in zip(parameters, values)}
             try:

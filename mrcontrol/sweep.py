@@ -51,6 +51,7 @@ from .designs import load_study, pick_scenarios
 from .errors import UserError
 from .fileio import atomic_write
 from .indices import COMFORT_INDEX_NAMES, INDEX_NAMES
+from .limits import TASK_BYTES, check_count
 
 #: The indices of every scored signal, in column order.
 SIGNAL_INDICES = INDEX_NAMES
@@ -142,7 +143,8 @@ def parse_parameter(spec: str) -> Parameter:
     stop = _number(match["stop"], "STOP", spec)
     if not re.fullmatch(r"\d+", match["count"]) or int(match["count"]) < 1:
         raise UserError(f"--param {spec!r}: COUNT must be a whole number >= 1, got {match['count']!r}")
-    values = np.linspace(start, stop, int(match["count"]))
+    count = check_count(f"--param {name} COUNT", int(match["count"]), TASK_BYTES)
+    values = np.linspace(start, stop, count)
     whole = all(re.fullmatch(r"[+-]?\d+", match[k]) for k in ("start", "stop"))
     if whole and np.all(values == np.round(values)):
         values = tuple(int(v) for v in np.round(values))
@@ -267,6 +269,8 @@ def prepare(path: str | Path, grid, scenarios: Sequence[str] | None = None,
     if not parameters:
         raise UserError("a sweep needs at least one --param NAME=START:STOP:COUNT")
     names = [p.name for p in parameters]
+    check_count("--param grid points (the product of the COUNTs)", math.prod(len(p.values) for p in parameters),
+                TASK_BYTES)
     if len(set(names)) != len(names):
         raise UserError(f"--param: each name once; {names} repeats one")
     for name in names:

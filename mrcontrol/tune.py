@@ -66,6 +66,7 @@ from .controllers import REGISTRY
 from .designs import Study, load_study, pick_scenarios
 from .errors import UserError
 from .fileio import atomic_write
+from .limits import TASK_BYTES, check_count
 from .indices import COMFORT_INDEX_NAMES, INDEX_NAMES
 
 #: the indices a name ``SIGNAL.INDEX`` may end with (not the band: it is a word)
@@ -399,9 +400,7 @@ def candidate_study(path: str | Path, design: str, overrides: Mapping, duration:
 def realisations_of(study: Study, realisations: int | None) -> int:
     """``realisations``, else the study's ``[report] realisations`` (1 by default)."""
     if realisations is not None:
-        if realisations < 1:
-            raise UserError(f"--realisations: expected a whole number >= 1, got {realisations}")
-        return realisations
+        return check_count("--realisations", realisations, TASK_BYTES)
     from .report import read_report_options
 
     return read_report_options(study).realisations
@@ -483,8 +482,7 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
         raise UserError(f"tune: give at least one --param KEY=LOW:HIGH of design '{design}'")
     if len({b.name for b in bounds}) != len(bounds):
         raise UserError("--param: each key once")
-    if evaluations < 2:
-        raise UserError(f"--evaluations: expected a whole number >= 2, got {evaluations}")
+    check_count("--evaluations", evaluations, TASK_BYTES, minimum=2)
     raw = params.read_toml(path)["designs"][design]
     takes = [name for name in inspect.signature(REGISTRY[raw["controller"]]).parameters]
     for bound in bounds:

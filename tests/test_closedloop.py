@@ -249,5 +249,5 @@ def test_the_memory_budget_can_be_set(monkeypatch):
     with pytest.raises(UserError, match=r"more than the budget of 0.0001 GB \(\$MRCONTROL_MEMORY_BUDGET"):
         loop.time_grid(10.0)
     monkeypatch.setenv(closedloop.MEMORY_ENV, "lots")
-    with pytest.raises(UserError, match="expected a number of bytes, got 'lots'"):
+    with pytest.raises(UserError, match="expected a positive number of bytes, got 'lots'"):
         closedloop.memory_budget()

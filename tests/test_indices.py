@@ -332,7 +332,7 @@ def bad_files(tmp_path):
         "missing": (tmp_path / "absent.csv", "cannot read"),
         "empty": (file("empty.csv", []), "empty"),
         "header": (file("header.csv", ["t,a", *good]), "line 1: header is 't,a'; expected 'time,acceleration'"),
-        "non-numeric": (file("text.csv", non_numeric), "line 7, column 'acceleration': 'abc'"),
+        "non-numeric": (file("text.csv", non_numeric), "line 7, column 'acceleration': expected a number in m/s^2, got 'abc'"),
         "fields": (file("fields.csv", ["time,acceleration", *good[:3], "0.03,1,2", *good[4:]]), "line 5"),
         "few": (file("few.csv", ["time,acceleration", *good[:3]]), "3 samples; expected at least"),
         "backwards": (file("backwards.csv", backwards), "line 12, column 'time'"),

@@ -383,14 +383,14 @@ def test_a_short_realisation_carries_the_whole_band_power():
 
 
 def test_fast_csv_reading_gives_what_the_row_reader_gives(tmp_path, monkeypatch):
-    import mrcontrol.roads.profile as profile
+    import mrcontrol.fileio as fileio
 
     time = np.arange(5000) * 1e-3
     path = tmp_path / "road.csv"
     rows = "\n".join(f"{float(t)!r},{math.sin(t)!r},{math.cos(t)!r}" for t in time)
     path.write_text("time,front,rear\n" + rows + "\n\n")
     fast = roads.read_csv(path)
-    monkeypatch.setattr(profile, "numeric_table", lambda path: None)   # the row-by-row path
+    monkeypatch.setattr(fileio, "_fast_table", lambda text: None)   # the row-by-row path
     slow = roads.read_csv(path)
     np.testing.assert_array_equal(fast.time, slow.time)
     np.testing.assert_array_equal(fast.displacement, slow.displacement)

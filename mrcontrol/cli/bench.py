@@ -36,8 +36,12 @@ def _module():
 
 
 def run(args) -> int:
+    from ..limits import TASK_BYTES, check_count
+
     if args.repeats < 1 or args.batch < 0:
         raise UserError("--repeats must be at least 1 and --batch at least 0")
+    check_count("--repeats", args.repeats, TASK_BYTES)
+    check_count("--batch", args.batch, TASK_BYTES, minimum=0)
     benchmark = _module()
     result = benchmark.run(repeats=args.repeats, batch_runs=args.batch, reference=not args.no_reference,
                            compile=compile_choice(args))

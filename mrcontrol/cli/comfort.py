@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from . import print_json
 from ..errors import UserError
-from ..fileio import finite_number, numeric_table, read_csv_rows
-from ..indices import ISO2631_WEIGHTINGS, GridError, comfort, uniform_sample_time
+from ..fileio import read_numeric_csv
+from ..indices import ISO2631_WEIGHTINGS, GridError, comfort, comfort_warnings, uniform_sample_time
 
 #: The header row a signal file must start with.
 COLUMNS = ("time", "acceleration")
@@ -60,50 +61,32 @@ def read_signal_csv(path: str | Path, columns: tuple[str, str] = COLUMNS) -> tup
     """
     path = Path(path)
     expected = ",".join(columns)
-    fast = numeric_table(path)
-    if fast is not None and tuple(fast[0]) == columns and len(fast[1]) >= MINIMUM_SAMPLES:
-        try:
-            return uniform_sample_time(fast[1][:, 0]), fast[1][:, 1]
-        except GridError:
-            pass  # the row-by-row reading below names the line
-    # the row-by-row reading, which names the line and column of what is wrong
-    rows = read_csv_rows(path)
-    if not rows:
-        raise UserError(f"{path}: the file is empty; expected the header row '{expected}'")
-    number, header = rows[0]
-    if tuple(field.strip() for field in header) != columns:
-        raise UserError(f"{path}: line {number}: header is '{','.join(header)}'; expected '{expected}'")
-    samples, lines = [], []
-    for number, row in rows[1:]:
-        if len(row) != len(columns):
-            raise UserError(f"{path}: line {number}: {len(row)} fields; expected {len(columns)} ({expected})")
-        sample = []
-        for column, field in zip(columns, row):
-            value = finite_number(field)
-            if value is None:
-                raise UserError(f"{path}: line {number}, column '{column}': {field.strip()!r} is not a "
-                                f"finite number")
-            sample.append(value)
-        samples.append(sample)
-        lines.append(number)
-    if len(samples) < MINIMUM_SAMPLES:
-        raise UserError(f"{path}: {len(samples)} samples; expected at least {MINIMUM_SAMPLES}")
-    data = np.array(samples)
+    header, table, lines = read_numeric_csv(path, expected, {columns[0]: "s", columns[1]: "m/s^2"})
+    if header != tuple(columns):
+        raise UserError(f"{path}: line 1: header is '{','.join(header)}'; expected '{expected}'")
+    if len(table) < MINIMUM_SAMPLES:
+        raise UserError(f"{path}: {len(table)} samples; expected at least {MINIMUM_SAMPLES}")
     try:
-        dt = uniform_sample_time(data[:, 0])
+        dt = uniform_sample_time(table[:, 0])
     except GridError as error:
         raise UserError(f"{path}: line {lines[error.index]}, column '{columns[0]}': {error}; expected "
                         f"increasing times on a uniform grid") from None
-    return dt, data[:, 1]
+    return dt, table[:, 1]
 
 
 def run(args) -> int:
     dt, acceleration = read_signal_csv(args.signal)
-    found = comfort(acceleration, dt, args.weighting)
+    try:
+        found = comfort(acceleration, dt, args.weighting)
+    except UserError as error:
+        raise UserError(f"{args.signal}: {error}") from None
+    warnings = comfort_warnings(acceleration.size, dt, args.weighting)
+    for warning in warnings:
+        print(f"mrcontrol comfort: warning: {args.signal}: {warning}", file=sys.stderr)
     if args.json:
         print_json({"file": str(args.signal), "sample_time": dt,
                     **{key: (None if isinstance(value, float) and math.isnan(value) else value)
-                       for key, value in found.items()}})
+                       for key, value in found.items()}, **({"warnings": warnings} if warnings else {})})
         return 0
     print(f"{args.signal}: {found['duration']:.3f} s at {1 / dt:.6g} Hz, weighting {found['weighting']} "
           f"(ISO 2631-1:1997)")

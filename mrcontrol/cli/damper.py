@@ -8,7 +8,10 @@ and optionally draws the force-displacement and force-velocity loops.
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
+
+import numpy as np
 
 from . import print_json
 from ..errors import UserError
@@ -36,6 +39,33 @@ def _check_positive(name: str, value: float, unit: str) -> None:
         raise UserError(f"--{name}: expected a positive number in {unit}, got {value!r}")
 
 
+#: m/s: a stroke velocity amplitude above this is beyond what dampers are characterised at
+#: (MR damper rigs run up to about 1 m/s, Dyke et al. 1996 below 0.2 m/s; a vehicle's
+#: suspension sees under 2 m/s even on a pothole): warned, not refused
+MAX_STROKE_VELOCITY = 10.0
+
+
+def cycle_warnings(cycles, amplitude: float, frequency: float, unit: str = "") -> list[str]:
+    """What is suspicious about a characterisation: a cycle that never repeated within its
+    periods (:attr:`~mrcontrol.dampers.cycles.Cycle.settled`), a stroke velocity beyond any rig's.
+
+    Examples
+    --------
+    >>> cycle_warnings([], 0.01, 1000.0)
+    ['stroke velocity amplitude 62.8 m/s (--amplitude x 2 pi --frequency) is above 10 m/s, beyond what dampers are characterised at']
+    """
+    warnings = []
+    velocity = amplitude * 2 * math.pi * frequency
+    if velocity > MAX_STROKE_VELOCITY:
+        warnings.append(f"stroke velocity amplitude {velocity:.3g} m/s (--amplitude x 2 pi --frequency) is above "
+                        f"{MAX_STROKE_VELOCITY:g} m/s, beyond what dampers are characterised at")
+    for cycle in cycles:
+        if not cycle.settled:
+            warnings.append(f"the cycle at {cycle.command:g} {unit} did not settle: after {cycle.periods} periods "
+                            f"two successive periods still differ; the loops show the last period, not a steady one")
+    return warnings
+
+
 def run(args) -> int:
     from ..dampers import load_damper_with_meta, steady_cycle
 
@@ -56,13 +86,21 @@ def run(args) -> int:
             raise UserError(f"--command: expected a {damper.command_name} within {low:g}..{high:g} "
                             f"{damper.command_unit} for {args.damper}, got {command!r}")
     cycles = [steady_cycle(damper, args.amplitude, args.frequency, command) for command in commands]
+    for cycle in cycles:
+        if not np.all(np.isfinite(cycle.force)):
+            raise UserError(f"{args.damper}: the force is not finite over the cycle at {cycle.command:g} "
+                            f"{damper.command_unit} (--amplitude {args.amplitude:g} m, --frequency "
+                            f"{args.frequency:g} Hz); expected a stroke the model can follow")
+    warnings = cycle_warnings(cycles, args.amplitude, args.frequency, damper.command_unit)
+    for warning in warnings:
+        print(f"mrcontrol damper: warning: {warning}", file=sys.stderr)
     if args.plot:
         _plot(cycles, damper, meta.name or str(args.damper), args)
     if args.json:
         print_json({"results": [
             {"command": cycle.command, "force_max": cycle.force_max, "force_min": cycle.force_min,
-             "energy_per_cycle": cycle.energy_per_cycle}
-            for cycle in cycles]})
+             "energy_per_cycle": cycle.energy_per_cycle, "periods": cycle.periods, "settled": cycle.settled}
+            for cycle in cycles], **({"warnings": warnings} if warnings else {})})
         return 0
     print(meta.name or str(args.damper))
     print(f"stroke {args.amplitude * 1e3:g} mm at {args.frequency:g} Hz; static force {damper.static_force():.2f} N")

@@ -59,6 +59,10 @@ def run(args) -> int:
     check_report_folder(args.out)  # before anything runs
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers: expected a whole number >= 1, got {args.workers}")
+    if args.realisations is not None:
+        from ..limits import TASK_BYTES, check_count
+
+        check_count("--realisations", args.realisations, TASK_BYTES)
     study = load_study(args.design).with_overrides(args.duration, compile=compile_choice(args))
     progress = Progress(0, label="report", unit="runs")
     with executor_from(args.executor, args.workers) as executor:

@@ -9,6 +9,8 @@ import math
 from . import print_json
 from ..errors import UserError
 from ..indices import rms
+from ..limits import check_bytes
+from ..roads.profile import BYTES_PER_SAMPLE
 from ..params import Section
 from ..roads import (
     BUMP_PRESETS,
@@ -162,6 +164,7 @@ def run(args) -> int:
         raise UserError(f"--out {error}") from None
     road = road_from_section(Section(road_table(args), "options"))
     time = time_grid(args.duration, args.sample_rate)
+    check_bytes(f"--wheels {args.wheels} of {time.size} samples", args.wheels * time.size * BYTES_PER_SAMPLE)
     delays = wheel_delays(args.wheels, args.wheelbase, args.speed)
     if args.wheel_names is not None and len(args.wheel_names) != args.wheels:
         raise UserError(f"--wheel-names: {len(args.wheel_names)} names for {args.wheels} wheels")

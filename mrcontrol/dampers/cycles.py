@@ -22,12 +22,16 @@ from dataclasses import dataclass
 import casadi
 import numpy as np
 
+from ..limits import check_bytes
 from .base import Damper
 
 #: Smallest number of RK4 steps per period (resolution of the loops).
 MIN_STEPS = 400
 #: RK4 steps per unit of ``fastest_rate * step``: the step is ``STEP_FACTOR / fastest_rate``.
 STEP_FACTOR = 0.25
+#: bytes a period holds per step and per state or signal (states, forces, time, commands,
+#: CasADi's work vectors of the mapaccum), an estimate
+BYTES_PER_STEP = 64
 
 
 @dataclass(frozen=True)
@@ -41,6 +45,9 @@ class Cycle:
         Samples over one period, ``time`` from 0 (the stroke crossing zero upwards).
     periods : int
         Periods integrated from rest before the cycle repeated.
+    settled : bool
+        False when ``max_periods`` ran out before two successive periods agreed: the cycle
+        given is the last period, not a steady one (the command line says so).
     """
 
     command: float
@@ -49,6 +56,7 @@ class Cycle:
     velocity: np.ndarray
     force: np.ndarray
     periods: int
+    settled: bool = True
 
     @property
     def force_max(self) -> float:
@@ -71,10 +79,20 @@ class Cycle:
 
 
 def steps_per_period(damper: Damper, amplitude: float, frequency: float) -> int:
-    """RK4 steps per period: at least :data:`MIN_STEPS`, and a step of ``STEP_FACTOR / fastest_rate``."""
+    """RK4 steps per period: at least :data:`MIN_STEPS`, and a step of ``STEP_FACTOR / fastest_rate``.
+
+    Checked against the memory budget (:func:`mrcontrol.limits.check_bytes`) before any
+    function of that length is built: a very low frequency or a very fast damper is one
+    error naming the steps and the limit.
+    """
     omega = 2 * math.pi * frequency
     rate = damper.fastest_rate(max_stroke=amplitude, max_velocity=amplitude * omega)
-    return max(MIN_STEPS, math.ceil(rate / frequency / STEP_FACTOR))
+    steps = max(float(MIN_STEPS), rate / frequency / STEP_FACTOR)
+    if not math.isfinite(steps):
+        steps = math.inf
+    check_bytes(f"a damper cycle of {steps:.3g} RK4 steps ({frequency:g} Hz, fastest internal rate "
+                f"{rate:.3g} 1/s)", steps * BYTES_PER_STEP * (len(damper.state_names) + 4))
+    return math.ceil(steps)
 
 
 def _period_function(damper: Damper, amplitude: float, frequency: float, steps: int) -> casadi.Function:
@@ -129,7 +147,7 @@ def steady_cycle(damper: Damper, amplitude: float, frequency: float, command: fl
     time = np.arange(steps) / (frequency * steps)
     commands = np.full((1, steps), float(command))
     state = damper.initial_state()
-    previous = None
+    previous, settled = None, False
     for count in range(1, max_periods + 1):
         states, forces = period(state, time[np.newaxis, :], commands)
         states, forces = np.asarray(states), np.asarray(forces).ravel()
@@ -137,8 +155,9 @@ def steady_cycle(damper: Damper, amplitude: float, frequency: float, command: fl
         if previous is not None and count >= min_periods:
             spread = max(np.ptp(forces), 1e-12)
             if np.max(np.abs(forces - previous)) <= tolerance * spread:
+                settled = True
                 break
         previous = forces
     omega = 2 * math.pi * frequency
     return Cycle(float(command), time, amplitude * np.sin(omega * time),
-                 amplitude * omega * np.cos(omega * time), forces, count)
+                 amplitude * omega * np.cos(omega * time), forces, count, settled)

@@ -35,12 +35,16 @@ from typing import Protocol, Sequence
 import numpy as np
 
 from ..errors import UserError
-from ..fileio import atomic_write, finite_number, numeric_table, read_csv_rows
+from ..fileio import atomic_write, read_numeric_csv
+from ..limits import check_bytes
 
 #: Stream numbers mixed into every seed, so that the road and the measurement noise
 #: drawn from the same integer seed are independent.
 ROAD_STREAM = 0
 NOISE_STREAM = 1
+#: bytes a realised road holds per wheel and sample, an estimate: its displacement and
+#: velocity, their spectra (complex) and the CSV row written from them
+BYTES_PER_SAMPLE = 64
 
 
 def generator(seed: int, stream: int) -> np.random.Generator:
@@ -87,7 +91,9 @@ def time_grid(duration: float, sample_rate: float) -> np.ndarray:
         raise UserError(f"duration: expected a positive number in s, got {duration!r}")
     if not (sample_rate > 0 and math.isfinite(sample_rate)):
         raise UserError(f"sample rate: expected a positive number in Hz, got {sample_rate!r}")
-    count = max(int(round(duration * sample_rate)), 1) + 1
+    samples = duration * sample_rate
+    check_bytes(f"duration {duration:g} s at {sample_rate:g} Hz ({samples:.3g} samples)", samples * BYTES_PER_SAMPLE)
+    count = max(int(round(samples)), 1) + 1
     return np.arange(count) / sample_rate
 
 
@@ -263,8 +269,16 @@ def write_csv(profile: RoadProfile, path: str | os.PathLike) -> None:
         stream.writelines(",".join(map(repr, row)) + "\n" for row in columns)
 
 
+#: the CSV header's units, for messages
+_UNITS = {"time": "s"}
+#: a single wheel's column may also be called this, whatever the corner's name
+SINGLE_WHEEL = "road"
+#: columns ``wheel_1, wheel_2, ...`` are read by position: the model file's corners in file order
+POSITIONAL = "wheel_"
+
+
 def read_csv(path: str | os.PathLike, wheels: int | None = None) -> RoadProfile:
-    """Read a road CSV file: header ``time,<one column per wheel, front to rear>``.
+    """Read a road CSV file: header ``time,<one column per wheel>``.
 
     Parameters
     ----------
@@ -272,7 +286,8 @@ def read_csv(path: str | os.PathLike, wheels: int | None = None) -> RoadProfile:
         The file.
     wheels : int, optional
         How many wheels are needed: the first ``wheels`` columns after ``time`` are
-        taken (an error if there are fewer). All columns by default.
+        taken (an error if there are fewer). All columns by default. A simulation matches
+        the columns by name instead (:func:`match_columns`).
 
     Returns
     -------
@@ -288,20 +303,8 @@ def read_csv(path: str | os.PathLike, wheels: int | None = None) -> RoadProfile:
         line and the column.
     """
     path = Path(path)
-    fast = numeric_table(path)
-    if fast is not None:
-        header, table = fast
-        names = header[1:]
-        needed = len(names) if wheels is None else wheels
-        if (header[0] == "time" and 1 <= needed <= len(names) and len(set(header)) == len(header) and all(header)
-                and len(table) >= 2 and np.all(np.diff(table[:, 0]) > 0)):
-            time, displacement = table[:, 0], table[:, 1:needed + 1].T
-            return RoadProfile(time, displacement, np.gradient(displacement, time, axis=1), tuple(names[:needed]))
-    # the row-by-row reading, which names the line and column of what is wrong
-    rows = read_csv_rows(path)
-    if not rows:
-        raise UserError(f"{path}: empty, expected a header row 'time,<one column per wheel>'")
-    header = [name.strip() for name in rows[0][1]]
+    expected = "time,<one column per wheel>"
+    header, table, lines = read_numeric_csv(path, expected, {**_UNITS, "*": "m"})
     if header[0] != "time":
         raise UserError(f"{path}: line 1: first column is {header[0]!r}, expected 'time'")
     names = header[1:]
@@ -311,30 +314,65 @@ def read_csv(path: str | os.PathLike, wheels: int | None = None) -> RoadProfile:
             f"{path}: line 1: {len(names)} wheel column(s) ({', '.join(names) or 'none'}), "
             f"expected at least {max(needed, 1)} after 'time'"
         )
-    if len(set(header)) != len(header) or not all(header):
-        raise UserError(f"{path}: line 1: column names must be distinct and non-empty, got {header}")
-    data = []
-    for line, row in rows[1:]:
-        if len(row) != len(header):
-            raise UserError(f"{path}: line {line}: {len(row)} values, expected {len(header)} ({','.join(header)})")
-        values = []
-        for column, cell in zip(header, row):
-            value = finite_number(cell)
-            if value is None:
-                unit = "s" if column == "time" else "m"
-                raise UserError(f"{path}: line {line}, column '{column}': expected a number in {unit}, got {cell!r}")
-            values.append(value)
-        if data and values[0] <= data[-1][0]:
-            raise UserError(
-                f"{path}: line {line}, column 'time': {values[0]!r} s does not follow {data[-1][0]!r} s, "
-                "expected strictly increasing time"
-            )
-        data.append(values)
-    if len(data) < 2:
-        raise UserError(f"{path}: {len(data)} data row(s), expected at least 2")
-    table = np.array(data)
+    steps = np.diff(table[:, 0])
+    if np.any(steps <= 0):
+        row = int(np.argmax(steps <= 0)) + 1
+        raise UserError(
+            f"{path}: line {lines[row]}, column 'time': {float(table[row, 0])!r} s does not follow {float(table[row - 1, 0])!r} s, "
+            "expected strictly increasing time"
+        )
+    if len(table) < 2:
+        raise UserError(f"{path}: {len(table)} data row(s), expected at least 2")
     time, displacement = table[:, 0], table[:, 1:needed + 1].T
     return RoadProfile(time, displacement, np.gradient(displacement, time, axis=1), tuple(names[:needed]))
+
+
+def match_columns(columns: Sequence[str], wheels: Sequence[str], source: str = "the road file") -> list[int]:
+    """Which column of a road file each wheel reads, matched by name.
+
+    A wheel reads the column of its own name (``front``, ``rear_left``, ``wheel``); a
+    corner ``front_left`` with no column of its name reads its axle's column ``front``;
+    a single wheel may read a column ``road``. Columns ``wheel_1, wheel_2, ...`` (as
+    ``mrcontrol road --wheels N`` writes for three or more) are read by position, the
+    model file's corners in file order. A wheel without a column, or a column no wheel
+    reads, is an error naming it.
+
+    Examples
+    --------
+    >>> match_columns(("rear", "front"), ("front", "rear"))
+    [1, 0]
+    >>> match_columns(("road",), ("wheel",)), match_columns(("front", "rear"), ("front_left", "rear_left"))
+    ([0], [0, 1])
+    >>> match_columns(("front", "rear", "trailer"), ("front", "rear"), "road.csv")
+    Traceback (most recent call last):
+    ...
+    mrcontrol.errors.UserError: road.csv: line 1: column 'trailer' is no wheel of the vehicle (its wheels: front, rear)
+    """
+    columns, wheels = tuple(columns), tuple(wheels)
+    positional = tuple(f"{POSITIONAL}{i}" for i in range(1, len(columns) + 1))
+    if columns == positional and not set(columns) & set(wheels):
+        if len(columns) != len(wheels):
+            raise UserError(f"{source}: line 1: {len(columns)} positional columns ({', '.join(columns)}) for "
+                            f"{len(wheels)} wheels ({', '.join(wheels)})")
+        return list(range(len(wheels)))
+    if len(wheels) == 1 and columns == (SINGLE_WHEEL,):
+        return [0]
+    chosen = []
+    for wheel in wheels:
+        axle = wheel.split("_")[0]
+        if wheel in columns:
+            chosen.append(columns.index(wheel))
+        elif axle in columns:
+            chosen.append(columns.index(axle))
+        else:
+            single = f" or '{SINGLE_WHEEL}'" if len(wheels) == 1 else ""
+            raise UserError(f"{source}: line 1: no column for wheel '{wheel}'{single} (columns: {', '.join(columns)}; "
+                            f"expected one per wheel, by name: {', '.join(wheels)}, or {POSITIONAL}1.. by position)")
+    extra = [name for i, name in enumerate(columns) if i not in chosen]
+    if extra:
+        raise UserError(f"{source}: line 1: column '{extra[0]}' is no wheel of the vehicle "
+                        f"(its wheels: {', '.join(wheels)})")
+    return chosen
 
 
 @dataclass(frozen=True)
@@ -358,8 +396,11 @@ class CsvRoad:
 
     def realise(self, time, *, speed: float = 0.0, wheel_delays=(0.0,), seed: int = 0,
                 wheel_names=None) -> RoadProfile:
-        """The file's first ``len(wheel_delays)`` columns on ``time`` (see :meth:`RoadProfile.resample`)."""
-        profile = read_csv(self.path, len(wheel_delays)).resample(time, str(self.path))
+        """The file's columns of ``wheel_names`` (:func:`match_columns`) on ``time``; without
+        names, its first ``len(wheel_delays)`` columns (see :meth:`RoadProfile.resample`)."""
         if wheel_names is None:
-            return profile
-        return RoadProfile(profile.time, profile.displacement, profile.velocity, tuple(wheel_names))
+            return read_csv(self.path, len(wheel_delays)).resample(time, str(self.path))
+        whole = read_csv(self.path)
+        chosen = match_columns(whole.wheel_names, tuple(wheel_names), str(self.path))
+        profile = whole.resample(time, str(self.path))
+        return RoadProfile(profile.time, profile.displacement[chosen], profile.velocity[chosen], tuple(wheel_names))

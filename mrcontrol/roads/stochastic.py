@@ -43,7 +43,8 @@ from typing import Sequence
 
 import numpy as np
 
-from .profile import ROAD_STREAM, RoadProfile, default_wheel_names, generator
+from ..limits import check_bytes
+from .profile import BYTES_PER_SAMPLE, ROAD_STREAM, RoadProfile, default_wheel_names, generator
 
 #: Default band of spatial frequency in cycles/m: wavelengths 100 m down to 0.1 m.
 DEFAULT_BAND = (0.01, 10.0)
@@ -92,6 +93,14 @@ def spectral_profile(band_power, band_hz: tuple[float, float], lowest_hz: float,
     time = np.asarray(time, dtype=float)
     step = uniform_step(time)
     delays = np.asarray(wheel_delays, dtype=float)
+    # the FFT's length, checked as a float before any integer or array of that size exists
+    with np.errstate(all="ignore"):
+        spans = (time.size + max(float(delays.max()), 0.0) / step + 1, resolution / (lowest_hz * step) if lowest_hz * step > 0 else math.inf)
+    if not all(math.isfinite(span) for span in spans):
+        spans = (math.inf, math.inf)
+    check_bytes(f"the road's FFT length ({max(spans):.3g} samples: the run and the last wheel's lag of "
+                f"{delays.max():.3g} s, and {resolution:g} periods of the band's low edge {lowest_hz:.3g} Hz, "
+                f"at {1 / step:.6g} Hz)", max(spans) * BYTES_PER_SAMPLE * len(delays))
     needed = time.size + int(math.ceil(max(delays.max(), 0.0) / step)) + 1
     count = scipy.fft.next_fast_len(max(needed, int(math.ceil(resolution / (lowest_hz * step)))), real=True)
     count += count % 2

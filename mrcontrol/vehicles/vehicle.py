@@ -106,6 +106,10 @@ class VehicleParameters:
     file: str = ""
 
 
+#: most elements of a beam body a file may ask for, each span (seed 001 uses 10 in all)
+BEAM_ELEMENTS = 100
+
+
 def load_vehicle(path: str | Path) -> Vehicle:
     """Read and validate a vehicle file; see the module docstring."""
     return Vehicle(read_parameters(params.load(path)))
@@ -176,8 +180,9 @@ def _read_beam(table: Section) -> Beam:
         bending_stiffness=table.positive("bending_stiffness", "N m^2"),
         modal_damping_ratio=table.number("modal_damping_ratio", "", minimum=0.0, maximum=1.0,
                                          expected="a damping ratio from 0 to 1"),
-        wheelbase_elements=table.integer("wheelbase_elements"),
-        overhang_elements=table.integer("overhang_elements"),
+        # at most BEAM_ELEMENTS each: the state (4 per node) and the loop's code grow with their square
+        wheelbase_elements=table.integer("wheelbase_elements", maximum=BEAM_ELEMENTS),
+        overhang_elements=table.integer("overhang_elements", maximum=BEAM_ELEMENTS),
         max_bending_frequency=table.positive("max_bending_frequency", "Hz", None),
     )
     table.done()
@@ -364,7 +369,15 @@ class Vehicle:
             Corners whose passive damper is left out (the MR variant). The default keeps
             them all (the passive vehicle, and the active variant with its actuators).
         """
-        return self.assembly(tuple(removed_dampers)).state_space()
+        with np.errstate(all="ignore"):  # a vanishing mass: said below, by file
+            plant = self.assembly(tuple(removed_dampers)).state_space()
+        for label in ("A", "B", "C", "D"):
+            matrix = getattr(plant, label)
+            if not np.all(np.isfinite(matrix)):
+                raise ParameterError(f"{self.parameters.file or 'the vehicle'}: the plant's {label} matrix is not "
+                                     f"finite (a mass or inertia too small, or a stiffness or damping too large, "
+                                     f"for double precision); expected physical values in SI units")
+        return plant
 
 
 def _add_motion_outputs(block: Assembly, name: str, point: Point) -> None:
