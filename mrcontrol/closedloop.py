@@ -114,6 +114,9 @@ UNROLLED_SUBSTEPS = 8
 #: bytes a run holds per recorded signal and sample, an estimate: four doubles (the recorded
 #: array, the response's signals, the indices' and the report's work arrays)
 BYTES_PER_SIGNAL_SAMPLE = 32
+#: most RK4 sub-steps a sample: beyond, the model is not physical (a vanishing mass) or the
+#: run would take hours (the project's designs need at most 20)
+MAX_SUBSTEPS = 10_000
 #: where a run starts (ClosedLoop's ``start``)
 STARTS = ("equilibrium", "zero")
 
@@ -287,6 +290,12 @@ class ClosedLoop:
         if self.fixed_substeps and (isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1):
             raise UserError(f"substeps must be a whole number >= 1, got {substeps}")
         self.substeps = int(substeps) if self.fixed_substeps else self._default_substeps()
+        if self.substeps > MAX_SUBSTEPS:
+            raise UserError(f"{vehicle.parameters.file or 'the vehicle'}: {self.substeps:.3g} RK4 sub-steps a sample "
+                            f"at {1 / self.sample_time:g} Hz, more than {MAX_SUBSTEPS}: "
+                            + ("lower substeps" if self.fixed_substeps else
+                               "the fastest element is too fast (a mass or inertia too small, or a stiffness or "
+                               "damping too large); expected physical values in SI units"))
         self._steps: dict[int, ca.Function] = {}
         self._substep_functions: dict[int, ca.Function] = {}
         self._built: dict[tuple[int, int], ca.Function] = {}

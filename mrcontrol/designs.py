@@ -191,9 +191,35 @@ class Study:
         try:
             time, disturbances, parameters = self.inputs(scenario, loop, roads)
             # the disturbances (road displacement and velocity at each wheel) are recorded signals too
-            return loop.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed, parameters=parameters)
+            response = loop.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed,
+                                     parameters=parameters)
         except UserError as error:
             raise UserError(f"{self.file}: design '{design}', scenario '{scenario.name}': {error}") from None
+        notes = self._sanity(scenario, design, loop, time, disturbances)
+        return replace(response, notes=response.notes + tuple(notes)) if notes else response
+
+    def _sanity(self, scenario: Scenario, design: str, loop: ClosedLoop, time, disturbances: dict) -> list[str]:
+        """What is suspicious about a run (said, not refused): its road (``road: ...``,
+        :func:`~mrcontrol.roads.checks.road_warnings`) and a controller sampled below
+        :func:`~mrcontrol.vehicles.modes.sampling_bound` of the vehicle it is designed on."""
+        from .roads.checks import road_warnings
+        from .roads.profile import RoadProfile
+        from .vehicles.modes import SAMPLES_PER_MODE, sampling_bound
+
+        corners = loop.vehicle.parameters.corners
+        names = [loop.vehicle.signal(c.name, "road") for c in corners]
+        front = max(c.x for c in corners)
+        profile = RoadProfile(time, [disturbances[n] for n in names], [disturbances[n + "_velocity"] for n in names],
+                              tuple(names))
+        notes = road_warnings(scenario.road, profile, scenario.speed, [(front - c.x) / scenario.speed for c in corners])
+        spec = self.designs[design]
+        if spec.controller.name != "passive":
+            bound = sampling_bound(self.vehicle(spec.design_model or scenario.model))
+            if 1 / spec.sample_time < bound:
+                notes.append(f"the controller samples at {1 / spec.sample_time:g} Hz, below {bound:.4g} Hz: "
+                             f"{SAMPLES_PER_MODE} x the highest natural frequency ({bound / SAMPLES_PER_MODE:.4g} Hz) "
+                             f"of the vehicle it acts on (docs/closedloop.md)")
+        return notes
 
     def inputs(self, scenario: Scenario, loop: ClosedLoop, roads: dict | None = None) -> tuple:
         """``(time, disturbances, parameters)`` of ``scenario`` on ``loop`` (what :meth:`run` simulates);
@@ -232,7 +258,11 @@ class Study:
             scored, comforts, warnings, roads, runs = {}, {}, [], {}, {}
             for design in self.designs:
                 response = runs[design] = self.run(scenario, design, cache, roads)
-                warnings += [f"design '{design}', scenario '{name}': {note}" for note in response.notes]
+                for note in response.notes:  # a road's warning once per scenario, the rest per design
+                    text = f"scenario '{name}': {note}" if note.startswith("road: ") else \
+                        f"design '{design}', scenario '{name}': {note}"
+                    if text not in warnings:
+                        warnings.append(text)
                 if responses is not None:
                     responses[(name, design)] = response
                 dt = response.time[1] - response.time[0]

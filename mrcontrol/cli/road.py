@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 
 from . import print_json
@@ -23,6 +24,7 @@ from ..roads import (
     write_csv,
 )
 from ..roads.analytic import BUMP_SHAPES
+from ..roads.checks import road_warnings
 
 #: Seed 001: a1 + a2 = 1.30 + 1.22 m, the default wheelbase.
 DEFAULT_WHEELBASE = 2.52
@@ -84,6 +86,10 @@ def _common(parser: argparse.ArgumentParser) -> None:
                        help=f"front to rear axle in m (default {DEFAULT_WHEELBASE}, seed 001)")
     group.add_argument("--wheel-names", type=_names, metavar="A,B",
                        help="column names (default front,rear for two wheels, wheel_1..n otherwise)")
+    group.add_argument("--model", metavar="VEHICLE.toml",
+                       help="the vehicle that will read the road: one column per corner, named as its corners, "
+                            "each lagging by its distance behind the front axle (instead of --wheels, "
+                            "--wheelbase and --wheel-names)")
     group.add_argument("--json", action="store_true", help="print a summary as JSON")
 
 
@@ -164,17 +170,28 @@ def run(args) -> int:
         raise UserError(f"--out {error}") from None
     road = road_from_section(Section(road_table(args), "options"))
     time = time_grid(args.duration, args.sample_rate)
-    check_bytes(f"--wheels {args.wheels} of {time.size} samples", args.wheels * time.size * BYTES_PER_SAMPLE)
-    delays = wheel_delays(args.wheels, args.wheelbase, args.speed)
-    if args.wheel_names is not None and len(args.wheel_names) != args.wheels:
-        raise UserError(f"--wheel-names: {len(args.wheel_names)} names for {args.wheels} wheels")
-    profile = road.realise(time, speed=args.speed, wheel_delays=delays, seed=args.seed,
-                           wheel_names=args.wheel_names)
+    if args.model is not None:
+        from ..vehicles import load_vehicle
+
+        corners = load_vehicle(args.model).parameters.corners
+        front = max(c.x for c in corners)
+        delays = tuple((front - c.x) / args.speed for c in corners)
+        names = tuple(c.name for c in corners)
+    else:
+        check_bytes(f"--wheels {args.wheels} of {time.size} samples", args.wheels * time.size * BYTES_PER_SAMPLE)
+        delays = wheel_delays(args.wheels, args.wheelbase, args.speed)
+        names = args.wheel_names
+        if names is not None and len(names) != args.wheels:
+            raise UserError(f"--wheel-names: {len(names)} names for {args.wheels} wheels")
+    profile = road.realise(time, speed=args.speed, wheel_delays=delays, seed=args.seed, wheel_names=names)
+    warnings = road_warnings(road, profile, args.speed, delays)
+    for warning in warnings:
+        print(f"mrcontrol road: warning: {warning}", file=sys.stderr)
     write_csv(profile, args.out)
     rms_m = {name: rms(row) for name, row in zip(profile.wheel_names, profile.displacement)}
     if args.json:
         print_json({"file": str(args.out), "kind": args.kind, "samples": int(time.size),
-                    "wheel_delays_s": list(delays), "rms_m": rms_m})
+                    "wheel_delays_s": list(delays), "rms_m": rms_m, **({"warnings": warnings} if warnings else {})})
     else:
         print(f"{args.out}: {time.size} samples x {profile.wheels} wheels, rms "
               + ", ".join(f"{name} {value * 1e3:.3g} mm" for name, value in rms_m.items()))

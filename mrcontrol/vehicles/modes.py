@@ -50,9 +50,19 @@ def modes(vehicle: Vehicle, removed_dampers: tuple[str, ...] = ()) -> list[Mode]
     mode (an eigenvalue of the state matrix) whose shape matches it best (largest
     modal assurance criterion), so that each row reads "this mode, undamped and damped".
     """
+    vehicle.plant(removed_dampers)  # its matrices finite, else an error naming the model file
     block = vehicle.assembly(removed_dampers)
     mass, _, stiffness = block.matrices()
-    squared, shapes = scipy.linalg.eigh(stiffness, mass)
+    try:
+        with np.errstate(all="ignore"):
+            squared, shapes = scipy.linalg.eigh(stiffness, mass)
+            if not np.all(np.isfinite(squared)):
+                raise ValueError("non-finite eigenvalues")
+    except (ValueError, np.linalg.LinAlgError, scipy.linalg.LinAlgError) as error:
+        from ..params import ParameterError
+
+        raise ParameterError(f"{vehicle.parameters.file or 'the vehicle'}: no natural frequencies ({error}): a mass "
+                             f"or inertia too small, or a stiffness too large, for double precision") from None
     frequencies = np.sqrt(np.clip(squared, 0.0, None)) / (2 * np.pi)
     weighted = mass @ shapes
     energy = shapes * weighted
@@ -63,9 +73,15 @@ def modes(vehicle: Vehicle, removed_dampers: tuple[str, ...] = ()) -> list[Mode]
     poles, vectors = scipy.linalg.eig(block.state_space().A)
     keep = poles.imag >= -1e-9  # one of each complex pair; real (overdamped) poles too
     poles, displacement = poles[keep], vectors[:n, keep]
-    mac = np.abs(weighted.T @ displacement) ** 2 / (  # M is symmetric: shapes' M = (M shapes)'
-        modal_mass[:, None] * np.real(np.einsum("ij,ij->j", displacement.conj(), mass @ displacement))[None, :]
-    )
+    with np.errstate(all="ignore"):
+        mac = np.abs(weighted.T @ displacement) ** 2 / (  # M is symmetric: shapes' M = (M shapes)'
+            modal_mass[:, None] * np.real(np.einsum("ij,ij->j", displacement.conj(), mass @ displacement))[None, :]
+        )
+    if not np.all(np.isfinite(mac)):
+        from ..params import ParameterError
+
+        raise ParameterError(f"{vehicle.parameters.file or 'the vehicle'}: no mode shapes (not finite): a mass or "
+                             f"inertia too small, or a stiffness too large, for double precision")
     rows, columns = scipy.optimize.linear_sum_assignment(-mac)
     paired = dict(zip(rows, columns))
     result = []
@@ -80,3 +96,21 @@ def modes(vehicle: Vehicle, removed_dampers: tuple[str, ...] = ()) -> list[Mode]
             energy_share=float(energy[:, index].max()),
         ))
     return result
+
+
+#: samples a period of the fastest mode a controller acts on, at least (docs/closedloop.md):
+#: omega h = 2 pi / 10 = 0.63, the coarse end of the rules of thumb for sampled control
+SAMPLES_PER_MODE = 10
+
+
+def sampling_bound(vehicle: Vehicle) -> float:
+    """The lowest sensible controller sampling rate (Hz) for ``vehicle``:
+    :data:`SAMPLES_PER_MODE` times its highest undamped natural frequency.
+
+    Examples
+    --------
+    >>> from mrcontrol.vehicles import load_vehicle
+    >>> round(sampling_bound(load_vehicle("models/stutz2011_rigid.toml")), 1)   # 10 x 22.58 Hz
+    225.8
+    """
+    return SAMPLES_PER_MODE * max(mode.frequency_hz for mode in modes(vehicle))
