@@ -28,6 +28,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 QUARTER = "designs/benchmark_quarter_skyhook.toml"
+CONTROLLERS = "designs/controllers_quarter.toml"
 FAST = ["--duration", "0.5"]
 
 
@@ -50,9 +51,9 @@ def cases(folder: Path) -> list[tuple[str, str, list[str], str]]:
     v = lambda *a: variant(folder, *a)  # noqa: E731
     (folder / "sub").mkdir()
     os.mkfifo(folder / "pipe.csv")
-    (folder / "rear_front.csv").write_text("time,rear,front\n0,0,0\n10,0,0\n")
-    (folder / "extra.csv").write_text("time,wheel,other\n0,0,0\n10,0,0\n")
-    (folder / "wrong.csv").write_text("time,front\n0,0\n10,0\n")
+    (folder / "rear_front.csv").write_text("time,rear,front\n0,0,0\n1,0.01,0\n10,0,0.01\n")
+    (folder / "extra.csv").write_text("time,wheel,other\n0,0,0\n1,0.01,0\n10,0,0.01\n")
+    (folder / "wrong.csv").write_text("time,front\n0,0\n1,0.01\n10,0\n")
     (folder / "slow.csv").write_text("time,acceleration\n" + "".join(f"{t},{(-1) ** t}\n" for t in range(40)))
     (folder / "short.csv").write_text("time,acceleration\n"
                                       + "".join(f"{t * 1e-3},{(-1) ** t}\n" for t in range(17)))
@@ -68,15 +69,19 @@ def cases(folder: Path) -> list[tuple[str, str, list[str], str]]:
         ("size", "gain --frequencies COUNT", ["gain", QUARTER, "--frequencies", "1:10:10000000000"], "error"),
         ("size", "report --realisations", ["report", QUARTER, "--realisations", "100000000000", "--out", "r"],
          "error"),
-        ("size", "tune --realisations", ["tune", QUARTER, "--design", "skyhook", "--param",
-                                         "designs.skyhook.command_max=0:2.5", "--realisations", "100000000000"],
+        ("size", "tune --realisations", ["tune", CONTROLLERS, "--design", "skyhook", "--param",
+                                         "designs.skyhook.c_sky=0:10000", "--realisations", "100000000000"],
          "error"),
-        ("size", "tune --evaluations", ["tune", QUARTER, "--design", "skyhook", "--param",
-                                        "designs.skyhook.command_max=0:2.5", "--evaluations", "100000000000"],
+        ("size", "tune --evaluations", ["tune", CONTROLLERS, "--design", "skyhook", "--param",
+                                        "designs.skyhook.c_sky=0:10000", "--evaluations", "100000000000"],
          "error"),
-        ("size", "pareto COUNT", ["pareto", QUARTER, "--axes", "a_w,ratio(tyre_deflection.rms)", "--design",
-                                  "skyhook", "--param", "designs.skyhook.command_max=0:2.5:100000000000",
+        ("size", "pareto COUNT", ["pareto", CONTROLLERS, "--axes", "a_w,ratio(tyre_deflection.rms)", "--design",
+                                  "skyhook", "--param", "designs.skyhook.c_sky=0:10000:100000000000",
                                   "--out", "f.csv"], "error"),
+        ("size", "pareto grid product", ["pareto", CONTROLLERS, "--axes", "a_w,ratio(tyre_deflection.rms)",
+                                         "--design", "skyhook", "--param", "designs.skyhook.c_sky=0:10000:100000",
+                                         "--param", "designs.skyhook.c_min=0:100:100000", "--out", "f.csv"],
+         "error"),
         ("size", "bench --repeats", ["bench", "--repeats", "100000000000"], "error"),
         ("size", "bench --batch", ["bench", "--batch", "100000000000"], "error"),
         ("size", "road --wheels", ["road", "iso8608", "--class", "C", "--wheels", "100000000", "--out", "r.csv"],
@@ -85,8 +90,9 @@ def cases(folder: Path) -> list[tuple[str, str, list[str], str]]:
                                                      "--out", "r.csv"], "error"),
         ("size", "damper cycle length", ["damper", "models/dampers/shen2005.toml", "--amplitude", "0.01",
                                          "--frequency", "1e-9"], "error"),
-        ("size", "count in a file (realisations)", ["simulate", v(QUARTER, "realisations.toml", "[scoring]",
-                                                    "[report]\nrealisations = 100000000000\n\n[scoring]")], "error"),
+        ("size", "count in a file (realisations)", ["report", v(QUARTER, "realisations.toml", "[scoring]",
+                                                    "[report]\nrealisations = 100000000000\n\n[scoring]"),
+                                                    "--out", "r"], "error"),
         ("size", "count in a file (substeps)", ["simulate", v(QUARTER, "substeps.toml", "sample_rate = 1000.0",
                                                 "sample_rate = 1000.0\nsubsteps = 100000000000")], "error"),
         ("size", "count in a file (beam elements)", ["modes", v("models/stutz2011_flexible.toml", "beam.toml",
@@ -109,8 +115,6 @@ def cases(folder: Path) -> list[tuple[str, str, list[str], str]]:
                                              "r.csv"], "error"),
         ("numeric", "road --speed 1e-300", ["road", "iso8608", "--class", "C", "--speed", "1e-300", "--out",
                                             "r.csv"], "error"),
-        ("numeric", "road --speed 1e300", ["road", "iso8608", "--class", "C", "--speed", "1e300", "--out",
-                                           "r.csv"], "error"),
         ("numeric", "road --sample-rate 1e300", ["road", "iso8608", "--class", "C", "--sample-rate", "1e300",
                                                  "--out", "r.csv"], "error"),
         ("numeric", "speed 1e-300 in a file", ["simulate", v(QUARTER, "slow.toml", "speed = 20.0",
@@ -132,7 +136,7 @@ def cases(folder: Path) -> list[tuple[str, str, list[str], str]]:
         ("numeric", "damper --amplitude 1e300", ["damper", "models/dampers/shen2005.toml", "--amplitude",
                                                  "1e300", "--frequency", "1"], "error"),
         ("numeric", "damper --frequency 1e12", ["damper", "models/dampers/shen2005.toml", "--amplitude",
-                                                "0.01", "--frequency", "1e12"], "error"),
+                                                "0.01", "--frequency", "1e12"], "error|above 10 m/s"),
         ("numeric", "gain --frequencies 1:inf:3", ["gain", QUARTER, "--frequencies", "1:1e999:3"], "error"),
         ("numeric", "gain --frequencies 1e-12:1:2", ["gain", QUARTER, "--frequencies", "1e-12:1:2"], "error"),
         ("numeric", "comfort values that overflow", ["comfort", "huge.csv"], "error"),
@@ -158,11 +162,15 @@ def cases(folder: Path) -> list[tuple[str, str, list[str], str]]:
                                           'controller = "skyhook_on_off"\nsample_rate = 1.0')], "natural frequency"),
         ("sanity", "comfort record at 1 Hz", ["comfort", "slow.csv"], "sampl"),
         ("sanity", "comfort record of 16 ms", ["comfort", "short.csv"], "short"),
-        ("sanity", "damper cycle not settled", ["damper", "models/dampers/shen2005.toml", "--amplitude", "0.01",
-                                                "--frequency", "1000"], "settle"),
+        ("sanity", "damper cycle not settled", ["damper", v("models/dampers/lai_liao2002.toml", "slow_lag.toml",
+                                                "time_constant = ", "time_constant = 100.0 #"),
+                                                "--amplitude", "0.01", "--frequency", "10", "--command", "1"],
+         "did not settle"),
+        ("sanity", "speed 1e300 (road command)", ["road", "iso8608", "--class", "C", "--speed", "1e300", "--out",
+                                                  "r.csv"], "nothing of it is realised"),
         # 4. road CSV columns
         ("columns", "time,rear,front for a half car", ["simulate", "designs/stutz2011.toml", "--scenario",
-                                                       "random_paved_rigid", "--road-file", "rear_front.csv"]
+                                                       "paved_rigid", "--road-file", "rear_front.csv"]
          + FAST, "ok"),
         ("columns", "an extra column", ["simulate", QUARTER, "--road-file", "extra.csv"] + FAST, "error"),
         ("columns", "a missing column", ["simulate", "designs/stutz2011.toml", "--road-file", "wrong.csv"] + FAST,

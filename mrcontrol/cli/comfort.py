@@ -30,12 +30,18 @@ def add_parser(subparsers) -> None:
                                        "samples on a uniform, increasing time grid")
     parser.add_argument("--weighting", choices=tuple(ISO2631_WEIGHTINGS), default="Wk",
                         help="Wk: vertical (default); Wd: horizontal")
+    parser.add_argument("--column", metavar="NAME",
+                        help="the acceleration column of a file of several (e.g. written by mrcontrol simulate "
+                             "--signals-out); default: 'acceleration', or the file's only column after 'time'")
     parser.add_argument("--json", action="store_true", help="print JSON")
     parser.set_defaults(run=run)
 
 
-def read_signal_csv(path: str | Path, columns: tuple[str, str] = COLUMNS) -> tuple[float, np.ndarray]:
-    """Read a two-column signal file: the header row ``columns``, then one sample a row.
+def read_signal_csv(path: str | Path, columns: tuple[str, str] = COLUMNS,
+                    column: str | None = None) -> tuple[float, np.ndarray]:
+    """Read a signal file: the header row ``columns``, then one sample a row; or, with
+    ``column``, that column of a file ``time,<signal>,...`` (``None``: a file of one signal
+    column after ``time`` is read whatever its name).
 
     Blank lines are skipped; the time must be increasing and uniform (see
     :func:`mrcontrol.indices.uniform_sample_time`).
@@ -61,9 +67,16 @@ def read_signal_csv(path: str | Path, columns: tuple[str, str] = COLUMNS) -> tup
     """
     path = Path(path)
     expected = ",".join(columns)
-    header, table, lines = read_numeric_csv(path, expected, {columns[0]: "s", columns[1]: "m/s^2"})
-    if header != tuple(columns):
-        raise UserError(f"{path}: line 1: header is '{','.join(header)}'; expected '{expected}'")
+    header, table, lines = read_numeric_csv(path, expected, {columns[0]: "s", "*": "m/s^2"})
+    if column is None and len(header) == 2 and header[0] == columns[0]:
+        column = header[1]
+    if column is not None and header[0] == columns[0] and column in header[1:]:
+        table = table[:, [0, header.index(column)]]
+    elif column is not None and header[0] == columns[0]:
+        raise UserError(f"{path}: line 1: no column '{column}' (--column); columns: {', '.join(header[1:])}")
+    elif header != tuple(columns):
+        raise UserError(f"{path}: line 1: header is '{','.join(header)}'; expected '{expected}' "
+                        f"(or time,<signals> with --column NAME)")
     if len(table) < MINIMUM_SAMPLES:
         raise UserError(f"{path}: {len(table)} samples; expected at least {MINIMUM_SAMPLES}")
     try:
@@ -75,7 +88,7 @@ def read_signal_csv(path: str | Path, columns: tuple[str, str] = COLUMNS) -> tup
 
 
 def run(args) -> int:
-    dt, acceleration = read_signal_csv(args.signal)
+    dt, acceleration = read_signal_csv(args.signal, column=args.column)
     try:
         found = comfort(acceleration, dt, args.weighting)
     except UserError as error:

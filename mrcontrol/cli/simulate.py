@@ -3,6 +3,19 @@
 from __future__ import annotations
 
 from . import add_compile_option, compile_choice, print_json, print_warnings
+from ..errors import UserError
+from ..fileio import atomic_write, check_output_file
+
+
+def write_signals(response, names: list[str], path) -> None:
+    """``time,<names>`` of ``response`` as CSV at ``path``, whole or not at all (numbers in the
+    shortest form that reads back to the same float)."""
+    names = list(dict.fromkeys(names))
+    columns = [response.time] + [response[name] for name in names]  # an unknown name: one line listing them
+    with atomic_write(path) as stream:
+        stream.write(",".join(["time", *names]) + "\n")
+        for row in zip(*(column.tolist() for column in columns)):
+            stream.write(",".join(map(repr, row)) + "\n")
 
 
 def add_parser(subparsers) -> None:
@@ -17,6 +30,13 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--road-file", metavar="FILE.csv",
                         help="replace each scenario's road by a measured profile (time, one column per wheel)")
     parser.add_argument("--json", action="store_true", help="print JSON")
+    parser.add_argument("--signals-out", metavar="FILE.csv",
+                        help="write the recorded signals of one run as CSV, time,<signal>,... (the input of "
+                             "mrcontrol comfort): the run of --signals-design on the first scenario")
+    parser.add_argument("--signals-design", metavar="NAME",
+                        help="the design whose run --signals-out writes (default: the first that is not the baseline)")
+    parser.add_argument("--signal", action="append", metavar="NAME", dest="signals",
+                        help="a signal --signals-out writes (repeatable; default: the scored and comfort signals)")
     add_compile_option(parser)
     parser.set_defaults(run=run)
 
@@ -24,9 +44,26 @@ def add_parser(subparsers) -> None:
 def run(args) -> int:
     from ..designs import format_table, load_study, pick_scenarios
 
+    if args.signals_out is not None:
+        try:
+            check_output_file(args.signals_out)  # before anything runs
+        except UserError as error:
+            raise UserError(f"--signals-out {error}") from None
+    elif args.signals_design is not None or args.signals:
+        raise UserError("--signals-design and --signal choose what --signals-out writes; give --signals-out FILE.csv")
     study = load_study(args.design).with_overrides(args.duration, args.seed, args.road_file, compile_choice(args))
-    results = study.evaluate(pick_scenarios(study, args.scenario))
+    scenarios = pick_scenarios(study, args.scenario)
+    responses = {} if args.signals_out is not None else None
+    if responses is not None:
+        design = args.signals_design or next((d for d in study.designs if d != study.baseline), study.baseline)
+        if design not in study.designs:
+            raise UserError(f"--signals-design: no design '{design}' in {study.file}; designs: "
+                            f"{', '.join(study.designs)}")
+    results = study.evaluate(scenarios, responses=responses)
     print_warnings(results)
+    if responses is not None:
+        write_signals(responses[(scenarios[0], design)], args.signals or list(study.signals + study.comfort),
+                      args.signals_out)
     if args.json:
         print_json(results)
     else:
