@@ -165,7 +165,7 @@ def check_input_file(path: str | os.PathLike, what: str = "a file") -> Path:
         raise UserError(f"{path}: not a regular file (a device, pipe or socket); expected {what}")
     limit = file_limit()
     if status.st_size > limit:
-        raise UserError(f"{path}: {status.st_size / 1e6:.4g} MB, more than the {limit / 1e6:.4g} MB a file read "
+        raise UserError(f"{path}: {status.st_size / 1e6:.4g} MB ({status.st_size} bytes), more than the {limit / 1e6:.4g} MB a file read "
                         f"may be (1/16 of the memory budget, ${MEMORY_ENV})")
     return path
 
