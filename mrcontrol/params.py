@@ -192,6 +192,7 @@ class Section:
         self.file = Path(file)
         self.prefix = prefix
         self._taken: set[str] = set()
+        self._known: set[str] = set()
 
     # -- helpers -------------------------------------------------------------
     def key(self, name: str) -> str:
@@ -204,6 +205,8 @@ class Section:
         return ParameterError(f"{self.file}: key '{self.key(name)}': expected {expected}{tail}")
 
     def __contains__(self, name: str) -> bool:
+        # a reader that asks whether a key is there knows it: it is allowed here (done)
+        self._known.add(name)
         return name in self.data
 
     def keys(self) -> list[str]:
@@ -369,7 +372,7 @@ class Section:
         """Reject any key of this table that was never taken."""
         unknown = [name for name in self.data if name not in self._taken]
         if unknown:
-            allowed = ", ".join(sorted(self._taken)) or "none"
+            allowed = ", ".join(sorted(self._taken | self._known)) or "none"
             raise ParameterError(
                 f"{self.file}: unknown key '{self.key(unknown[0])}' (allowed here: {allowed})"
             )
