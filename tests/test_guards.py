@@ -273,3 +273,36 @@ def test_road_model_writes_the_columns_of_the_car_that_reads_it(tmp_path, capsys
     assert main(["road", "iso8608", "--class", "C", "--duration", "1", "--model",
                  str(ROOT / "models/darus2009_full.toml"), "--out", str(out)]) == 0
     assert out.read_text().splitlines()[0] == "time,front_left,front_right,rear_left,rear_right"
+
+
+# -- 5. the tour's pieces -------------------------------------------------------------------
+def test_allowed_here_lists_every_key_the_reader_knows(tmp_path, capsys):
+    design = tmp_path / "typo.toml"
+    design.write_text(Path(QUARTER).read_text().replace("sample_rate = 1000.0", "sample_rate = 1000.0\nsubstep = 3")
+                      .replace("../models", str(ROOT / "models")))
+    line = one_error_line(capsys, ["simulate", design])
+    # substeps and compile are read only when present: they are allowed all the same
+    assert line.endswith("unknown key 'substep' (allowed here: compile, dampers, designs, meta, model, published, "
+                         "report, sample_rate, scenarios, scoring, substeps)")
+
+
+def test_simulate_signals_out_writes_what_comfort_reads(tmp_path, capsys):
+    out = tmp_path / "seat.csv"
+    assert main(["simulate", QUARTER, "--duration", "3", "--no-compile", "--signals-out", str(out),
+                 "--signal", "body_acceleration"]) == 0
+    capsys.readouterr()
+    lines = out.read_text().splitlines()
+    assert lines[0] == "time,body_acceleration" and len(lines) == 1 + 3000
+    study = designs.load_study(QUARTER).with_overrides(duration=3.0, compile=False)
+    response = study.run(study.scenarios["iso_c_20"], "skyhook")       # the first design that is not the baseline
+    np.testing.assert_array_equal([float(line.split(",")[1]) for line in lines[1:]], response["body_acceleration"])
+    assert main(["comfort", str(out), "--json"]) == 0
+    import json
+
+    assert json.loads(capsys.readouterr().out)["duration"] == 3.0
+    assert "no signal 'seat_acceleration'" in one_error_line(
+        capsys, ["simulate", QUARTER, "--duration", "0.5", "--signals-out", tmp_path / "x.csv", "--signal",
+                 "seat_acceleration"])
+    assert not (tmp_path / "x.csv").exists()
+    assert f"--signals-out {tmp_path}: is a folder" in one_error_line(
+        capsys, ["simulate", QUARTER, "--signals-out", tmp_path])
