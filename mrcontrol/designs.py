@@ -61,8 +61,11 @@ from __future__ import annotations
 
 import copy
 import functools
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+
+import numpy as np
 
 from . import params
 from .closedloop import STARTS, ClosedLoop, Response
@@ -268,9 +271,22 @@ class Study:
                 dt = response.time[1] - response.time[0]
                 signals = {s: response[s] for s in self.signals}
                 derivatives = {s: response.derivative(s) for s in self.signals if response.derivative(s) is not None}
-                scored[design] = signal_indices(signals, dt, derivatives)
+                where = f"{self.file}: design '{design}', scenario '{name}'"
+                try:
+                    with np.errstate(over="ignore"):  # an overflow is said below, by signal and index
+                        scored[design] = signal_indices(signals, dt, derivatives)
+                except ValueError as error:  # a non-finite sample
+                    raise UserError(f"{where}: {error} (the run diverged)") from None
+                for signal, values in scored[design].items():
+                    bad = [index for index, value in values.items() if not math.isfinite(value)]
+                    if bad:
+                        raise UserError(f"{where}: {bad[0]} of '{signal}' is {values[bad[0]]} (the run overflowed or "
+                                        f"diverged); expected physical parameters and inputs in SI units")
                 if self.comfort:
-                    comforts[design] = {s: comfort(response[s], dt, self.weighting) for s in self.comfort}
+                    try:
+                        comforts[design] = {s: comfort(response[s], dt, self.weighting) for s in self.comfort}
+                    except UserError as error:
+                        raise UserError(f"{where}: {error}") from None
             baseline = scored[self.baseline]
             still = [s for s in self.signals if any(baseline[s][index] == 0 for index in baseline[s])]
             if still:

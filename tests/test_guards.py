@@ -306,3 +306,13 @@ def test_simulate_signals_out_writes_what_comfort_reads(tmp_path, capsys):
     assert not (tmp_path / "x.csv").exists()
     assert f"--signals-out {tmp_path}: is a folder" in one_error_line(
         capsys, ["simulate", QUARTER, "--signals-out", tmp_path])
+
+
+def test_indices_that_overflow_are_an_error_naming_design_scenario_and_signal(tmp_path, capsys):
+    design = tmp_path / "overflow.toml"
+    design.write_text(Path(QUARTER).read_text().replace('road = { kind = "iso8608", class = "C" }',
+                                                        'road = { kind = "bump", height = 1e200, width = 5.0 }')
+                      .replace("../models", str(ROOT / "models")))
+    line = one_error_line(capsys, ["simulate", design, "--duration", "1", "--no-compile"])
+    assert line.endswith("overflow.toml: design 'passive', scenario 'iso_c_20': rms of 'body_displacement' is inf "
+                         "(the run overflowed or diverged); expected physical parameters and inputs in SI units")
