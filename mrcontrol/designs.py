@@ -292,7 +292,8 @@ class Study:
             if still:
                 raise UserError(f"{self.file}: scenario '{name}': the baseline '{self.baseline}' leaves "
                                 f"'{still[0]}' at zero over the run ({scenario.duration:g} s), so no ratio to it "
-                                f"exists; does the run end before the road reaches the car?")
+                                f"exists; " + next((w.split(": ", 1)[1] for w in warnings if ": road: " in w),
+                                                   "does the run end before the road reaches the car?"))
             entries = []
             # where the study has a clairvoyant bound: each design's objective and the fraction of
             # the achievable improvement it reaches (mrcontrol.bound.achieved_fractions)

@@ -316,3 +316,13 @@ def test_indices_that_overflow_are_an_error_naming_design_scenario_and_signal(tm
     line = one_error_line(capsys, ["simulate", design, "--duration", "1", "--no-compile"])
     assert line.endswith("overflow.toml: design 'passive', scenario 'iso_c_20': rms of 'body_displacement' is inf "
                          "(the run overflowed or diverged); expected physical parameters and inputs in SI units")
+
+
+def test_a_bump_after_the_run_is_said_in_the_error_it_causes(tmp_path, capsys):
+    design = tmp_path / "late.toml"
+    design.write_text(Path(QUARTER).read_text().replace('road = { kind = "iso8608", class = "C" }',
+                                                        'road = { kind = "bump", preset = "seed_001", start = 20.0 }')
+                      .replace("../models", str(ROOT / "models")))
+    line = one_error_line(capsys, ["simulate", design, "--duration", "1", "--no-compile"])
+    assert line.endswith("so no ratio to it exists; road: the bump reaches the first wheel at 20 s, after the end of "
+                         "the run (1 s)")
