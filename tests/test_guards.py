@@ -146,8 +146,7 @@ def test_road_warnings():
     late = roads.Bump(0.1, 0.5, start=5.0)
     assert road_warnings(late, late.realise(time, speed=20.0), 20.0) == [
         "road: the bump reaches the first wheel at 5 s, after the end of the run (2 s)",
-        "road: the bump passes in 0.025 s, under two samples (0.02 s): it lies above half the sampling rate (50 Hz)"
-        if False else "road: flat over the run (every wheel's profile is constant)"]
+        "road: flat over the run (every wheel's profile is constant)"]
     narrow = roads.Bump(0.1, 0.1, start=0.5)        # 0.1 m at 20 m/s: 5 ms, under two samples of 10 ms
     assert any("under two samples" in w for w in road_warnings(narrow, narrow.realise(time, speed=20.0), 20.0))
     high = roads.ISO8608Road("C", band=(30.0, 40.0))   # 600..800 Hz at 20 m/s, Nyquist 50 Hz

@@ -12,8 +12,10 @@ Examples
 >>> from mrcontrol.roads import Bump, time_grid
 >>> time = time_grid(2.0, 1000.0)
 >>> road = Bump(height=0.1, width=0.5, start=5.0)
->>> road_warnings(road, road.realise(time, speed=20.0), 20.0)
-['road: the bump reaches the first wheel at 5 s, after the end of the run (2 s)', 'road: flat over the run (every wheel's profile is constant)']
+>>> for warning in road_warnings(road, road.realise(time, speed=20.0), 20.0):
+...     print(warning)
+road: the bump reaches the first wheel at 5 s, after the end of the run (2 s)
+road: flat over the run (every wheel's profile is constant)
 """
 
 from __future__ import annotations
