@@ -37,7 +37,6 @@ A passive quarter car over a half-sine bump:
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -47,6 +46,7 @@ from . import compiled
 from .controllers.base import BuildContext, ControlLaw, Controller
 from .controllers.skyhook import Passive
 from .errors import UserError
+from .limits import MEMORY_ENV, memory_budget  # noqa: F401 - the one budget, re-exported
 from .vehicles import Vehicle
 
 
@@ -114,24 +114,9 @@ UNROLLED_SUBSTEPS = 8
 #: bytes a run holds per recorded signal and sample, an estimate: four doubles (the recorded
 #: array, the response's signals, the indices' and the report's work arrays)
 BYTES_PER_SIGNAL_SAMPLE = 32
-#: environment variable setting the memory budget of one run, in bytes
-MEMORY_ENV = "MRCONTROL_MEMORY_BUDGET"
-
-
-def memory_budget() -> float:
-    """The most a run may hold (bytes): ``$MRCONTROL_MEMORY_BUDGET``, else half the machine's memory."""
-    chosen = os.environ.get(MEMORY_ENV, "").strip()
-    if chosen:
-        try:
-            return float(chosen)
-        except ValueError:
-            raise UserError(f"${MEMORY_ENV}: expected a number of bytes, got {chosen!r}") from None
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
-        return 8e9
-
-
+#: most RK4 sub-steps a sample: beyond, the model is not physical (a vanishing mass) or the
+#: run would take hours (the project's designs need at most 20)
+MAX_SUBSTEPS = 10_000
 #: where a run starts (ClosedLoop's ``start``)
 STARTS = ("equilibrium", "zero")
 
@@ -305,6 +290,12 @@ class ClosedLoop:
         if self.fixed_substeps and (isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1):
             raise UserError(f"substeps must be a whole number >= 1, got {substeps}")
         self.substeps = int(substeps) if self.fixed_substeps else self._default_substeps()
+        if self.substeps > MAX_SUBSTEPS:
+            raise UserError(f"{vehicle.parameters.file or 'the vehicle'}: {self.substeps:.3g} RK4 sub-steps a sample "
+                            f"at {1 / self.sample_time:g} Hz, more than {MAX_SUBSTEPS}: "
+                            + ("lower substeps" if self.fixed_substeps else
+                               "the fastest element is too fast (a mass or inertia too small, or a stiffness or "
+                               "damping too large); expected physical values in SI units"))
         self._steps: dict[int, ca.Function] = {}
         self._substep_functions: dict[int, ca.Function] = {}
         self._built: dict[tuple[int, int], ca.Function] = {}

@@ -61,8 +61,11 @@ from __future__ import annotations
 
 import copy
 import functools
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+
+import numpy as np
 
 from . import params
 from .closedloop import STARTS, ClosedLoop, Response
@@ -194,9 +197,35 @@ class Study:
         try:
             time, disturbances, parameters = self.inputs(scenario, loop, roads)
             # the disturbances (road displacement and velocity at each wheel) are recorded signals too
-            return loop.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed, parameters=parameters)
+            response = loop.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed,
+                                     parameters=parameters)
         except UserError as error:
             raise UserError(f"{self.file}: design '{design}', scenario '{scenario.name}': {error}") from None
+        notes = self._sanity(scenario, design, loop, time, disturbances)
+        return replace(response, notes=response.notes + tuple(notes)) if notes else response
+
+    def _sanity(self, scenario: Scenario, design: str, loop: ClosedLoop, time, disturbances: dict) -> list[str]:
+        """What is suspicious about a run (said, not refused): its road (``road: ...``,
+        :func:`~mrcontrol.roads.checks.road_warnings`) and a controller sampled below
+        :func:`~mrcontrol.vehicles.modes.sampling_bound` of the vehicle it is designed on."""
+        from .roads.checks import road_warnings
+        from .roads.profile import RoadProfile
+        from .vehicles.modes import SAMPLES_PER_MODE, sampling_bound
+
+        corners = loop.vehicle.parameters.corners
+        names = [loop.vehicle.signal(c.name, "road") for c in corners]
+        front = max(c.x for c in corners)
+        profile = RoadProfile(time, [disturbances[n] for n in names], [disturbances[n + "_velocity"] for n in names],
+                              tuple(names))
+        notes = road_warnings(scenario.road, profile, scenario.speed, [(front - c.x) / scenario.speed for c in corners])
+        spec = self.designs[design]
+        if spec.controller.name != "passive":
+            bound = sampling_bound(self.vehicle(spec.design_model or scenario.model))
+            if 1 / spec.sample_time < bound:
+                notes.append(f"the controller samples at {1 / spec.sample_time:g} Hz, below {bound:.4g} Hz: "
+                             f"{SAMPLES_PER_MODE} x the highest natural frequency ({bound / SAMPLES_PER_MODE:.4g} Hz) "
+                             f"of the vehicle it acts on (docs/closedloop.md)")
+        return notes
 
     def inputs(self, scenario: Scenario, loop: ClosedLoop, roads: dict | None = None) -> tuple:
         """``(time, disturbances, parameters)`` of ``scenario`` on ``loop`` (what :meth:`run` simulates);
@@ -236,21 +265,39 @@ class Study:
             scored, comforts, warnings, roads, runs = {}, {}, [], {}, {}
             for design in self.designs:
                 response = runs[design] = self.run(scenario, design, cache, roads)
-                warnings += [f"design '{design}', scenario '{name}': {note}" for note in response.notes]
+                for note in response.notes:  # a road's warning once per scenario, the rest per design
+                    text = f"scenario '{name}': {note}" if note.startswith("road: ") else \
+                        f"design '{design}', scenario '{name}': {note}"
+                    if text not in warnings:
+                        warnings.append(text)
                 if responses is not None:
                     responses[(name, design)] = response
                 dt = response.time[1] - response.time[0]
                 signals = {s: response[s] for s in self.signals}
                 derivatives = {s: response.derivative(s) for s in self.signals if response.derivative(s) is not None}
-                scored[design] = signal_indices(signals, dt, derivatives)
-                comforts[design] = {s: ComfortFigures.from_json(comfort(response[s], dt, self.weighting))
-                                    for s in self.comfort}
+                where = f"{self.file}: design '{design}', scenario '{name}'"
+                try:
+                    with np.errstate(over="ignore"):  # an overflow is said below, by signal and index
+                        scored[design] = signal_indices(signals, dt, derivatives)
+                except ValueError as error:  # a non-finite sample
+                    raise UserError(f"{where}: {error} (the run diverged)") from None
+                for signal, values in scored[design].items():
+                    bad = [index for index, value in values.items() if not math.isfinite(value)]
+                    if bad:
+                        raise UserError(f"{where}: {bad[0]} of '{signal}' is {values[bad[0]]} (the run overflowed or "
+                                        f"diverged); expected physical parameters and inputs in SI units")
+                try:
+                    comforts[design] = {s: ComfortFigures.from_json(comfort(response[s], dt, self.weighting))
+                                        for s in self.comfort}
+                except UserError as error:
+                    raise UserError(f"{where}: {error}") from None
             baseline = scored[self.baseline]
             still = [s for s in self.signals if any(baseline[s][index] == 0 for index in baseline[s])]
             if still:
                 raise UserError(f"{self.file}: scenario '{name}': the baseline '{self.baseline}' leaves "
                                 f"'{still[0]}' at zero over the run ({scenario.duration:g} s), so no ratio to it "
-                                f"exists; does the run end before the road reaches the car?")
+                                f"exists; " + next((w.split(": ", 1)[1] for w in warnings if ": road: " in w),
+                                                   "does the run end before the road reaches the car?"))
             entries = []
             # where the study has a clairvoyant bound: each design's objective and the fraction of
             # the achievable improvement it reaches (mrcontrol.bound.achieved_fractions)
@@ -305,7 +352,8 @@ def road_inputs(vehicle: Vehicle, road, time, speed: float, seed: int) -> dict:
     wheel lagging the front axle by its distance behind it over ``speed``."""
     corners = vehicle.parameters.corners
     front = max(c.x for c in corners)
-    profile = road.realise(time, speed=speed, wheel_delays=[(front - c.x) / speed for c in corners], seed=seed)
+    profile = road.realise(time, speed=speed, wheel_delays=[(front - c.x) / speed for c in corners], seed=seed,
+                           wheel_names=vehicle.corner_names)  # a road file's columns are matched by these names
     inputs = {}
     for i, corner in enumerate(corners):
         inputs[vehicle.signal(corner.name, "road")] = profile.displacement[i]

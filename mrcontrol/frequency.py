@@ -50,6 +50,7 @@ import numpy as np
 from .designs import Study, road_inputs
 from .errors import UserError
 from .indices import rms
+from .limits import TASK_BYTES, check_count
 from .roads import SineRoad
 
 #: m/s, the road's velocity amplitude at every frequency (CHOICE, module docstring)
@@ -76,8 +77,9 @@ def parse_frequencies(text: str) -> np.ndarray:
         raise UserError(f"{text!r}: expected START:STOP:COUNT in Hz, e.g. {DEFAULT_FREQUENCIES}",
                         parameter="frequencies")
     start, stop, count = numbers
-    if not (0 < start and (start < stop or (start == stop and count == 1)) and count >= 1):
-        raise UserError(f"{text!r}: expected 0 < START < STOP (Hz) and COUNT >= 1", parameter="frequencies")
+    if not (0 < start and (start < stop or (start == stop and count == 1)) and count >= 1 and math.isfinite(stop)):
+        raise UserError(f"{text!r}: expected 0 < START < STOP (Hz, finite) and COUNT >= 1", parameter="frequencies")
+    check_count("COUNT", count, TASK_BYTES, parameter="frequencies")
     return np.geomspace(start, stop, count) if count > 1 else np.array([start])
 
 

@@ -111,15 +111,15 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     dict
         Its content.
     """
+    from .fileio import read_text
+
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ParameterError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise ParameterError(f"{path}: is a folder, expected a TOML file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise ParameterError(f"{path}: cannot be read ({error})") from None
+        text = read_text(path, "a TOML file")
+    except ParameterError:
+        raise
+    except UserError as error:
+        raise ParameterError(str(error)) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -193,6 +193,7 @@ class Section:
         self.file = Path(file)
         self.prefix = prefix
         self._taken: set[str] = set()
+        self._known: set[str] = set()
 
     # -- helpers -------------------------------------------------------------
     def key(self, name: str) -> str:
@@ -205,6 +206,8 @@ class Section:
         return ParameterError(f"{self.file}: key '{self.key(name)}': expected {expected}{tail}")
 
     def __contains__(self, name: str) -> bool:
+        # a reader that asks whether a key is there knows it: it is allowed here (done)
+        self._known.add(name)
         return name in self.data
 
     def keys(self) -> list[str]:
@@ -275,12 +278,24 @@ class Section:
         expected = "a number >= 0" + (f" in {unit}" if unit else "")
         return self.number(name, unit, default, minimum=0.0, expected=expected)
 
-    def integer(self, name: str, default: Any = _MISSING, *, minimum: int = 1) -> int:
-        """A whole number of at least ``minimum``."""
-        expected = f"a whole number >= {minimum}"
+    def integer(self, name: str, default: Any = _MISSING, *, minimum: int = 1, maximum: int | None = None) -> int:
+        """A whole number of at least ``minimum`` (and at most ``maximum``).
+
+        A count (``minimum >= 1``) without a ``maximum`` is also checked against the memory
+        budget, at :data:`mrcontrol.limits.TASK_BYTES` a unit
+        (:func:`mrcontrol.limits.check_count`): a typo of a few zeros is refused by name.
+        """
+        expected = f"a whole number >= {minimum}" if maximum is None else f"a whole number {minimum}..{maximum}"
         raw = self._raw(name, default, expected)
-        if isinstance(raw, bool) or not isinstance(raw, int) or raw < minimum:
+        if isinstance(raw, bool) or not isinstance(raw, int) or raw < minimum or (maximum is not None and raw > maximum):
             raise self.error(name, expected, raw)
+        if minimum >= 1 and maximum is None and raw is not default:
+            from .limits import TASK_BYTES, check_count
+
+            try:
+                check_count(f"{self.file}: key '{self.key(name)}'", raw, TASK_BYTES)
+            except UserError as error:
+                raise ParameterError(str(error)) from None
         return raw
 
     def string(self, name: str, default: Any = _MISSING, *, choices: tuple[str, ...] | None = None) -> str:
@@ -358,7 +373,7 @@ class Section:
         """Reject any key of this table that was never taken."""
         unknown = [name for name in self.data if name not in self._taken]
         if unknown:
-            allowed = ", ".join(sorted(self._taken)) or "none"
+            allowed = ", ".join(sorted(self._taken | self._known)) or "none"
             raise ParameterError(
                 f"{self.file}: unknown key '{self.key(unknown[0])}' (allowed here: {allowed})"
             )

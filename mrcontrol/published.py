@@ -141,7 +141,7 @@ class ReportOptions:
     psd_band: tuple[float, float] = PSD_BAND
 
     def realisations_or(self, count: int | None) -> int:
-        """``count`` road realisations per scenario, else the file's ``realisations``.
+        """``count`` road realisations per scenario (within the memory budget), else the file's ``realisations``.
 
         >>> ReportOptions(realisations=3).realisations_or(None), ReportOptions().realisations_or(5)
         (3, 5)
@@ -150,12 +150,11 @@ class ReportOptions:
         ...
         mrcontrol.errors.UserError: realisations: expected a whole number >= 1, got 0
         """
-        from .errors import UserError
+        from .limits import TASK_BYTES, check_count
 
-        count = self.realisations if count is None else count
-        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-            raise UserError(f"expected a whole number >= 1, got {count}", parameter="realisations")
-        return count
+        if count is None:
+            return self.realisations  # checked when the file was read
+        return check_count("", count, TASK_BYTES, parameter="realisations")
 
 
 def _tables(section: Section, name: str) -> tuple[Section, list[Section]]:

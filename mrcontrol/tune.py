@@ -67,6 +67,7 @@ from .designs import Study, load_study, pick_scenarios
 from .errors import UserError
 from .fileio import atomic_write
 from .indices import COMFORT_INDEX_NAMES, COMFORT_NUMBER_NAMES, INDEX_NAMES
+from .limits import TASK_BYTES, check_count
 from .results import DesignResult
 
 #: the indices a name ``SIGNAL.INDEX`` may end with (not the band: it is a word)
@@ -470,8 +471,7 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
         raise UserError(f"give at least one KEY=LOW:HIGH of design '{design}'", parameter="bounds")
     if len({b.name for b in bounds}) != len(bounds):
         raise UserError("each key once", parameter="bounds")
-    if evaluations < 2:
-        raise UserError(f"expected a whole number >= 2, got {evaluations}", parameter="evaluations")
+    check_count("", evaluations, TASK_BYTES, minimum=2, parameter="evaluations")
     raw = params.read_toml(path)["designs"][design]
     takes = [name for name in inspect.signature(REGISTRY[raw["controller"]]).parameters]
     for bound in bounds:

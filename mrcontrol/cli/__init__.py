@@ -44,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(f"{__name__}.{name}").add_parser(subparsers)
-    parser.set_defaults(commands=subparsers.choices)
+    parser.set_defaults(command_parsers=subparsers.choices)
     return parser
 
 
@@ -124,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.run(args) or 0
     except UserError as error:
-        message = flag_message(error, args.commands.get(args.command))
+        message = flag_message(error, args.command_parsers.get(args.command))
         print(f"mrcontrol {args.command}: error: {message}", file=sys.stderr)
         return 2
     except BrokenPipeError:
