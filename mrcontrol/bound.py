@@ -69,6 +69,9 @@ class BoundSolution:
         IPOPT iterations, summed over the windows.
     seconds : float
         Wall time of building and solving.
+    model_objective : float
+        The objective the NLP reached on its own (smoothed, :func:`smoothed`) model, summed over
+        the windows' kept samples; ``objective`` is the true model's on the same commands.
     """
 
     commands: np.ndarray
@@ -76,6 +79,7 @@ class BoundSolution:
     status: str
     iterations: int
     seconds: float
+    model_objective: float = float("nan")
 
 
 def objective_rows(signal_names, sites, objective: dict, where: str = "objective",
@@ -106,18 +110,74 @@ def objective_value(response: Response, objective: dict) -> float:
     return total
 
 
-def _shooting(loop: ClosedLoop, steps: int):
-    """``(advance_map, signals_map)`` over ``steps`` samples: the evaluator's step and its recorded
-    signals, mapped over columns."""
-    rates, signals = loop.equations()
+#: the smoothing of ``|x|`` inside the NLP (design key ``smoothing``), in the SI unit of each argument
+#: (m for a Bouc-Wen hysteretic variable, m/s for a relative velocity): ``benchmarks/clairvoyant_bound.py``
+SMOOTHING = 1e-3
+
+
+def smoothed(function: ca.Function, smoothing: float) -> ca.Function:
+    """``function`` (an SX function) with every ``|x|`` replaced by ``sqrt(x^2 + e^2)`` and every
+    ``sign(x)`` by ``x / sqrt(x^2 + e^2)``, ``e = smoothing``; the function itself when it has
+    neither (or ``smoothing`` is 0).
+
+    The Bouc-Wen hysteresis' ``|xdot - ydot|`` and ``|h|^(n-1)`` have kinks at every stroke
+    reversal; IPOPT's Newton steps stall on them (300 iterations without converging on 2 s of
+    the Shen damper). Only the NLP uses the smoothed model: the bound's objective is that of the
+    true model on the commands found, and the evaluator replays them on the true model.
+
+    Examples
+    --------
+    >>> x = ca.SX.sym("x")
+    >>> f = smoothed(ca.Function("f", [x], [ca.fabs(x) + ca.sign(x)]), 0.1)
+    >>> round(float(f(0.0)), 6), round(float(f(10.0)), 4)
+    (0.1, 11.0)
+    """
+    ops = [function.instruction_id(k) for k in range(function.n_instructions())]
+    if not smoothing or not any(op in (ca.OP_FABS, ca.OP_SIGN) for op in ops):
+        return function
+    inputs = function.sx_in()
+    outputs = [ca.SX.zeros(function.sparsity_out(i)) for i in range(function.n_out())]
+    work = [None] * function.sz_w()
+    square = smoothing * smoothing
+    for k, op in enumerate(ops):
+        out, arguments = function.instruction_output(k), function.instruction_input(k)
+        if op == ca.OP_INPUT:
+            work[out[0]] = inputs[arguments[0]].nz[arguments[1]]
+        elif op == ca.OP_OUTPUT:
+            outputs[out[0]].nz[out[1]] = work[arguments[0]]
+        elif op == ca.OP_CONST:
+            work[out[0]] = ca.SX(function.instruction_constant(k))
+        elif op == ca.OP_FABS:
+            work[out[0]] = ca.sqrt(work[arguments[0]] ** 2 + square)
+        elif op == ca.OP_SIGN:
+            work[out[0]] = work[arguments[0]] / ca.sqrt(work[arguments[0]] ** 2 + square)
+        elif len(arguments) == 1:
+            work[out[0]] = ca.SX.unary(op, work[arguments[0]])
+        else:
+            work[out[0]] = ca.SX.binary(op, work[arguments[0]], work[arguments[1]])
+    return ca.Function(function.name() + "_smoothed", inputs, outputs, function.name_in(), function.name_out(),
+                       {"cse": True})
+
+
+def _advance(loop: ClosedLoop) -> ca.Function:
+    """The evaluator's step as one SX function ``(state, command, now, after, parameters)``."""
+    rates, _ = loop.equations()
     state = ca.SX.sym("state", rates.size1_in(0))
     command = ca.SX.sym("command", rates.size1_in(1))
     now = ca.SX.sym("now", rates.size1_in(2))
     after = ca.SX.sym("after", rates.size1_in(2))
     parameters = ca.SX.sym("parameters", rates.size1_in(3))
-    advance = ca.Function("advance", [state, command, now, after, parameters],
-                          [loop.advance(state, command, now, after, parameters)], {"cse": True})
-    return advance.map(steps), signals.map(steps), advance
+    return ca.Function("advance", [state, command, now, after, parameters],
+                       [loop.advance(state, command, now, after, parameters)], {"cse": True})
+
+
+def _shooting(loop: ClosedLoop, steps: int, smoothing: float = 0.0):
+    """``(advance_map, signals_map, advance)`` over ``steps`` samples: the evaluator's step and its
+    recorded signals, mapped over columns (both :func:`smoothed` by ``smoothing``), and the
+    unsmoothed step."""
+    _, signals = loop.equations()
+    advance = _advance(loop)
+    return smoothed(advance, smoothing).map(steps), smoothed(signals, smoothing).map(steps), advance
 
 
 def _trajectory(advance: ca.Function, start_state, commands, table, parameters) -> np.ndarray:
@@ -129,11 +189,13 @@ def _trajectory(advance: ca.Function, start_state, commands, table, parameters) 
 
 
 def _solve_window(loop, start_state, commands, table, parameters, rows, limits, max_iterations, total_steps,
-                  periodic=False):
-    """One IPOPT solve over the samples of ``commands`` (its warm start); ``periodic``: the state
-    at the end equals the (free) state at the start instead of ``start_state``."""
+                  periodic=False, smoothing=0.0):
+    """One IPOPT solve over the samples of ``commands`` (its warm start), on the model
+    :func:`smoothed` by ``smoothing`` (the states guessed along the true model's trajectory of
+    the warm start); ``periodic``: the state at the end equals the (free) state at the start
+    instead of ``start_state``."""
     n_act, steps = commands.shape
-    advance_map, signals_map, advance = _shooting(loop, steps)
+    advance_map, signals_map, advance = _shooting(loop, steps, smoothing)
     guess = _trajectory(advance, start_state, commands, table, parameters)
     # scaled variables: commands on [0, 1] over a finite range (else in units of the warm start's
     # largest force, at least 100 N), states in units of their largest value along the warm start
@@ -189,7 +251,7 @@ def _solve_window(loop, start_state, commands, table, parameters, rows, limits, 
 
 def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, warm_commands=None,
                 parameters=None, limits=None, window: float | None = None, overlap: float = 0.0,
-                max_iterations: int = 300, periodic: bool = False) -> BoundSolution:
+                max_iterations: int = 300, periodic: bool = False, smoothing: float = SMOOTHING) -> BoundSolution:
     """The command sequence of ``loop``'s actuators that minimises ``objective`` on a known road.
 
     Parameters
@@ -213,6 +275,9 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
     periodic : bool
         The periodic optimum of a periodic road whose period is the record (the frequency
         benchmark): the state returns to its start, which is free. No windows.
+    smoothing : float
+        ``e`` of the NLP's smoothed ``|x|`` (:func:`smoothed`; 0: none), in the SI unit of each
+        argument. The returned ``objective`` is always the true model's.
     """
     started = clock.perf_counter()
     time, table, _ = loop._inputs(time, disturbances, None, 0)
@@ -232,24 +297,31 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
     length = steps if window is None else max(1, int(round(window / loop.sample_time)))
     keep = steps if window is None else max(1, length - int(round(overlap / loop.sample_time)))
     commands, iterations, start = np.empty((n_act, steps)), 0, 0
+    advance = _advance(loop)
+    smooth = smoothed(advance, smoothing) is not advance
     while start < steps:
         stop = min(start + length, steps)
         values, states, stats = _solve_window(loop, state, warm_commands[:, start:stop], table[:, start:stop + 1],
                                               parameters, rows, (low, high), max_iterations, steps,
-                                              periodic and window is None)
+                                              periodic and window is None, smoothing)
         last = stop if stop == steps else min(start + keep, stop)
         commands[:, start:last] = values[:, : last - start]
-        state = states[:, last - start]
+        if smooth and last < steps:   # the next window starts where the true model is, not the NLP's
+            state = _trajectory(advance, state, commands[:, start:last], table[:, start:last + 1], parameters)[:, -1]
+        else:
+            state = states[:, last - start]
         iterations += int(stats.get("iter_count", 0))
         status = str(stats.get("return_status", ""))
         start = last
-    # the objective of the whole sequence, evaluated on the shooting model
-    _, signals_map, advance = _shooting(loop, steps)
-    x = _trajectory(advance, states[:, 0] if periodic else loop.initial_state()[:n_state], commands, table,
-                    parameters)
-    recorded = np.asarray(signals_map(x[:, :-1], commands, table[:, :-1], np.tile(parameters[:, None], steps)))
-    cost = sum(weight * float(np.sum(np.square(recorded[row]))) for row, weight in rows) / steps
-    return BoundSolution(commands, cost, status, iterations, clock.perf_counter() - started)
+    # the objective of the whole sequence on the true model (and on the NLP's smoothed one)
+    costs = []
+    for level in ((0.0, smoothing) if smooth else (0.0,)):
+        advance_map, signals_map, _ = _shooting(loop, steps, level)
+        x = _trajectory(smoothed(advance, level), states[:, 0] if periodic else loop.initial_state()[:n_state],
+                        commands, table, parameters)
+        recorded = np.asarray(signals_map(x[:, :-1], commands, table[:, :-1], np.tile(parameters[:, None], steps)))
+        costs.append(sum(weight * float(np.sum(np.square(recorded[row]))) for row, weight in rows) / steps)
+    return BoundSolution(commands, costs[0], status, iterations, clock.perf_counter() - started, costs[-1])
 
 
 def _with_controller(study, design: str, controller):
@@ -310,7 +382,7 @@ def run_bound(study, scenario, design: str, cache: dict | None = None, roads: di
     warm = _warm_commands(study, scenario, design, loop, cache, roads)
     solution = solve_bound(loop, time, disturbances, controller.objective, warm, parameters,
                            bound_limits(study, design, loop), controller.window, controller.overlap,
-                           controller.max_iterations)
+                           controller.max_iterations, smoothing=controller.smoothing)
     response = replay(study, design, solution.commands, scenario.model, time, disturbances, parameters,
                       scenario.noise, scenario.seed)
     return response
@@ -345,7 +417,7 @@ def gain_responder(study):
                               for site in loop.sites])
         solution = solve_bound(loop, time[: samples + 1], one, controller.objective, warm,
                                limits=bound_limits(study, design, loop), max_iterations=controller.max_iterations,
-                               periodic=True)
+                               periodic=True, smoothing=controller.smoothing)
         phase = np.mod(time[:-1], 1.0 / frequency) / loop.sample_time
         commands = solution.commands[:, np.clip(np.round(phase).astype(int), 0, samples - 1)]
         return replay(study, design, commands, scenario.model, time, disturbances)

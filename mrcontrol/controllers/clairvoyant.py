@@ -19,6 +19,7 @@ A design table reads::
     # force_max = 600.0              # N, active only
     # window = 2.0                   # s: solve in windows of this length ...
     # overlap = 0.5                  # s: ... each overlapping the next by this much
+    # smoothing = 1e-3               # |x| -> sqrt(x^2 + e^2) inside the NLP only (SI unit of x; 0: none)
 
 Examples
 --------
@@ -61,12 +62,17 @@ class Clairvoyant(Controller):
         s: solve in windows of ``window`` that overlap by ``overlap`` (default: the whole run at once).
     max_iterations : int
         IPOPT's iteration limit.
+    smoothing : float
+        ``e`` of the smoothed ``|x| -> sqrt(x^2 + e^2)`` (and ``sign``) of the damper model inside
+        the NLP only (:func:`mrcontrol.bound.smoothed`), in the SI unit of each argument (m, m/s);
+        0: the true model. The solution is scored and replayed on the true model.
     """
 
     name = "clairvoyant"
 
     def __init__(self, objective: dict, warm_start: str | None = None, force_max: float | None = None,
-                 window: float | None = None, overlap: float = 0.0, max_iterations: int = 300):
+                 window: float | None = None, overlap: float = 0.0, max_iterations: int = 300,
+                 smoothing: float = 1e-3):
         if not objective or any(not (math.isfinite(w) and w >= 0) for w in objective.values()) \
                 or not any(w > 0 for w in objective.values()):
             raise UserError(f"clairvoyant: objective needs weights >= 0, at least one > 0; got {objective!r}")
@@ -75,9 +81,12 @@ class Clairvoyant(Controller):
         if window is not None and not (window > 0 and 0 <= overlap < window):
             raise UserError(f"clairvoyant: expected window > 0 s and 0 <= overlap < window, got window = "
                             f"{window!r}, overlap = {overlap!r}")
+        if not (math.isfinite(smoothing) and smoothing >= 0):
+            raise UserError(f"clairvoyant: smoothing must be >= 0 (SI unit of each |x|), got {smoothing!r}")
         self.objective = dict(objective)
         self.warm_start, self.force_max = warm_start, force_max
         self.window, self.overlap, self.max_iterations = window, overlap, max_iterations
+        self.smoothing = float(smoothing)
 
     @classmethod
     def from_section(cls, section) -> Clairvoyant:
@@ -95,6 +104,9 @@ class Clairvoyant(Controller):
                 arguments[key] = section.positive(key, "N" if key == "force_max" else "s")
         if "overlap" in section:
             arguments["overlap"] = section.nonnegative("overlap", "s")
+        if "smoothing" in section:
+            arguments["smoothing"] = section.number("smoothing", "", minimum=0.0,
+                                                    expected="a number >= 0 in the SI unit of each smoothed |x| (m, m/s)")
         if "max_iterations" in section:
             arguments["max_iterations"] = section.integer("max_iterations", minimum=1)
         return cls(**arguments)
