@@ -137,6 +137,77 @@ def test_no_causal_design_beats_the_bound(short_study):
             assert objective_value(short_study.run(scenario, name, cache), objective) > bound, name
 
 
+@pytest.fixture(scope="module")
+def quarter_study():
+    return load_study(ROOT / "designs/controllers_quarter.toml").with_overrides(duration=0.5)
+
+
+def test_no_causal_design_of_controllers_quarter_beats_its_bound(quarter_study):
+    # each design against the bound of its own actuation (bound_mr: the Shen damper; bound_active: +-600 N)
+    from mrcontrol.bound import bound_of
+
+    scenario = quarter_study.scenarios["iso_c_20"]
+    cache: dict = {}
+    bounds = {}
+    for name, design in quarter_study.designs.items():
+        if design.controller.name == "clairvoyant":
+            continue
+        bound = bound_of(quarter_study, name)
+        objective = quarter_study.designs[bound].controller.objective
+        if bound not in bounds:
+            bounds[bound] = objective_value(quarter_study.run(scenario, bound, cache), objective)
+        assert objective_value(quarter_study.run(scenario, name, cache), objective) > bounds[bound], name
+    assert set(bounds) == {"bound_mr", "bound_active"}
+
+
+def test_the_mr_bound_agrees_from_three_warm_starts(quarter_study):
+    # the Shen damper's hysteresis smoothed inside the NLP: three starts reach one optimum of the true model
+    from mrcontrol.bound import bound_loop
+
+    study = quarter_study.with_overrides(duration=0.3)
+    scenario = study.scenarios["iso_c_20"]
+    loop = bound_loop(study, "bound_mr")
+    time, road, _ = study.inputs(scenario, loop)
+    costs = []
+    for warm in ("skyhook", "groundhook", "mpc_mr"):
+        commands = study.run(scenario, warm)["command"][None, :]
+        costs.append(solve_bound(loop, time, road, RIDE, commands).objective)
+    assert max(costs) <= 1.01 * min(costs)
+
+
+def test_smoothing_stays_inside_the_nlp():
+    # the NLP's model is smoothed, the bound's objective is the true model's: the evaluator's replay gives
+    # it to round-off, and the smoothed model's own objective is close to it (the smoothing costs little)
+    from mrcontrol.bound import _advance, smoothed
+    from mrcontrol.controllers import Playback
+
+    loop = ClosedLoop(SOSTHENE, dampers={"wheel": SHEN}, controller=Passive())
+    time, road = iso_road(loop, 0.3)
+    solution = solve_bound(loop, time, road, RIDE, smoothing=1e-3)
+    again = ClosedLoop(SOSTHENE, dampers={"wheel": SHEN}, controller=Playback(solution.commands))
+    assert objective_value(again.simulate(time, road), RIDE) == pytest.approx(solution.objective, rel=1e-9)
+    assert solution.model_objective == pytest.approx(solution.objective, rel=1e-3)
+    assert solution.model_objective != solution.objective            # the NLP did run on another model
+    # a model without |x| (an ideal actuator) is left as it is: the bounds of other designs do not move
+    ideal = ClosedLoop(SOSTHENE, actuators=("wheel",), controller=Passive(), force_map="active")
+    advance = _advance(ideal)
+    assert smoothed(advance, 1e-3) is advance
+
+
+def test_smoothed_replaces_abs_and_sign_by_their_smooth_forms():
+    from mrcontrol.bound import smoothed
+
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    f = ca.Function("f", [x, y], [ca.fabs(x) * y + ca.sign(y) * ca.exp(x), x * y])
+    g = smoothed(f, 0.1)
+    for a, b in ((0.0, 0.0), (0.3, -2.0), (-1.5, 0.05)):
+        s = np.hypot(a, 0.1)
+        expected = s * b + b / np.hypot(b, 0.1) * np.exp(a)
+        assert float(g(a, b)[0]) == pytest.approx(expected, rel=1e-12)
+        assert float(g(a, b)[1]) == a * b
+    assert smoothed(f, 0.0) is f
+
+
 def test_objective_keys_must_be_signals():
     loop = ClosedLoop(SOSTHENE, actuators=("wheel",), controller=Passive(), force_map="active")
     with pytest.raises(UserError, match="key 'body_jerk'"):
@@ -176,6 +247,7 @@ def test_simulate_json_gives_each_designs_achieved_fraction(capsys):
      "key 'designs.clairvoyant.objective.body_jerk': expected a signal name"),
     ('warm_start = "skyhook"', 'warm_start = "clairvoyant"', "key 'designs.clairvoyant.warm_start'"),
     ('warm_start = "skyhook"', 'warm_start = "skyhook"\nforce_max = 100.0', "designs.clairvoyant.force_max"),
+    ('warm_start = "skyhook"', 'warm_start = "skyhook"\nsmoothing = -0.001', "key 'designs.clairvoyant.smoothing'"),
 ])
 def test_bad_bound_keys_give_one_line(tmp_path, capsys, old, new, words):
     from mrcontrol.cli import main
