@@ -9,14 +9,14 @@ Cases (each one IPOPT solve on one two-core machine, multiple shooting on the ev
   +-600 N, no passive damper, the MPC weights), 10 s at 1 kHz, warm-started from ``mpc_active``;
 - ``mr``: the bound ``bound_mr`` of ``designs/controllers_quarter.toml`` (the Shen modified Bouc-Wen damper,
   0-2.5 A, the MPC weights), 10 s at 1 kHz, warm-started from the clipped skyhook, its |x| smoothed inside the
-  NLP (``smoothing``, default 1e-3; ``--smoothing``), scored and replayed on the true model; the same record in
-  windows of 2 s overlapping 0.5 s (``--windows``), and the loss;
+  NLP (``smoothing``, default 1e-3; ``--smoothing``), scored and replayed on the true model; or in windows
+  of ``--window`` s overlapping a quarter of it (the loss: the two objectives);
 - ``half``: a bound on the rigid half car of seed 001 (``designs/stutz2011.toml``, scenario
   ``paved_rigid``, the Lai & Liao dampers with their voltage lag), comfort objective on the driver
   and seat accelerations, warm-started from MR-LQG: ``--half-duration`` seconds (default 10).
 
     /work/main/.venv/bin/python benchmarks/clairvoyant_bound.py [--case quarter|active|mr|half|all]
-                                                                [--half-duration S] [--smoothing E] [--windows] [--json]
+                                                                [--half-duration S] [--smoothing E] [--window S] [--json]
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def active() -> dict:
             "passive_objective": objective_value(study.run(scenario, "passive"), objective)}
 
 
-def mr(smoothing: float, windows: bool) -> dict:
+def mr(smoothing: float, window: float | None) -> dict:
     study = load_study(ROOT / "designs/controllers_quarter.toml")
     scenario = study.scenarios["iso_c_20"]
     loop = bound_loop(study, "bound_mr")
@@ -80,19 +80,16 @@ def mr(smoothing: float, windows: bool) -> dict:
     objective = study.designs["bound_mr"].controller.objective
     warm = study.run(scenario, "skyhook")["command"][None, :]
     result = {"samples": len(time_grid) - 1, "states": int(loop.equations()[0].size1_in(0)),
-              "substeps": loop.substeps, "smoothing": smoothing}
-    full = solve_bound(loop, time_grid, road, objective, warm, smoothing=smoothing)
-    replayed = objective_value(replay(study, "bound_mr", full.commands, None, time_grid, road), objective)
-    result.update(full_seconds=full.seconds, full_iterations=full.iterations, full_status=full.status,
-                  full_objective=full.objective, nlp_model_objective=full.model_objective,
-                  replayed_objective=replayed)
-    if windows:
-        windowed = solve_bound(loop, time_grid, road, objective, warm, window=2.0, overlap=0.5, smoothing=smoothing)
-        result.update(windowed_seconds=windowed.seconds, windowed_iterations=windowed.iterations,
-                      windowed_status=windowed.status, windowed_objective=windowed.objective,
-                      window_loss=windowed.objective / full.objective - 1)
+              "substeps": loop.substeps, "smoothing": smoothing, "window": window or 0.0,
+              "overlap": window / 4 if window else 0.0}
     for name in ("passive", "skyhook", "skyhook_on_off", "mpc_mr", "mpc_passive"):
         result[f"{name}_objective"] = objective_value(study.run(scenario, name), objective)
+    solution = solve_bound(loop, time_grid, road, objective, warm, smoothing=smoothing, window=window,
+                           overlap=result["overlap"])
+    replayed = objective_value(replay(study, "bound_mr", solution.commands, None, time_grid, road), objective)
+    result.update(seconds=solution.seconds, iterations=solution.iterations, status=solution.status,
+                  objective=solution.objective, nlp_model_objective=solution.model_objective,
+                  replayed_objective=replayed)
     return result
 
 
@@ -119,7 +116,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--case", choices=("quarter", "active", "mr", "half", "all"), default="all")
     parser.add_argument("--smoothing", type=float, default=1e-3, help="the MR bound's smoothing (m, m/s)")
-    parser.add_argument("--windows", action="store_true", help="mr: also solve in windows of 2 s overlapping 0.5 s")
+    parser.add_argument("--window", type=float, default=None, metavar="S",
+                        help="mr: solve in windows of S seconds overlapping S/4 (default: the whole record at once)")
     parser.add_argument("--half-duration", type=float, default=10.0, metavar="S")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     arguments = parser.parse_args()
@@ -130,7 +128,7 @@ def main() -> None:
     if arguments.case in ("active", "all"):
         results["active"] = active()
     if arguments.case in ("mr", "all"):
-        results["mr"] = mr(arguments.smoothing, arguments.windows)
+        results["mr"] = mr(arguments.smoothing, arguments.window)
     if arguments.case in ("half", "all"):
         results["half"] = half(arguments.half_duration)
     results["wall_seconds"] = time.perf_counter() - started

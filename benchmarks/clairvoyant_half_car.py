@@ -1,0 +1,127 @@
+"""Where the clairvoyant bound's cost goes on the rigid half car of seed 001 (``designs/stutz2011.toml``).
+
+The bound is the NLP of :mod:`mrcontrol.bound` (multiple shooting, one interval per sample on the
+evaluator's step, IPOPT with the exact Hessian), on scenario ``paved_rigid`` (the Lai & Liao dampers
+with their voltage lag, 20 states, 2 commands, 5 kHz), comfort objective on the driver and seat
+accelerations, warm-started from MR-LQG. For each record length it measures, each in its own process
+(its peak memory its own):
+
+- the NLP's size (variables, equality constraints) and the step's size (CasADi instructions of one
+  sample's step, of its Jacobian, of its Lagrangian's Hessian: the expression expansion);
+- IPOPT's iterations and wall time, split into the Hessian of the Lagrangian (``hess_l``), the
+  constraints' Jacobian (``jac_g``) and the rest (IPOPT's linear algebra and the other callbacks);
+- the peak resident memory;
+
+and extrapolates linearly in samples, per iteration, to the scenario's 10 s (50 000 samples).
+
+    /work/main/.venv/bin/python benchmarks/clairvoyant_half_car.py [--durations 0.01,0.02,0.04]
+                                                                   [--substeps 10] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+OBJECTIVE = {"driver_acceleration": 1.0, "seat_base_acceleration": 1.0}
+FULL_SECONDS = 10.0
+
+
+def one(duration: float, substeps: int) -> dict:
+    """One solve of ``duration`` seconds (run in a child process)."""
+    from mrcontrol.bound import SMOOTHING, _advance, _solve_window, bound_loop, objective_rows, objective_value
+    from mrcontrol.controllers import Clairvoyant
+    from mrcontrol.designs import Design, load_study
+
+    study = load_study(ROOT / "designs/stutz2011.toml").with_overrides(duration=duration)
+    lqg = study.designs["MR-LQG"]
+    bound = Design("bound", Clairvoyant(OBJECTIVE, warm_start="MR-LQG"), "mr", "clipped", lqg.sample_time,
+                   substeps=substeps)
+    study = replace(study, designs={**study.designs, "bound": bound})
+    scenario = study.scenarios["paved_rigid"]
+    loop = bound_loop(study, "bound", scenario.model)
+    time_grid, road, _ = study.inputs(scenario, loop)
+    response = study.run(scenario, "MR-LQG")
+    warm = np.vstack([response[loop.vehicle.signal(site, "command")] for site in loop.sites])
+    _, table, _ = loop._inputs(time_grid, road, None, 0)
+    rates, _ = loop.equations()
+    n, m = rates.size1_in(0), rates.size1_in(1)
+    steps = len(time_grid) - 1
+    advance = _advance(loop)
+    x, u = ca.SX.sym("x", n), ca.SX.sym("u", m)
+    d0, d1, p = (ca.SX.sym(k, rates.size1_in(i)) for k, i in (("d0", 2), ("d1", 2), ("p", 3)))
+    lam = ca.SX.sym("lam", n)
+    step = advance(x, u, d0, d1, p)
+    jacobian = ca.Function("step_jacobian", [x, u, d0, d1, p], [ca.jacobian(step, ca.vertcat(x, u))], {"cse": True})
+    hessian = ca.Function("step_hessian", [x, u, d0, d1, p, lam], [ca.hessian(ca.dot(lam, step), ca.vertcat(x, u))[0]],
+                          {"cse": True})
+    rows = objective_rows(loop.signal_names, set(loop.sites), OBJECTIVE)
+    low, high = loop._limits()
+    started = time.perf_counter()
+    _, _, stats = _solve_window(loop, loop.initial_state()[:n], np.clip(warm, low[:, None], high[:, None]), table,
+                                loop.parameters(), rows, (low, high), 300, steps, smoothing=SMOOTHING)
+    seconds = time.perf_counter() - started
+    calls = {k: stats.get(f"t_wall_nlp_{k}", 0.0) for k in ("hess_l", "jac_g", "f", "g", "grad_f")}
+    return {"duration": duration, "samples": steps, "states": n, "commands": m, "substeps": loop.substeps,
+            "variables": n * (steps + 1) + m * steps, "equality_constraints": n * (steps + 1),
+            "step_instructions": advance.n_instructions(), "jacobian_instructions": jacobian.n_instructions(),
+            "hessian_instructions": hessian.n_instructions(),
+            "status": stats.get("return_status"), "iterations": int(stats.get("iter_count", 0)),
+            "solve_seconds": seconds, "hess_l_seconds": calls["hess_l"], "jac_g_seconds": calls["jac_g"],
+            "rest_seconds": seconds - calls["hess_l"] - calls["jac_g"],
+            "hess_l_calls": int(stats.get("n_call_nlp_hess_l", 0)), "jac_g_calls": int(stats.get("n_call_nlp_jac_g", 0)),
+            "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            "mr_lqg_objective": objective_value(response, OBJECTIVE)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--durations", default="0.01,0.02,0.04", help="record lengths, s, comma-separated")
+    parser.add_argument("--substeps", type=int, default=10, help="RK4 sub-steps per sample (the file's MR designs: 10)")
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    parser.add_argument("--one", type=float, help=argparse.SUPPRESS)
+    arguments = parser.parse_args()
+    if arguments.one is not None:
+        print(json.dumps(one(arguments.one, arguments.substeps)))
+        return
+    runs = []
+    for duration in (float(d) for d in arguments.durations.split(",")):
+        child = subprocess.run([sys.executable, __file__, "--one", str(duration), "--substeps", str(arguments.substeps)],
+                               capture_output=True, text=True, check=True)
+        runs.append(json.loads(child.stdout.strip().splitlines()[-1]))
+    samples = FULL_SECONDS * 5000.0
+    last = runs[-1]
+    per_sample_iteration = {k: last[f"{k}_seconds"] / (last["samples"] * max(1, last["iterations"]))
+                            for k in ("hess_l", "jac_g", "rest")}
+    extrapolated = {"samples": samples,
+                    "seconds_per_iteration": sum(per_sample_iteration.values()) * samples,
+                    "hess_l_share": per_sample_iteration["hess_l"] / sum(per_sample_iteration.values()),
+                    "memory_mb_per_sample": (last["peak_memory_mb"] - runs[0]["peak_memory_mb"])
+                    / max(1, last["samples"] - runs[0]["samples"])}
+    extrapolated["hours_at_measured_iterations"] = extrapolated["seconds_per_iteration"] * last["iterations"] / 3600
+    result = {"runs": runs, "extrapolated_10s": extrapolated}
+    if arguments.json:
+        print(json.dumps(result, indent=2))
+        return
+    keys = [k for k in runs[0] if k != "status"]
+    print("  ".join(f"{k:>12}" for k in ("", *[f"{r['duration']:g} s" for r in runs])))
+    for key in keys:
+        print(f"{key:>22}  " + "  ".join(f"{r[key]:>12.4g}" if isinstance(r[key], float) else f"{r[key]:>12}"
+                                        for r in runs))
+    print("status: " + ", ".join(str(r["status"]) for r in runs))
+    for key, value in extrapolated.items():
+        print(f"10 s: {key} {value:.4g}")
+
+
+if __name__ == "__main__":
+    main()
