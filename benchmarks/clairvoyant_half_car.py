@@ -39,7 +39,8 @@ FULL_SECONDS = 10.0
 
 def one(duration: float, substeps: int) -> dict:
     """One solve of ``duration`` seconds (run in a child process)."""
-    from mrcontrol.bound import SMOOTHING, _advance, _solve_window, bound_loop, objective_rows, objective_value
+    from mrcontrol.bound import (SMOOTHING, _advance, _solve_window, _trajectory, bound_loop, objective_rows,
+                                 objective_value)
     from mrcontrol.controllers import Clairvoyant
     from mrcontrol.designs import Design, load_study
 
@@ -68,9 +69,13 @@ def one(duration: float, substeps: int) -> dict:
     rows = objective_rows(loop.signal_names, set(loop.sites), OBJECTIVE)
     low, high = loop._limits()
     started = time.perf_counter()
-    _, _, stats = _solve_window(loop, loop.initial_state()[:n], np.clip(warm, low[:, None], high[:, None]), table,
+    commands, _, stats = _solve_window(loop, loop.initial_state()[:n], np.clip(warm, low[:, None], high[:, None]), table,
                                 loop.parameters(), rows, (low, high), 300, steps, smoothing=SMOOTHING)
     seconds = time.perf_counter() - started
+    states = _trajectory(advance, loop.initial_state()[:n], commands, table, loop.parameters())
+    recorded = np.asarray(loop.equations()[1].map(steps)(states[:, :-1], commands, table[:, :-1],
+                                                         np.tile(loop.parameters()[:, None], steps)))
+    bound_objective = sum(w * float(np.sum(np.square(recorded[row]))) for row, w in rows) / steps
     calls = {k: stats.get(f"t_wall_nlp_{k}", 0.0) for k in ("hess_l", "jac_g", "f", "g", "grad_f")}
     return {"duration": duration, "samples": steps, "states": n, "commands": m, "substeps": loop.substeps,
             "variables": n * (steps + 1) + m * steps, "equality_constraints": n * (steps + 1),
@@ -81,7 +86,7 @@ def one(duration: float, substeps: int) -> dict:
             "rest_seconds": seconds - calls["hess_l"] - calls["jac_g"],
             "hess_l_calls": int(stats.get("n_call_nlp_hess_l", 0)), "jac_g_calls": int(stats.get("n_call_nlp_jac_g", 0)),
             "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            "mr_lqg_objective": objective_value(response, OBJECTIVE)}
+            "bound_objective": bound_objective, "mr_lqg_objective": objective_value(response, OBJECTIVE)}
 
 
 def main() -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -82,6 +83,8 @@ def test_on_a_level_road_at_rest_the_law_asks_no_force():
 
 def test_mpc_on_the_quarter_car_beats_passive_and_its_mr_version_the_passive_car():
     study = load_study(CONTROLLERS).with_overrides(duration=3.0)
+    # the designs compared (the file's clairvoyant bounds are solved on each road: tests/test_bound.py)
+    study = replace(study, designs={name: study.designs[name] for name in ("passive", "mpc_active", "mpc_mr")})
     results = study.evaluate()["scenarios"][0]["designs"]
     ratio = {d["name"]: d["relative"]["body_acceleration"]["rms"] for d in results}
     # docs/controllers.md, seeds 1-5 over 10 s: 0.734 +- 0.011 (active) and 0.961 +- 0.006 (MR)
