@@ -16,6 +16,10 @@ and the states they produce, and then replayed through the evaluator
 (:class:`~mrcontrol.controllers.clairvoyant.Playback`), whose indices are those of every other
 design. Savaresi et al. (2010), ch. 5; Poussot-Vassal et al., CDC 2010.
 
+A damper model with kinks (the Bouc-Wen hysteresis' ``|x|``) is smoothed inside the NLP only
+(:func:`smoothed`, the design's ``smoothing``): IPOPT stalls on the kinks, and the bound is the
+true model's objective on the commands found, which the evaluator replays.
+
 A long record may be solved in overlapping windows (``window``, ``overlap`` of the design):
 each window starts from the state the previous one reached at its start and keeps its commands
 up to the next window's start; the windowed sequence is a feasible one, so its cost is an upper
