@@ -63,6 +63,7 @@ import copy
 import functools
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any, Protocol
 
 from . import params
 from .closedloop import STARTS, ClosedLoop, Response
@@ -73,12 +74,23 @@ from .indices import comfort, high_command_fraction, index_ratios, peak, settlin
 from .params import ParameterError, Section
 from .published import Published, ReportOptions, read_published, read_report_options
 from .results import ComfortFigures, DamperFigures, DesignResult, Evaluation, Indices, ScenarioResult, SignalResult
-from .roads import CsvRoad, engine_force_from_section, road_from_section
+from .roads import CsvRoad, EnginePulse, EngineUnbalance, Road, engine_force_from_section, road_from_section
 from .vehicles import Vehicle, read_parameters
 
 ACTUATIONS = ("passive", "mr", "active")
 #: the [dampers] key that puts one damper at every corner
 ALL_CORNERS = "corners"
+
+
+class LoopStore(Protocol):
+    """Where :class:`Study` keeps the closed loops it built, by ``(design, model[, start])``:
+    a ``dict``, or this process's store seen by a task (:class:`mrcontrol.execution.LoopCache`)."""
+
+    def __contains__(self, key: object, /) -> bool: ...
+
+    def __getitem__(self, key: tuple[str, ...], /) -> ClosedLoop: ...
+
+    def __setitem__(self, key: tuple[str, ...], loop: ClosedLoop, /) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -103,13 +115,14 @@ class Scenario:
     """One road (and external forces) over which every design runs."""
 
     name: str
-    road: object
+    road: Road
     speed: float
     duration: float
     seed: int
     noise: float
     model: Path
-    forces: dict = field(default_factory=dict)
+    #: mass -> the external force on it
+    forces: dict[str, EngineUnbalance | EnginePulse] = field(default_factory=dict)
     perturb: tuple[tuple[str, float], ...] = ()
     #: "equilibrium" (at rest in the static equilibrium with the dampers' preload) or "zero"
     start: str = "equilibrium"
@@ -157,7 +170,7 @@ class Study:
         return vehicle_from(model or self.model, self.model_overrides, scale)
 
     # -- running ----------------------------------------------------------------
-    def closed_loop(self, design: str, model: Path | None = None, cache: dict | None = None,
+    def closed_loop(self, design: str, model: Path | None = None, cache: LoopStore | None = None,
                     start: str = "equilibrium") -> ClosedLoop:
         """The closed loop of ``design`` on ``model`` (default: the study's) starting at ``start``
         (:class:`~mrcontrol.closedloop.ClosedLoop`), built once per cache."""
@@ -167,7 +180,8 @@ class Study:
         spec = self.designs[design]
         vehicle = self.vehicle(model)
         design_vehicle = self.vehicle(spec.design_model) if spec.design_model else None
-        dampers, actuators = {}, ()
+        dampers: dict[str, Damper] = {}
+        actuators: tuple[str, ...] = ()
         if spec.actuation == "mr":
             dampers = self.dampers_on(vehicle)
         elif spec.actuation == "active":
@@ -184,7 +198,8 @@ class Study:
             cache[key] = loop
         return loop
 
-    def run(self, scenario: Scenario, design: str, cache: dict | None = None, roads: dict | None = None) -> Response:
+    def run(self, scenario: Scenario, design: str, cache: LoopStore | None = None,
+            roads: dict | None = None) -> Response:
         """Simulate ``design`` over ``scenario``; ``roads`` keeps realised roads by sample time."""
         if self.designs[design].controller.name == "clairvoyant":
             from .bound import run_bound  # solved on this scenario's road, then replayed
@@ -218,7 +233,7 @@ class Study:
             parameters = loop.parameters(self.vehicle(scenario.model, scenario.perturb))
         return time, disturbances, parameters
 
-    def evaluate(self, scenarios: list[str] | None = None, cache: dict | None = None,
+    def evaluate(self, scenarios: list[str] | None = None, cache: LoopStore | None = None,
                  responses: dict | None = None) -> Evaluation:
         """Score every design on each scenario (:class:`~mrcontrol.results.Evaluation`;
         its ``to_json()`` is the output of ``mrcontrol simulate --json``).
@@ -229,13 +244,17 @@ class Study:
         ``(scenario, design) -> Response``. The road is realised once per scenario and
         sample rate, for every design.
         """
-        cache = {} if cache is None else cache
+        loops: LoopStore = {} if cache is None else cache
         results = []
         for name in scenarios or list(self.scenarios):
             scenario = self.scenarios[name]
-            scored, comforts, warnings, roads, runs = {}, {}, [], {}, {}
+            scored: dict[str, dict[str, dict[str, float]]] = {}
+            comforts: dict[str, dict[str, ComfortFigures]] = {}
+            warnings: list[str] = []
+            roads: dict = {}
+            runs: dict[str, Response] = {}
             for design in self.designs:
-                response = runs[design] = self.run(scenario, design, cache, roads)
+                response = runs[design] = self.run(scenario, design, loops, roads)
                 warnings += [f"design '{design}', scenario '{name}': {note}" for note in response.notes]
                 if responses is not None:
                     responses[(name, design)] = response
@@ -260,9 +279,9 @@ class Study:
             for design, indices in scored.items():
                 ratios = index_ratios(indices, baseline)
                 settling, dampers = self._response_figures(design, scenario, runs[design])
-                signals = {s: SignalResult(s, Indices.from_json(indices[s]), Indices.from_json(ratios[s]), settling[s])
-                           for s in indices}
-                entries.append(DesignResult(design, signals, comforts[design], dampers, fractions.get(design)))
+                results_of = {s: SignalResult(s, Indices.from_json(indices[s]), Indices.from_json(ratios[s]),
+                                              settling[s]) for s in indices}
+                entries.append(DesignResult(design, results_of, comforts[design], dampers, fractions.get(design)))
             results.append(ScenarioResult(name, tuple(entries), tuple(warnings)))
         return Evaluation(str(self.file), self.baseline, tuple(results))
 
@@ -289,13 +308,13 @@ class Study:
             raise UserError(f"must be positive, got {duration} s", parameter="duration")
         scenarios = {}
         for name, scenario in self.scenarios.items():
-            changes = {}
+            changes: dict[str, Any] = {}
             if duration is not None:
                 changes["duration"] = float(duration)
             if seed is not None:
                 changes["seed"] = int(seed)
             if road_file is not None:
-                changes["road"] = CsvRoad(road_file)
+                changes["road"] = CsvRoad(Path(road_file))
             scenarios[name] = replace(scenario, **changes)
         return replace(self, scenarios=scenarios, compile=self.compile if compile is None else compile)
 
@@ -352,18 +371,19 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
     """
     path = Path(path)
     data = copy.deepcopy(params.read_toml(path))
-    model_overrides, damper_overrides = [], {}
+    model_pairs: list[tuple[str, object]] = []
+    damper_pairs: dict[str, list[tuple[str, object]]] = {}
     for dotted, value in (overrides or {}).items():
         # a {value, unit} table is kept as sorted pairs: vehicles are cached by their overrides
         frozen = tuple(sorted(value.items())) if isinstance(value, dict) else value
         if dotted.startswith("model."):
-            model_overrides.append((dotted[len("model."):], frozen))
+            model_pairs.append((dotted[len("model."):], frozen))
         elif dotted.startswith("dampers.") and dotted.count(".") >= 2:
             _, site, key = dotted.split(".", 2)
-            damper_overrides.setdefault(site, []).append((key, frozen))
+            damper_pairs.setdefault(site, []).append((key, frozen))
         else:
             params.set_key(data, dotted, value, path)
-    model_overrides = tuple(model_overrides)
+    model_overrides = tuple(model_pairs)
     top = Section(data, path)
     folder = path.parent
     meta = top.meta()
@@ -378,11 +398,11 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
         for site in dampers_table.keys():
             dampers[site] = _path(dampers_table, site, folder)
         dampers_table.done()
-    for site in damper_overrides:
+    for site in damper_pairs:
         if site not in dampers:
-            raise ParameterError(f"{path}: override 'dampers.{site}.{damper_overrides[site][0][0]}': no site "
+            raise ParameterError(f"{path}: override 'dampers.{site}.{damper_pairs[site][0][0]}': no site "
                                  f"'{site}' in [dampers] ({', '.join(dampers) or 'none'})")
-    damper_overrides = {site: tuple(pairs) for site, pairs in damper_overrides.items()}
+    damper_overrides = {site: tuple(pairs) for site, pairs in damper_pairs.items()}
     damper_models = {site: load_damper(damper_file, damper_overrides.get(site, ()))
                      for site, damper_file in dampers.items()}
     sites = vehicle_from(model, model_overrides).actuator_sites()
@@ -416,7 +436,7 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
     for name, table in top.sections("scenarios").items():
         scenario_model = _path(table, "model", folder) if "model" in table else model
         vehicle_from(scenario_model, model_overrides)
-        perturb = ()
+        perturb: tuple[tuple[str, float], ...] = ()
         if "perturb" in table:
             perturb_table = table.section("perturb")
             perturb = tuple((key, perturb_table.positive(key, "")) for key in perturb_table.keys())

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .controllers import REGISTRY
+from .controllers import Clairvoyant, Passive
 from .designs import Design, Study, load_study, pick_scenarios
 from .errors import UserError
 from .fileio import atomic_write
@@ -147,8 +147,8 @@ def _candidates(path: Path, study: Study, design: str | None, parameters: Sequen
             kind = "design"
         # the point's design first after the baseline (the one scored); a bound also keeps the causal
         # design its solve starts from
-        kept = [study.baseline, name] + ([spec.controller.warm_start]
-                                         if kind == "bound" and spec.controller.warm_start else [])
+        warm_start = spec.controller.warm_start if isinstance(spec.controller, Clairvoyant) else None
+        kept = [study.baseline, name] + ([warm_start] if kind == "bound" and warm_start else [])
         found.append((Point(name, name, (), kind, spec.actuation),
                       replace(base, designs={n: base.designs[n] for n in dict.fromkeys(kept)})))
     if study.damper_models:
@@ -156,7 +156,7 @@ def _candidates(path: Path, study: Study, design: str | None, parameters: Sequen
         baseline = study.designs[study.baseline]
         for command in np.linspace(min(lows), max(highs), PASSIVE_POINTS):
             command = float(command)
-            spec = Design(PASSIVE_FAMILY, REGISTRY["passive"](command=command), "mr", "clipped",
+            spec = Design(PASSIVE_FAMILY, Passive(command=command), "mr", "clipped",
                           baseline.sample_time, substeps=baseline.substeps)
             candidate = replace(base, designs={study.baseline: baseline, PASSIVE_FAMILY: spec})
             found.append((Point(PASSIVE_FAMILY, PASSIVE_FAMILY, (("command", command),), "passive"), candidate))
@@ -193,17 +193,17 @@ def pareto(path: str | Path, axes: str | Sequence[str], design: str | None = Non
     study = load_study(path).with_overrides(duration=duration, compile=compile)
     for expression in pair:
         expression.check(study, "axes")
-    parameters = [parse_parameter(p) if isinstance(p, str) else p for p in parameters]
-    if parameters and design is None:
+    grid = [parse_parameter(p) if isinstance(p, str) else p for p in parameters]
+    if grid and design is None:
         raise UserError("name the design that the parameters belong to", parameter="design")
-    if design is not None and not parameters:
+    if design is not None and not grid:
         raise UserError(f"{design}: give its parameters, designs.{design}.KEY=LOW:HIGH:COUNT", parameter="design")
     if design == study.baseline:
         raise UserError(f"{design} is the baseline of {path}; sweep another design", parameter="design")
     chosen = tuple(pick_scenarios(study, list(scenarios) if scenarios else None))
-    evaluator = Evaluator(chosen, study.report.realisations_or(realisations), study.comfort[0] if study.comfort else None,
-                          executor, progress)
-    candidates = _candidates(path, study, design, parameters, duration, compile)
+    evaluator = Evaluator(chosen, study.report.realisations_or(realisations),
+                          study.comfort[0] if study.comfort else None, executor, progress)
+    candidates = _candidates(path, study, design, grid, duration, compile)
     keys = [{name: value for name, value in point.settings} if point.kind != "passive"
             else {f"designs.{PASSIVE_FAMILY}.command": point.settings[0][1]} for point, _ in candidates]
     runs = evaluator.runs([candidate for _, candidate in candidates], keys)

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, fields
+from typing import Any
 
 from .indices import COMFORT_NUMBER_NAMES, INDEX_NAMES
 
@@ -84,7 +85,7 @@ class ComfortFigures:
     band: str
 
     @classmethod
-    def from_json(cls, data: Mapping[str, object]) -> ComfortFigures:
+    def from_json(cls, data: Mapping[str, Any]) -> ComfortFigures:
         """From the dict :func:`mrcontrol.indices.comfort` returns."""
         return cls(**{item.name: data[item.name] for item in fields(cls)})
 

@@ -140,12 +140,12 @@ def parse_parameter(spec: str) -> Parameter:
     stop = _number(match["stop"], "STOP", spec)
     if not re.fullmatch(r"\d+", match["count"]) or int(match["count"]) < 1:
         raise UserError(f"{spec!r}: COUNT must be a whole number >= 1, got {match['count']!r}", parameter="grid")
-    values = np.linspace(start, stop, int(match["count"]))
+    spaced = np.linspace(start, stop, int(match["count"]))
     whole = all(re.fullmatch(r"[+-]?\d+", match[k]) for k in ("start", "stop"))
-    if whole and np.all(values == np.round(values)):
-        values = tuple(int(v) for v in np.round(values))
+    if whole and np.all(spaced == np.round(spaced)):
+        values = tuple(int(v) for v in np.round(spaced))
     else:
-        values = tuple(float(v) for v in values)
+        values = tuple(float(v) for v in spaced)
     return Parameter(name, values, (match["unit"] or "").strip())
 
 
@@ -403,7 +403,8 @@ def plot(rows: Sequence[Mapping], parameters: Sequence[Parameter], path: str | P
                   and (signals is None or name.rsplit(".", 1)[0] in signals)]
     if not quantities:
         raise UserError(f"no column with index {', '.join(indices)}"
-                        + (f" of signal {', '.join(signals)}" if signals else "") + " in the sweep", parameter="indices")
+                        + (f" of signal {', '.join(signals)}" if signals else "") + " in the sweep",
+                        parameter="indices")
     lines: dict[tuple, list[Mapping]] = {}
     for row in rows:
         key = (row["design"], row["scenario"], *[row[p.column] for p in others])

@@ -58,6 +58,7 @@ from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -158,7 +159,8 @@ class Constraint:
 
     def holds(self, value: float) -> bool:
         """Whether ``value`` of the left side meets the constraint."""
-        return {"<=": operator.le, "<": operator.lt, ">=": operator.ge, ">": operator.gt}[self.symbol](value, self.bound)
+        compare = {"<=": operator.le, "<": operator.lt, ">=": operator.ge, ">": operator.gt}[self.symbol]
+        return compare(value, self.bound)
 
     def violation(self, value: float) -> float:
         """0 where it holds, else the distance to the bound relative to it (or absolute at 0)."""
@@ -169,7 +171,7 @@ class Constraint:
         return abs(value - self.bound) / (abs(self.bound) or 1.0)
 
 
-def _fail(what: str, text: str, message: str):
+def _fail(what: str, text: str, message: str) -> NoReturn:
     raise UserError(f"{text!r}: {message}", parameter=what)
 
 
@@ -319,7 +321,8 @@ def parse_bound(spec: str, design: str) -> Bound:
 # -- evaluating candidates ---------------------------------------------------------------------------
 def _scored(scored: DesignResult) -> dict:
     """signal -> index -> value of one design's result (its indices and comfort figures)."""
-    table = {name: signal.indices.to_json() for name, signal in scored.signals.items()}
+    table: dict[str, dict[str, object]] = {name: dict(signal.indices.to_json())
+                                           for name, signal in scored.signals.items()}
     for name, figures in scored.comfort.items():
         table.setdefault(name, {}).update(figures.to_json())
     return table
@@ -465,19 +468,20 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
         raise UserError(f"{path}: no design '{design}'; designs: {', '.join(base.designs)}")
     if design == base.baseline:
         raise UserError(f"{design} is the baseline of {path}; tune another design", parameter="design")
-    bounds = [parse_bound(b, design) if isinstance(b, str) else b for b in bounds]
-    if not bounds:
+    ranges = [parse_bound(b, design) if isinstance(b, str) else b for b in bounds]
+    if not ranges:
         raise UserError(f"give at least one KEY=LOW:HIGH of design '{design}'", parameter="bounds")
-    if len({b.name for b in bounds}) != len(bounds):
+    if len({b.name for b in ranges}) != len(ranges):
         raise UserError("each key once", parameter="bounds")
     if evaluations < 2:
         raise UserError(f"expected a whole number >= 2, got {evaluations}", parameter="evaluations")
     raw = params.read_toml(path)["designs"][design]
     takes = [name for name in inspect.signature(REGISTRY[raw["controller"]]).parameters]
-    for bound in bounds:
+    for bound in ranges:
         if bound.key not in raw and bound.key not in takes:
             raise UserError(f"{bound.name}: design '{design}' of {path} ({raw['controller']}) has no "
-                            f"'{bound.key}' (its controller takes: {', '.join(takes) or 'nothing'})", parameter="bounds")
+                            f"'{bound.key}' (its controller takes: {', '.join(takes) or 'nothing'})",
+                            parameter="bounds")
     goal = parse_objective(objective)
     limits = [parse_constraint(text) for text in constraints]
     goal.check(base, "objective")
@@ -486,7 +490,7 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
     chosen = tuple(pick_scenarios(base, list(scenarios) if scenarios else None))
     evaluator = Evaluator(chosen, base.report.realisations_or(realisations), base.comfort[0] if base.comfort else None,
                           executor)
-    for bound in bounds:  # the file takes both ends (a gain below zero, an alpha above 1...)
+    for bound in ranges:  # the file takes both ends (a gain below zero, an alpha above 1...)
         for value in (bound.low, bound.high):
             try:
                 load_study(path, {bound.name: value})
@@ -499,9 +503,9 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
         fresh = [p for p in dict.fromkeys(points) if p not in memo]
         if not fresh:
             return
-        studies = [candidate_study(path, design, {b.name: v for b, v in zip(bounds, p)}, duration, compile)
+        studies = [candidate_study(path, design, {b.name: v for b, v in zip(ranges, p)}, duration, compile)
                    for p in fresh]
-        keys = [{b.name: v for b, v in zip(bounds, p)} for p in fresh]
+        keys = [{b.name: v for b, v in zip(ranges, p)} for p in fresh]
         for point, runs in zip(fresh, evaluator.runs(studies, keys)):
             value = evaluator.mean(goal, runs)
             sides = {limit.text: evaluator.mean(limit.expression, runs) for limit in limits}
@@ -512,8 +516,8 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
             progress(min(len(memo), evaluations), evaluations)
 
     def key(x) -> tuple:
-        return tuple(float(v) for v in np.clip(np.asarray(x, dtype=float), [b.low for b in bounds],
-                                               [b.high for b in bounds]))
+        return tuple(float(v) for v in np.clip(np.asarray(x, dtype=float), [b.low for b in ranges],
+                                               [b.high for b in ranges]))
 
     def function(x) -> float:
         point = key(x)
@@ -525,20 +529,20 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
         score(points)
         return [memo[p][0] for p in points]
 
-    dimension = len(bounds)
+    dimension = len(ranges)
     population = max(5 * dimension, evaluations // 3)
     global_budget = max(population, int(evaluations * 0.75))
     generations = max(0, global_budget // population - 1)
-    box = [(b.low, b.high) for b in bounds]
+    box = [(b.low, b.high) for b in ranges]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         found = optimize.differential_evolution(
-            function, box, popsize=max(1, math.ceil(population / dimension)), maxiter=generations, init="latinhypercube",
-            seed=seed, polish=False, tol=0.0, updating="deferred", workers=batch)
+            function, box, popsize=max(1, math.ceil(population / dimension)), maxiter=generations,
+            init="latinhypercube", seed=seed, polish=False, tol=0.0, updating="deferred", workers=batch)
     left = evaluations - len(memo)
     best = key(found.x)
-    low = np.array([b.low for b in bounds])
-    span = np.array([b.high for b in bounds]) - low
+    low = np.array([b.low for b in ranges])
+    span = np.array([b.high for b in ranges]) - low
 
     def point_of(u) -> tuple:  # the polish works on [0, 1] per parameter
         return key(low + np.clip(np.asarray(u, dtype=float), 0.0, 1.0) * span)
@@ -567,7 +571,7 @@ def tune(path: str | Path, design: str, bounds: Sequence[Bound | str], objective
                           bounds=[(0.0, 1.0)] * dimension, options={"maxfev": left, "xtol": 1e-4, "ftol": 1e-7})
     best = min(memo, key=lambda p: memo[p][0])  # the best of every point scored
     score_of = memo[best][1]
-    return TuneResult(design, {b.name: v for b, v in zip(bounds, best)}, score_of["objective"],
+    return TuneResult(design, {b.name: v for b, v in zip(ranges, best)}, score_of["objective"],
                       score_of["constraints"], len(memo), time.monotonic() - started, goal.text,
                       score_of["feasible"])
 

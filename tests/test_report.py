@@ -497,7 +497,8 @@ psd_band = [1.0, 40.0]
 """)
     study = load_study(path)
     assert [(f.index, f.value, f.note) for f in study.published.figures] == [
-        ("rms", 0.75, "a maximum is one extreme of one record"), ("d_rms", 0.5, "a maximum is one extreme of one record")]
+        ("rms", 0.75, "a maximum is one extreme of one record"),
+        ("d_rms", 0.5, "a maximum is one extreme of one record")]
     (frequencies,) = study.published.frequencies
     assert frequencies.values == (1.34, 16.4) and study.published.frequencies_of(study.model) == frequencies
     assert study.report.psd_band == (1.0, 40.0)
@@ -565,7 +566,8 @@ def test_figure_names_are_cut_between_words():
 
 
 def test_links_and_anchors_in_both_renderers():
-    blocks = [Paragraph("see [row 2](#published-2) and a [bracket"), Table(("a",), (("1",), ("2",)), ("", "published-2"))]
+    blocks = [Paragraph("see [row 2](#published-2) and a [bracket"),
+              Table(("a",), (("1",), ("2",)), ("", "published-2"))]
     markdown, page = to_markdown(blocks), to_html(blocks, "T")
     assert "[row 2](#published-2)" in markdown and '| <a id="published-2"></a>2 |' in markdown
     assert '<a href="#published-2">row 2</a> and a [bracket' in page and '<tr id="published-2"><td>2</td>' in page

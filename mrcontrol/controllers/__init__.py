@@ -1,7 +1,8 @@
 """Controllers: each becomes a sampled CasADi law (:class:`ControlLaw`)."""
 
 from .base import FORCE_MAPS, BuildContext, ControlLaw, Controller
-from .skyhook import ADD, PDD, Groundhook, Hybrid, HybridOnOff, Passive, Skyhook, SkyhookADD, SkyhookCommand, SkyhookOnOff
+from .skyhook import (ADD, PDD, Groundhook, Hybrid, HybridOnOff, Passive, Skyhook, SkyhookADD, SkyhookCommand,
+                      SkyhookOnOff)
 from .sliding_mode import DynamicSlidingMode, SlidingMode
 from .fuzzy import Fuzzy
 from .pid import PID

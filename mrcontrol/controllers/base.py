@@ -19,13 +19,20 @@ controller may serve many closed loops, and what identifies it (its pickle, its
 from __future__ import annotations
 
 import inspect
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import control
 import numpy as np
 
 from ..errors import UserError
+
+if TYPE_CHECKING:
+    from ..dampers import Damper
+    from ..params import Section
+    from ..vehicles import Vehicle
 
 #: How a desired force becomes a command: on/off clipping (Jansen & Dyke 2000), the
 #: inverse damper model, or an ideal force actuator (the "active" variants).
@@ -101,6 +108,11 @@ def _serialised(function: ca.Function | None) -> str | None:
     return None if function is None else function.serialize()
 
 
+def _joined_signal_name(corner: str, quantity: str) -> str:
+    """``<corner>_<quantity>``: a corner's signal name where no vehicle names it."""
+    return f"{corner}_{quantity}"
+
+
 @dataclass
 class BuildContext:
     """What a controller may use while it is built.
@@ -123,31 +135,36 @@ class BuildContext:
         ``corner_signal(corner, quantity)`` is the name of a corner's signal
         (:meth:`mrcontrol.vehicles.Vehicle.signal`).
     vehicle : Vehicle
-        The simulated vehicle.
-    design_vehicle : Vehicle
-        The vehicle the controller is designed on (default: ``vehicle``).
+        The simulated vehicle (a keyword argument, required).
+    design_vehicle : Vehicle, optional
+        The vehicle the controller is designed on (default: ``vehicle``, which it is set to
+        when the context is made; :meth:`design_model` reads it typed).
     removed_dampers : tuple of str
         The corners whose passive damper the loop leaves out (an MR damper or an actuator
         replaces it): the design vehicle "as built" is ``design_vehicle.plant(removed_dampers)``.
     """
 
     plant: control.StateSpace
-    actuators: dict
+    actuators: dict[str, Damper | None]
     force_map: str
     sample_time: float
     signal_names: tuple[str, ...]
-    corner_signal: callable = staticmethod(lambda corner, quantity: f"{corner}_{quantity}")
-    vehicle: object = None
-    design_vehicle: object = None
+    corner_signal: Callable[[str, str], str] = field(default=_joined_signal_name)
+    vehicle: Vehicle = field(kw_only=True)
+    design_vehicle: Vehicle | None = None
     removed_dampers: tuple[str, ...] = ()
     measured: list[str] = field(default_factory=list)
-    _symbols: list = field(default_factory=list)
+    _symbols: list[ca.SX] = field(default_factory=list)
     #: site -> the desired force (tension) handed to :meth:`command_for_force`
-    desired: dict = field(default_factory=dict)
+    desired: dict[str, ca.SX] = field(default_factory=dict)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.design_vehicle is None:
             self.design_vehicle = self.vehicle
+
+    def design_model(self) -> Vehicle:
+        """The vehicle the controller is designed on: :attr:`design_vehicle`, else :attr:`vehicle`."""
+        return self.vehicle if self.design_vehicle is None else self.design_vehicle
 
     def measure(self, name: str) -> ca.SX:
         """A symbol for the measured signal ``name`` (requested once, reused after)."""
@@ -169,8 +186,10 @@ class BuildContext:
         return self.measure(stroke), self.measure(velocity)
 
     def damper_state(self, site: str) -> ca.SX:
-        """Symbols of the internal states of the damper at ``site`` (a 0 x 1 column for none)."""
-        names = self.actuators[site].state_names
+        """Symbols of the internal states of the damper at ``site`` (a 0 x 1 column for none,
+        as for an ideal actuator)."""
+        damper = self.actuators[site]
+        names = () if damper is None else damper.state_names
         return ca.vertcat(*[self.signal(site, f"damper_{name}") for name in names]) if names else ca.SX(0, 1)
 
     def measurement_vector(self) -> ca.SX:
@@ -246,18 +265,18 @@ class Controller:
     #: constructor argument -> the SI unit its design-file key is read in (default: none)
     units: dict[str, str] = {}
     #: constructor argument -> ``(minimum, maximum)`` of its value (either may be ``None``)
-    ranges: dict[str, tuple] = {}
+    ranges: dict[str, tuple[float | None, float | None]] = {}
     #: constructor argument -> the strings it may be (the others are numbers)
     choices: dict[str, tuple[str, ...]] = {}
 
     @classmethod
-    def from_section(cls, section) -> Controller:
+    def from_section(cls, section: Section) -> Controller:
         """The controller with its constructor arguments read from a design-file table.
 
         Each argument is a key: a string of :attr:`choices`, else a number in the unit of
         :attr:`units` within :attr:`ranges`; arguments with defaults are optional.
         """
-        arguments = {}
+        arguments: dict[str, Any] = {}
         for argument in inspect.signature(cls).parameters.values():
             if argument.kind in (argument.VAR_POSITIONAL, argument.VAR_KEYWORD):
                 continue
@@ -285,7 +304,7 @@ class Controller:
         return tuple(argument.name for argument in inspect.signature(cls).parameters.values()
                      if argument.kind not in (argument.VAR_POSITIONAL, argument.VAR_KEYWORD))
 
-    def get_params(self) -> dict:
+    def get_params(self) -> dict[str, Any]:
         """The constructor's arguments, by name, as this controller stores them."""
         return {name: getattr(self, name) for name in self._parameter_names()}
 

@@ -134,7 +134,8 @@ def augmented_model(nominal: NominalModel, road: ShapingFilterRoad, speed: float
     forces = [inputs.index(f) for f in nominal.forces]
     b_forces = np.vstack([plant.B[:, forces], np.zeros((n_road, len(forces)))])
     return control.ss(a, np.hstack([b_forces, b_noise]), c, np.hstack([plant.D[:, forces], d_noise]),
-                      states=list(plant.state_labels) + roads, inputs=list(nominal.forces) + [f"{r}_noise" for r in roads],
+                      states=list(plant.state_labels) + roads,
+                      inputs=list(nominal.forces) + [f"{r}_noise" for r in roads],
                       outputs=list(plant.output_labels), name="augmented")
 
 
@@ -206,8 +207,8 @@ def design_kalman(design: LQGDesign, sample_time: float, measurements: tuple[str
     missing = [m for m in measurements if m not in outputs]
     if missing:
         raise UserError(f"lqg: the design model has no signal '{missing[0]}' to measure")
-    noise_std = np.asarray(noise_std, float)
-    if not (noise_std > 0).all():
+    deviations = np.asarray(noise_std, float)
+    if not (deviations > 0).all():
         raise UserError("lqg: measurement noise standard deviations must be positive")
     rows = [outputs.index(m) for m in measurements]
     discrete = control.c2d(control.ss(sys.A, sys.B[:, :n_u], sys.C[rows], sys.D[rows, :n_u]), sample_time, "zoh")
@@ -218,7 +219,7 @@ def design_kalman(design: LQGDesign, sample_time: float, measurements: tuple[str
     phi = van_loan[n:, n:].T
     process = phi @ van_loan[:n, n:]
     process = (process + process.T) / 2
-    sensor = np.diag(noise_std ** 2)
+    sensor = np.diag(deviations ** 2)
     _, covariance, _ = control.dlqe(discrete.A, np.eye(n), discrete.C, process, sensor)
     covariance = np.asarray(covariance)
     gain = covariance @ discrete.C.T @ np.linalg.inv(discrete.C @ covariance @ discrete.C.T + sensor)

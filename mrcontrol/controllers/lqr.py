@@ -104,7 +104,8 @@ class ReferenceModel:
                           np.vstack([np.eye(n), -self.gain_body]),
                           np.vstack([np.zeros((n, len(self.wheels))), -self.gain_wheels]),
                           states=[f"reference_{b}" for b in self.body], inputs=list(self.wheels),
-                          outputs=[f"reference_{b}" for b in self.body] + [f"{c}_reference_force" for c in self.corners],
+                          outputs=([f"reference_{b}" for b in self.body]
+                                   + [f"{c}_reference_force" for c in self.corners]),
                           name="reference_model")
 
     def sampled(self, sample_time: float) -> control.StateSpace:

@@ -82,8 +82,9 @@ class OSQPCallback(ca.Callback):
     qpsolvers, warm-started at ``warm``, to ``eps_abs = eps_rel = tolerance``.
 
     A CasADi callback (Python, called from the step): a loop that holds one is built with
-    MX symbols and runs on CasADi's virtual machine (``compile=True`` is refused). It keeps its statistics (``calls``, ``iterations``,
-    ``seconds``) and answers a repeated call (the law's recorded desired force) from a cache.
+    MX symbols and runs on CasADi's virtual machine (``compile=True`` is refused). It keeps its
+    statistics (``calls``, ``iterations``, ``seconds``) and answers a repeated call (the law's
+    recorded desired force) from a cache.
     """
 
     def __init__(self, design: MPCDesign, tolerance: float):
@@ -92,8 +93,9 @@ class OSQPCallback(ca.Callback):
 
         self.design, self.tolerance = design, tolerance
         self.hessian = scipy.sparse.csc_matrix(design.hessian)
-        self.calls, self.iterations, self.seconds = 0, [], 0.0
-        self._last = None
+        self.calls, self.seconds = 0, 0.0
+        self.iterations: list[int] = []
+        self._last: tuple[bytes, ca.DM] | None = None
         self.construct("mpc_osqp", {})
 
     def get_n_in(self):
@@ -198,7 +200,7 @@ class MPCDesign:
     roads: tuple[str, ...]
     constant: np.ndarray | None = None
     size: float = 1.0
-    stroke_velocity: tuple | None = None
+    stroke_velocity: tuple[np.ndarray, np.ndarray] | None = None
     prediction_step: float = 0.0
 
     @property
@@ -329,7 +331,8 @@ def design_mpc(nominal: NominalModel, roads: tuple[str, ...], *, horizon: int, p
     size = np.diag(hessian).max()
     hessian, gradient, constant = hessian / size, gradient / size, constant / size
     phi, gamma = prediction(a, b, horizon)
-    velocity_rows, _ = nominal.output_rows(tuple(d.replace("deflection", "velocity") for d in stroke_deflections(nominal)), ())
+    stroke_velocities = tuple(d.replace("deflection", "velocity") for d in stroke_deflections(nominal))
+    velocity_rows, _ = nominal.output_rows(stroke_velocities, ())
     stroke_velocity = (np.kron(np.eye(horizon + 1), velocity_rows) @ phi,
                        np.kron(np.eye(horizon + 1), velocity_rows) @ gamma)
     scale = 1.0 / np.sqrt(np.diag(hessian))
@@ -416,9 +419,10 @@ class MPC(Controller):
                  tyre_weight: float = 0.0, force_weight: float = 1e-6, tolerance: float = 1e-6,
                  nominal: str = "as_built", sensors: str = "corners", passivity: bool = False,
                  solver: str = "admm"):
-        values = {"force_max": force_max, "prediction_step": prediction_step, "force_weight": force_weight,
-                  "acceleration_weight": acceleration_weight, "rotation_weight": rotation_weight,
-                  "deflection_weight": deflection_weight, "tyre_weight": tyre_weight}
+        values: dict[str, float] = {
+            "force_max": force_max, "prediction_step": prediction_step, "force_weight": force_weight,
+            "acceleration_weight": acceleration_weight, "rotation_weight": rotation_weight,
+            "deflection_weight": deflection_weight, "tyre_weight": tyre_weight}
         for key, value in values.items():
             if not (np.isfinite(value) and (value >= 0 if key in self.WEIGHTS else value > 0)):
                 bound = ">= 0" if key in self.WEIGHTS else "> 0"
@@ -427,10 +431,10 @@ class MPC(Controller):
             raise UserError(f"mpc: tolerance must be between 0 and 1 (relative to force_max), got {tolerance!r}")
         if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
             raise UserError(f"mpc: horizon must be a whole number >= 1, got {horizon!r}")
-        for key, value, choices in (("nominal", nominal, NOMINAL_MODES), ("sensors", sensors, BODY_SENSORS),
-                                    ("solver", solver, SOLVERS)):
-            if value not in choices:
-                raise UserError(f"mpc: {key} must be one of {', '.join(choices)}, got {value!r}")
+        for key, choice, choices in (("nominal", nominal, NOMINAL_MODES), ("sensors", sensors, BODY_SENSORS),
+                                     ("solver", solver, SOLVERS)):
+            if choice not in choices:
+                raise UserError(f"mpc: {key} must be one of {', '.join(choices)}, got {choice!r}")
         if not isinstance(passivity, bool):
             raise UserError(f"mpc: passivity must be true or false, got {passivity!r}")
         self.force_max, self.horizon, self.prediction_step = force_max, horizon, prediction_step
@@ -469,7 +473,7 @@ class MPC(Controller):
 
     def build(self, context: BuildContext) -> ControlLaw:
         nominal = design_nominal(context, self.nominal)
-        vehicle = context.design_vehicle
+        vehicle = context.design_model()
         design = design_mpc(nominal, tuple(vehicle.signal(c, "road") for c in vehicle.corner_names),
                             horizon=self.horizon, prediction_step=self.prediction_step,
                             force_max=self.force_max, acceleration_weight=self.acceleration_weight,
@@ -494,8 +498,11 @@ class MPC(Controller):
         solution = ca.SX.sym("solution", size)
         next_state = [solution]
         if self.passivity:
+            if design.stroke_velocity is None:  # design_mpc predicts them for every design
+                raise UserError("mpc: passivity = true needs the design's predicted stroke velocities")
             velocity_free, velocity_forced = design.stroke_velocity
-            next_state.insert(0, ca.mtimes(ca.DM(velocity_free), deviation) + ca.mtimes(ca.DM(velocity_forced), solution))
+            next_state.insert(0, ca.mtimes(ca.DM(velocity_free), deviation)
+                              + ca.mtimes(ca.DM(velocity_forced), solution))
         commands = commands_for_body_forces(context, nominal.corners, ca.vertsplit(solution[: design.forces]))
         # what each sample's QP is, for checking a run's QPs offline (tests, benchmarks)
         qp_data = ca.Function("mpc_qp_data", [state, context.measurement_vector(), ca.SX.sym("t")],
@@ -535,13 +542,16 @@ class MPC(Controller):
                 raise UserError(f"mpc: passivity = true asks the damper for the force within its band: set "
                                 f"force_map = 'inverse' (got '{context.force_map}')")
             stroke, velocity = context.stroke(corner)
-            band = instantaneous_band(damper)(context.damper_state(corner), stroke, velocity)
+            band_low, band_high = instantaneous_band(damper)(context.damper_state(corner), stroke, velocity)
             envelope = static_envelope(damper)
             nodes = ca.vertcat(*[previous_velocities[j * count + c] for j in range(horizon + 1)])
             predicted = ca.mtimes(ca.DM(weights), nodes)
             for k in range(horizon):
-                low, high = passive_part(*band, velocity) if k == 0 else passive_part(
-                    *envelope(predicted[k]), predicted[k])
+                if k == 0:
+                    low, high = passive_part(band_low, band_high, velocity)
+                else:
+                    envelope_low, envelope_high = envelope(predicted[k])
+                    low, high = passive_part(envelope_low, envelope_high, predicted[k])
                 # tension F in [low, high] is the body force -F; force_max an outer limit
                 lower[k][c] = ca.fmin(ca.fmax(-high, -force_max), force_max)
                 upper[k][c] = ca.fmax(ca.fmin(-low, force_max), -force_max)

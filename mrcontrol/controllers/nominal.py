@@ -225,7 +225,7 @@ def check_weights(**weights) -> None:
 def controlled_corners(context: BuildContext) -> tuple[str, ...]:
     """The actuated sites of ``context``, checked to be corners of the design vehicle."""
     corners = tuple(context.actuators)
-    vehicle = context.design_vehicle
+    vehicle = context.design_model()
     others = [c for c in corners if c not in vehicle.corner_names]
     if others:
         raise UserError(f"this controller drives suspension corners only; '{others[0]}' is not one")
@@ -243,7 +243,7 @@ def design_nominal(context: BuildContext, nominal: str = "as_built") -> NominalM
         raise UserError(f"nominal must be one of {', '.join(NOMINAL_MODES)}, got {nominal!r}")
     corners = controlled_corners(context)
     removed = context.removed_dampers if nominal == "as_built" else ()
-    return nominal_model(context.design_vehicle, corners, removed)
+    return nominal_model(context.design_model(), corners, removed)
 
 
 def measured_vector(context: BuildContext, names) -> ca.SX:

@@ -121,7 +121,7 @@ class PID(Controller):
         """``(Kp, Ki, Kd)`` of ``corner`` in SI."""
         if not self.relative:
             return self.kp, self.ki, self.kd
-        vehicle = context.design_vehicle
+        vehicle = context.design_model()
         stiffness = {c.name: c.suspension_stiffness for c in vehicle.parameters.corners}
         if corner not in stiffness:
             raise UserError(f"pid: relative gains need a corner with a suspension stiffness; '{corner}' is not one")

@@ -53,10 +53,15 @@ Examples
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import casadi as ca
 
 from ..errors import UserError
 from .base import BuildContext, ControlLaw, Controller
+
+if TYPE_CHECKING:
+    from ..dampers import Damper
 
 
 class Passive(Controller):
@@ -204,13 +209,18 @@ class Hybrid(Skyhook):
                 + (1 - self.alpha) * Groundhook(self.c_ground).desired_force(context, corner))
 
 
-def _two_state(context: BuildContext, name: str, corner: str, on) -> ca.SX:
-    """The damper's highest command where ``on`` holds, else its lowest."""
+def _semi_active_damper(context: BuildContext, name: str, corner: str) -> Damper:
+    """The damper of ``corner``; an error names the law ``name`` where it is an ideal actuator."""
     damper = context.actuators[corner]
     if damper is None:
         raise UserError(f"{name} is a two-state semi-active law: corner '{corner}' needs an MR (or variable) "
                         "damper, not an ideal actuator (actuation = 'mr')")
-    low, high = damper.command_range
+    return damper
+
+
+def _two_state(context: BuildContext, name: str, corner: str, on) -> ca.SX:
+    """The damper's highest command where ``on`` holds, else its lowest."""
+    low, high = _semi_active_damper(context, name, corner).command_range
     return ca.if_else(on, high, low)
 
 
@@ -282,12 +292,10 @@ class PDD(Controller):
     def build(self, context: BuildContext) -> ControlLaw:
         stiffness = {c.name: c.suspension_stiffness for c in context.vehicle.parameters.corners}
         commands = []
-        for corner, damper in context.actuators.items():
+        for corner in context.actuators:
             if corner not in stiffness:
                 raise UserError(f"pdd drives suspension corners; '{corner}' is not a corner of the vehicle")
-            if damper is None:
-                _two_state(context, self.name, corner, 0)  # raises the ideal-actuator error
-            low, high = damper.command_range
+            low, high = _semi_active_damper(context, self.name, corner).command_range
             deflection = context.signal(corner, "suspension_deflection")
             stroke = context.signal(corner, "suspension_velocity")
             middle = 0.5 * (low + high)

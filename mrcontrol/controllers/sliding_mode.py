@@ -52,6 +52,7 @@ False
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -268,11 +269,14 @@ def yield_command(context: BuildContext, site: str, desired_force):
     of ``sign(v)`` near rest is not inverted: a desired force of the velocity's sign gets
     the current of that yield force, one of the other sign the lowest command.
     """
+    damper = context.actuators[site]
+    if damper is None:
+        raise UserError(f"the 'yield' current map needs an MR damper at '{site}', not an ideal actuator")
     _, stroke_name, velocity_name = context.vehicle.actuator_sites()[site]
     state = context.damper_state(site)
     velocity = context.measure(velocity_name)
     reading = ca.if_else(velocity >= 0, YIELD_READING_VELOCITY, -YIELD_READING_VELOCITY)
-    return context.actuators[site].inverse_model()(state, context.measure(stroke_name), reading, desired_force)
+    return damper.inverse_model()(state, context.measure(stroke_name), reading, desired_force)
 
 
 @dataclass(frozen=True)
@@ -338,7 +342,7 @@ class _SlidingModeBase(Controller):
         ``tracking_time`` in s (dynamic form only); ``site``, ``disturbance`` strings;
         ``known_disturbances``, ``signals`` lists of signal names.
         """
-        arguments = {"surface": section.numbers("surface", ""),
+        arguments: dict[str, Any] = {"surface": section.numbers("surface", ""),
                      "boundary_layer": section.positive("boundary_layer", ""),
                      "disturbance_bound": section.nonnegative("disturbance_bound", "N", 0.0),
                      "margin": section.positive("margin", "", 1.0),
@@ -364,7 +368,7 @@ class _SlidingModeBase(Controller):
     def _site(self, context: BuildContext) -> str:
         sites = list(context.actuators)
         site = self.site or (sites[0] if len(sites) == 1 else None)
-        if site not in sites:
+        if site is None or site not in sites:
             raise UserError(f"{self.name}: set 'site' to one of the design's actuator sites ({', '.join(sites)})")
         return site
 
@@ -372,7 +376,7 @@ class _SlidingModeBase(Controller):
     def _design_plant(context: BuildContext):
         if context.design_vehicle is context.vehicle:
             return context.plant
-        return context.design_vehicle.plant(removed_dampers=context.removed_dampers)
+        return context.design_model().plant(removed_dampers=context.removed_dampers)
 
     def _force_limit(self, context: BuildContext, site: str) -> float:
         if self.force_limit is not None:
@@ -397,7 +401,7 @@ class _SlidingModeBase(Controller):
                             f"boundary_layer >= {context.sample_time * eta:.4g}")
         limit = self._force_limit(context, site)
 
-        surface = sum(l * context.measure(name) for l, name in zip(self.surface, self.signals))
+        surface = sum(coefficient * context.measure(name) for coefficient, name in zip(self.surface, self.signals))
         estimate = ca.mtimes(ca.DM(model.estimator), ca.vertcat(*[context.measure(n) for n in model.state_outputs]))
         inputs = list(plant.input_labels)
         known = self.known_disturbances

@@ -58,7 +58,8 @@ def _files(study: Study) -> tuple[list[SourceFile], list[ModelModes]]:
         vehicle = study.vehicle(original[name])
         meta = vehicle.parameters.meta
         files.append(SourceFile(name, "vehicle: " + ", ".join(found), meta))
-        models.append(ModelModes(name, meta.name, tuple(modes(vehicle)), study.published.frequencies_of(original[name])))
+        models.append(ModelModes(name, meta.name, tuple(modes(vehicle)),
+                                 study.published.frequencies_of(original[name])))
     sites: dict[str, list[str]] = {}
     for site, damper_file in study.dampers.items():
         sites.setdefault(shown(damper_file), []).append(site)
