@@ -17,6 +17,7 @@ import pytest
 
 from mrcontrol.closedloop import ClosedLoop
 from mrcontrol.controllers import REGISTRY, HybridOnOff, Playback, ReferenceLQR, SkyhookCommand
+from mrcontrol.controllers.base import BuildContext
 from mrcontrol.controllers.lqg import LQGResult
 from mrcontrol.controllers.lqr import ReferenceModel
 from mrcontrol.controllers.mpc import MPCResult
@@ -174,3 +175,13 @@ def test_the_report_finds_its_loops_again_whenever_it_takes_the_digest(monkeypat
     second, _ = run_realisation(study, "iso_c_20", 1)
     clear_loops()
     assert len(built) == 2 and first != second          # one loop per design, two roads
+
+
+def test_damper_state_is_the_damper_states_and_an_empty_column_for_an_ideal_actuator():
+    # BuildContext.damper_state: "a 0 x 1 column for none"; an ideal actuator (no damper model)
+    # has none (it raised AttributeError on the None before, found by mypy)
+    states = tuple(QUARTER.signal("wheel", f"damper_{name}") for name in SHEN.state_names)
+    mr = BuildContext(None, {"wheel": SHEN}, "inverse", 1e-3, states, corner_signal=QUARTER.signal, vehicle=QUARTER)
+    assert [str(symbol) for symbol in mr.damper_state("wheel").nz] == ["damper_y", "damper_h"]
+    ideal = BuildContext(None, {"wheel": None}, "active", 1e-3, (), corner_signal=QUARTER.signal, vehicle=QUARTER)
+    assert ideal.damper_state("wheel").shape == (0, 1) and ideal.measured == []
