@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mrcontrol.closedloop import ClosedLoop
-from mrcontrol.controllers import Groundhook, Hybrid, Passive, Skyhook
+from mrcontrol.controllers import ADD, PDD, Groundhook, Hybrid, Passive, Skyhook
 from mrcontrol.dampers import load_damper
 from mrcontrol.designs import road_inputs
 from mrcontrol.errors import UserError
@@ -86,6 +86,13 @@ def test_ideal_groundhook_force(road):
 def test_active_force_map_refuses_an_mr_damper(road):
     with pytest.raises(UserError, match="ideal actuator"):
         run(Skyhook(c_sky=1000.0), "active", road)
+
+
+@pytest.mark.parametrize("law", [PDD(), ADD()], ids=["pdd", "add"])
+def test_two_state_laws_refuse_an_ideal_actuator(law):
+    # a two-state law switches a damper's command range: an ideal actuator has none
+    with pytest.raises(UserError, match=f"{law.name} is a two-state semi-active law: corner 'wheel' needs an MR"):
+        ClosedLoop(VEHICLE, actuators=("wheel",), controller=law, force_map="active")
 
 
 def test_the_desired_force_is_recorded_beside_the_delivered_one(road):
