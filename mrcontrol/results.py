@@ -319,9 +319,9 @@ class Evaluation:
                 for signal in design.signals.values():
                     rows.append({**key, "signal": signal.name, "index": "settling_time",
                                  "value": signal.settling_time, "ratio": None})
-                for site, figures in design.dampers.items():
+                for site, damper in design.dampers.items():
                     rows += [{**key, "signal": site, "index": index, "value": value, "ratio": None}
-                             for index, value in figures.to_json().items()]
+                             for index, value in damper.to_json().items()]
                 if design.bound is not None:
                     rows += [{**key, "signal": None, "index": index, "value": getattr(design.bound, index),
                               "ratio": None} for index in ("objective", "achieved_fraction")]
