@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, fields
+from typing import Any
 
 from .indices import COMFORT_NUMBER_NAMES, INDEX_NAMES
 
@@ -84,7 +85,7 @@ class ComfortFigures:
     band: str
 
     @classmethod
-    def from_json(cls, data: Mapping[str, object]) -> ComfortFigures:
+    def from_json(cls, data: Mapping[str, Any]) -> ComfortFigures:
         """From the dict :func:`mrcontrol.indices.comfort` returns."""
         return cls(**{item.name: data[item.name] for item in fields(cls)})
 
@@ -318,9 +319,9 @@ class Evaluation:
                 for signal in design.signals.values():
                     rows.append({**key, "signal": signal.name, "index": "settling_time",
                                  "value": signal.settling_time, "ratio": None})
-                for site, figures in design.dampers.items():
+                for site, damper in design.dampers.items():
                     rows += [{**key, "signal": site, "index": index, "value": value, "ratio": None}
-                             for index, value in figures.to_json().items()]
+                             for index, value in damper.to_json().items()]
                 if design.bound is not None:
                     rows += [{**key, "signal": None, "index": index, "value": getattr(design.bound, index),
                               "ratio": None} for index in ("objective", "achieved_fraction")]
