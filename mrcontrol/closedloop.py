@@ -231,6 +231,9 @@ class ClosedLoop:
         in a simulation from rest (the recorded ``damper_force`` is then the whole force).
     """
 
+    #: the continuous-time equations, built once by :meth:`equations`
+    _equations: tuple[ca.Function, ca.Function]
+
     def __init__(self, vehicle: Vehicle, dampers: dict | None = None, actuators: tuple[str, ...] = (),
                  controller: Controller | None = None, force_map: str = "clipped",
                  sample_time: float = 1e-3, substeps: int | None = None, compile: bool | None = None,
@@ -241,7 +244,8 @@ class ClosedLoop:
         for site in list(self.dampers) + list(actuators):
             if site not in sites:
                 raise UserError(f"no corner or actuated mount named '{site}'; sites: {', '.join(sites)}")
-        self.sites = {site: sites[site] for site in list(self.dampers) + [a for a in actuators if a not in self.dampers]}
+        self.sites = {site: sites[site]
+                      for site in list(self.dampers) + [a for a in actuators if a not in self.dampers]}
         self.actuator_models = {site: self.dampers.get(site) for site in self.sites}
         replaced = list(self.dampers) + ([] if keep_passive else list(actuators))
         removed = tuple(dict.fromkeys(site for site in replaced if site in vehicle.corner_names))
@@ -287,9 +291,9 @@ class ClosedLoop:
         self._derivatives = _derivative_names(self.signal_names)
         #: whether the sub-step was given (else it follows what each run reaches)
         self.fixed_substeps = substeps is not None
-        if self.fixed_substeps and (isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1):
+        if substeps is not None and (isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1):
             raise UserError(f"substeps must be a whole number >= 1, got {substeps}")
-        self.substeps = int(substeps) if self.fixed_substeps else self._default_substeps()
+        self.substeps = int(substeps) if substeps is not None else self._default_substeps()
         if self.substeps > MAX_SUBSTEPS:
             raise UserError(f"{vehicle.parameters.file or 'the vehicle'}: {self.substeps:.3g} RK4 sub-steps a sample "
                             f"at {1 / self.sample_time:g} Hz, more than {MAX_SUBSTEPS}: "
@@ -359,7 +363,7 @@ class ClosedLoop:
             count = len(rows) - 3
             for start in range(0, len(fast), 4096):
                 chosen = fast[start: start + 4096]
-                values = np.asarray(jacobian.map(len(chosen))(recorded[np.ix_(rows, chosen)]))
+                values = np.asarray(jacobian.map(len(chosen))(recorded[np.ix_(np.asarray(rows), chosen)]))
                 values = values.T.reshape(-1, count, count).transpose(0, 2, 1)  # CasADi's column-major blocks
                 found[chosen] = np.abs(np.linalg.eigvals(values)).max(axis=1)
             rates = np.maximum(rates, found)
@@ -444,7 +448,10 @@ class ClosedLoop:
         x = state[:n]
         strokes = ca.mtimes(c[stroke_rows, :], x)
         velocities = ca.mtimes(c[velocity_rows, :], x)
-        damper_rates, tensions, damper_states, offset = [], [], [], n
+        damper_rates: list[ca.SX] = []
+        tensions: list[ca.SX] = []
+        damper_states: list[ca.SX] = []
+        offset = n
         for i, model in enumerate(models):
             if model is None:  # an ideal actuator: the command is the force on the body
                 tensions.append(-command[i])
@@ -543,7 +550,6 @@ class ClosedLoop:
         loop_state = kind.sym("loop_state", n_state + n_law + n_act)
         state, law_state, held = ca.vertsplit(loop_state, [0, n_state, n_state + n_law, n_state + n_law + n_act])
         disturbance_now = kind.sym("disturbance_now", n_disturbance)
-        disturbance_next = kind.sym("disturbance_next", n_disturbance)
         time = kind.sym("time")
         noise = kind.sym("noise", len(law.measurements))
         parameters = kind.sym("parameters", n_parameters)
@@ -617,13 +623,13 @@ class ClosedLoop:
         are written into ``recorded`` in place; returns the state after each sample."""
         buffer, evaluate = self._buffer(length, substeps)
         states = np.empty((len(state), length), order="F")
-        buffer.set_arg(0, memoryview(state))
+        buffer.set_arg(0, state.data)
         for index, part in enumerate(inputs, start=1):
             block = part[:, start: start + length]
-            buffer.set_arg(index, memoryview(block.ravel(order="F")) if block.size else memoryview(block))
-        buffer.set_arg(5, memoryview(values))
-        buffer.set_res(0, memoryview(states.ravel(order="F")))
-        buffer.set_res(1, memoryview(recorded[:, start: start + length].ravel(order="F")))
+            buffer.set_arg(index, block.ravel(order="F").data if block.size else block.data)
+        buffer.set_arg(5, values.data)
+        buffer.set_res(0, states.ravel(order="F").data)  # views of F-ordered arrays: written in place
+        buffer.set_res(1, recorded[:, start: start + length].ravel(order="F").data)
         evaluate()
         return states
 
@@ -636,7 +642,7 @@ class ClosedLoop:
         return np.concatenate([np.ravel(p) for p in parts])
 
     # -- running ----------------------------------------------------------------
-    def _inputs(self, time, disturbances, noise, seed):
+    def _inputs(self, time, disturbances, noise, seed) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         time = np.asarray(time, float)
         steps = len(time) - 1
         if steps < 1:
@@ -653,7 +659,7 @@ class ClosedLoop:
                 table[i] = np.broadcast_to(np.asarray(disturbances[name], float), time.shape)
         measurements = len(self.law.measurements)
         if noise is None or np.isscalar(noise):
-            level = float(noise or 0.0)
+            level = 0.0 if noise is None else float(np.asarray(noise))
             noise = (np.random.default_rng(seed).standard_normal((measurements, steps)) * level
                      if level else np.zeros((measurements, steps)))
         return time, table, np.asarray(noise, float)[:, :steps]

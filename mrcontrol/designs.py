@@ -230,8 +230,8 @@ class Study:
         corners = loop.vehicle.parameters.corners
         names = [loop.vehicle.signal(c.name, "road") for c in corners]
         front = max(c.x for c in corners)
-        profile = RoadProfile(time, [disturbances[n] for n in names], [disturbances[n + "_velocity"] for n in names],
-                              tuple(names))
+        profile = RoadProfile(time, np.array([disturbances[n] for n in names]),
+                              np.array([disturbances[n + "_velocity"] for n in names]), tuple(names))
         notes = road_warnings(scenario.road, profile, scenario.speed, [(front - c.x) / scenario.speed for c in corners])
         spec = self.designs[design]
         if spec.controller.name != "passive":

@@ -23,7 +23,8 @@ import stat
 import tempfile
 import warnings
 from pathlib import Path
-from typing import IO, Iterator, Mapping
+from typing import IO
+from collections.abc import Iterator, Mapping
 
 import numpy as np
 
@@ -165,8 +166,8 @@ def check_input_file(path: str | os.PathLike, what: str = "a file") -> Path:
         raise UserError(f"{path}: not a regular file (a device, pipe or socket); expected {what}")
     limit = file_limit()
     if status.st_size > limit:
-        raise UserError(f"{path}: {status.st_size / 1e6:.4g} MB ({status.st_size} bytes), more than the {limit / 1e6:.4g} MB a file read "
-                        f"may be (1/16 of the memory budget, ${MEMORY_ENV})")
+        raise UserError(f"{path}: {status.st_size / 1e6:.4g} MB ({status.st_size} bytes), more than the "
+                        f"{limit / 1e6:.4g} MB a file read may be (1/16 of the memory budget, ${MEMORY_ENV})")
     return path
 
 

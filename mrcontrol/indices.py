@@ -782,8 +782,9 @@ def comfort_warnings(samples: int, dt: float, weighting: str = "Wk", integration
     []
     >>> comfort_warnings(17, 1e-3)[0]
     'the record is 0.017 s long, shorter than the 1 s running-rms window of the MTVV (ISO 2631-1 6.3.1)'
-    >>> comfort_warnings(40, 1.0)[0]
-    'sampled at 1 Hz, below 200 Hz (twice the 100 Hz upper band limit f2 of Wk, ISO 2631-1 Table A.2): the weighting band is not resolved'
+    >>> print(comfort_warnings(40, 1.0)[0])
+    sampled at 1 Hz, below 200 Hz (twice the 100 Hz upper band limit f2 of Wk, ISO 2631-1 Table A.2):
+    the weighting band is not resolved
     """
     corners = ISO2631_WEIGHTINGS[weighting]
     rate, duration = 1.0 / dt, samples * dt

@@ -287,7 +287,8 @@ class Section:
         """
         expected = f"a whole number >= {minimum}" if maximum is None else f"a whole number {minimum}..{maximum}"
         raw = self._raw(name, default, expected)
-        if isinstance(raw, bool) or not isinstance(raw, int) or raw < minimum or (maximum is not None and raw > maximum):
+        if (isinstance(raw, bool) or not isinstance(raw, int) or raw < minimum
+                or (maximum is not None and raw > maximum)):
             raise self.error(name, expected, raw)
         if minimum >= 1 and maximum is None and raw is not default:
             from .limits import TASK_BYTES, check_count

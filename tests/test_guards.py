@@ -72,7 +72,8 @@ def test_sizes_are_refused_by_name_before_anything_is_allocated(tmp_path, capsys
 
 def test_a_count_in_a_file_is_checked_against_the_budget(tmp_path, capsys):
     design = tmp_path / "many.toml"
-    design.write_text(Path(QUARTER).read_text().replace("sample_rate = 1000.0", f"sample_rate = 1000.0\nsubsteps = {HUGE}")
+    design.write_text(Path(QUARTER).read_text().replace("sample_rate = 1000.0",
+                                                        f"sample_rate = 1000.0\nsubsteps = {HUGE}")
                       .replace("../models", str(ROOT / "models")))
     line = one_error_line(capsys, ["simulate", design])
     assert f"many.toml: key 'substeps': {HUGE} would hold" in line
@@ -92,7 +93,8 @@ def test_files_that_are_not_regular_or_too_large_are_refused_by_name(tmp_path, c
     big = tmp_path / "big.csv"
     big.write_text("time,acceleration\n" + "0.0,0.0\n" * 100)
     monkeypatch.setenv(MEMORY_ENV, "1600")            # a file read may be 1/16 of it: 100 bytes
-    assert f"{big}: 0.000818 MB (818 bytes), more than the 0.0001 MB a file read may be" in one_error_line(capsys, ["comfort", big])
+    expected = f"{big}: 0.000818 MB (818 bytes), more than the 0.0001 MB a file read may be"
+    assert expected in one_error_line(capsys, ["comfort", big])
 
 
 # -- 2. numeric edges -----------------------------------------------------------------------
@@ -112,7 +114,8 @@ def test_a_vanishing_mass_is_an_error_naming_the_model_file(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, message", [
     (["road", "iso8608", "--class", "C", "--speed", "1e-300", "--out", "{tmp}/r.csv"], "road's FFT length"),
-    (["road", "iso8608", "--class", "C", "--sample-rate", "1e300", "--out", "{tmp}/r.csv"], "duration 10 s at 1e+300 Hz"),
+    (["road", "iso8608", "--class", "C", "--sample-rate", "1e300", "--out", "{tmp}/r.csv"],
+     "duration 10 s at 1e+300 Hz"),
     (["gain", QUARTER, "--frequencies", "1:1e999:3"], "expected 0 < START < STOP (Hz, finite)"),
     (["damper", SHEN, "--amplitude", "1e300", "--frequency", "1"], "RK4 steps"),
 ])

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import sys
-from pathlib import Path
 
 import numpy as np
 
@@ -51,8 +50,9 @@ def cycle_warnings(cycles, amplitude: float, frequency: float, unit: str = "") -
 
     Examples
     --------
-    >>> cycle_warnings([], 0.01, 1000.0)
-    ['stroke velocity amplitude 62.8 m/s (--amplitude x 2 pi --frequency) is above 10 m/s, beyond what dampers are characterised at']
+    >>> print(*cycle_warnings([], 0.01, 1000.0))
+    stroke velocity amplitude 62.8 m/s (--amplitude x 2 pi --frequency) is above 10 m/s,
+    beyond what dampers are characterised at
     """
     warnings = []
     velocity = amplitude * 2 * math.pi * frequency

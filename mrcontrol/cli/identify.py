@@ -89,7 +89,7 @@ def run(args) -> int:
     result = identify.identify(records, args.model, start=start, holdout=args.holdout, rate=args.rate,
                                starts=args.starts)
     if args.out:
-        date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        date = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
         source = ("Identified by mrcontrol identify on " + date + " from "
                   + "; ".join(args.data) + ". Command: "
                   + command_line(args))

@@ -53,7 +53,7 @@ def run(args) -> int:
         raise UserError("--signals-design and --signal choose what --signals-out writes; give --signals-out FILE.csv")
     study = load_study(args.design).with_overrides(args.duration, args.seed, args.road_file, compile_choice(args))
     scenarios = pick_scenarios(study, args.scenario)
-    responses = {} if args.signals_out is not None else None
+    responses: dict | None = {} if args.signals_out is not None else None
     if responses is not None:
         design = args.signals_design or next((d for d in study.designs if d != study.baseline), study.baseline)
         if design not in study.designs:

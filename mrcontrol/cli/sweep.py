@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import os
-from pathlib import Path
 
 from . import add_compile_option, add_executor_option, compile_choice
 from ..errors import UserError

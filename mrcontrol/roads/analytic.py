@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -41,7 +41,7 @@ def delayed_profile(shape: Shape, time, wheel_delays: Sequence[float], wheel_nam
     time = np.asarray(time, dtype=float)
     rows = [shape(time - delay) for delay in wheel_delays]
     names = tuple(wheel_names) if wheel_names is not None else default_wheel_names(len(rows))
-    return RoadProfile(time, [row[0] for row in rows], [row[1] for row in rows], names)
+    return RoadProfile(time, np.array([row[0] for row in rows]), np.array([row[1] for row in rows]), names)
 
 
 BUMP_SHAPES = ("half_sine", "one_minus_cos")

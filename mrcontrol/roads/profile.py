@@ -30,7 +30,8 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol, Sequence
+from typing import Protocol
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -223,20 +224,20 @@ class RoadProfile:
         source : str
             What to call this profile in an error (the file it came from).
         """
-        time = np.asarray(time, dtype=float)
+        grid = np.asarray(time, dtype=float)
         span = (self.time[0], self.time[-1])
         tolerance = 1e-9 * max(1.0, abs(span[1]))
-        if time[0] < span[0] - tolerance or time[-1] > span[1] + tolerance:
+        if grid[0] < span[0] - tolerance or grid[-1] > span[1] + tolerance:
             raise UserError(
                 f"{source}: covers {span[0]:g} .. {span[1]:g} s, the simulation needs "
-                f"{time[0]:g} .. {time[-1]:g} s"
+                f"{grid[0]:g} .. {grid[-1]:g} s"
             )
-        displacement = np.array([np.interp(time, self.time, row) for row in self.displacement])
-        if time.size > 1:
-            velocity = np.gradient(displacement, time, axis=1)
+        displacement = np.array([np.interp(grid, self.time, row) for row in self.displacement])
+        if grid.size > 1:
+            velocity = np.gradient(displacement, grid, axis=1)
         else:
             velocity = np.zeros_like(displacement)
-        return RoadProfile(time, displacement, velocity, self.wheel_names)
+        return RoadProfile(grid, displacement, velocity, self.wheel_names)
 
 
 class Road(Protocol):
@@ -318,7 +319,8 @@ def read_csv(path: str | os.PathLike, wheels: int | None = None) -> RoadProfile:
     if np.any(steps <= 0):
         row = int(np.argmax(steps <= 0)) + 1
         raise UserError(
-            f"{path}: line {lines[row]}, column 'time': {float(table[row, 0])!r} s does not follow {float(table[row - 1, 0])!r} s, "
+            f"{path}: line {lines[row]}, column 'time': {float(table[row, 0])!r} s does not follow "
+            f"{float(table[row - 1, 0])!r} s, "
             "expected strictly increasing time"
         )
     if len(table) < 2:

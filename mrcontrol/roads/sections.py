@@ -38,6 +38,7 @@ mrcontrol.params.ParameterError: study.toml: key 'class': expected one of 'A', .
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 from ..params import Section
@@ -69,7 +70,7 @@ def _band(section: Section, default: tuple[float, float], positive: bool = False
         raise section.error("band", "[low, high] in cycles/m with 0 <= low < high", list(band))
     if positive and band[0] <= 0:
         raise section.error("band", "[low, high] in cycles/m with 0 < low < high", list(band))
-    return tuple(band)
+    return band[0], band[1]
 
 
 def _preset(section: Section, presets: dict):
@@ -135,7 +136,7 @@ def _csv(section: Section) -> CsvRoad:
     return CsvRoad(section.file.parent / name)
 
 
-_BUILDERS = {
+_BUILDERS: dict[str, Callable[[Section], Road]] = {
     "shaping_filter": _shaping_filter,
     "iso8608": _iso8608,
     "power_law": _power_law,
@@ -182,6 +183,7 @@ def engine_force_from_section(section: Section) -> EngineUnbalance | EnginePulse
     493.5
     """
     kind = section.string("kind", choices=ENGINE_FORCE_KINDS)
+    force: EngineUnbalance | EnginePulse
     if kind == "unbalance":
         force = EngineUnbalance(
             mass=section.positive("mass", "kg"),

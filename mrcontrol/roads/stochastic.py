@@ -38,8 +38,9 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Sequence
+from collections.abc import Sequence
+from dataclasses import Field, dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -95,7 +96,8 @@ def spectral_profile(band_power, band_hz: tuple[float, float], lowest_hz: float,
     delays = np.asarray(wheel_delays, dtype=float)
     # the FFT's length, checked as a float before any integer or array of that size exists
     with np.errstate(all="ignore"):
-        spans = (time.size + max(float(delays.max()), 0.0) / step + 1, resolution / (lowest_hz * step) if lowest_hz * step > 0 else math.inf)
+        spans = (time.size + max(float(delays.max()), 0.0) / step + 1,
+                 resolution / (lowest_hz * step) if lowest_hz * step > 0 else math.inf)
     if not all(math.isfinite(span) for span in spans):
         spans = (math.inf, math.inf)
     check_bytes(f"the road's FFT length ({max(spans):.3g} samples: the run and the last wheel's lag of "
@@ -122,7 +124,7 @@ def spectral_profile(band_power, band_hz: tuple[float, float], lowest_hz: float,
         rows_z.append(scipy.fft.irfft(shifted, count)[:time.size])
         rows_v.append(scipy.fft.irfft(2j * math.pi * frequency * shifted, count)[:time.size])
     names = tuple(wheel_names) if wheel_names is not None else default_wheel_names(len(delays))
-    return RoadProfile(time, rows_z, rows_v, names)
+    return RoadProfile(time, np.array(rows_z), np.array(rows_v), names)
 
 
 class SpectralRoad:
@@ -138,6 +140,8 @@ class SpectralRoad:
     resolution: float = RESOLUTION
     #: random: the seed changes the realisation
     random = True
+    if TYPE_CHECKING:  # declared for the type checker: every subclass is a dataclass (dataclasses.replace)
+        __dataclass_fields__: ClassVar[dict[str, Field[Any]]]
 
     def _check_band(self, positive: bool = False):
         low, high = self.band
