@@ -37,7 +37,6 @@ A passive quarter car over a half-sine bump:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -47,63 +46,11 @@ from .controllers.base import BuildContext, ControlLaw, Controller
 from .controllers.skyhook import Passive
 from .errors import UserError
 from .limits import MEMORY_ENV, memory_budget  # noqa: F401 - the one budget, re-exported
+from .response import Response
+from .substeps import (  # noqa: F401 - the sub-step rules, re-exported
+    ASSUMED_STROKE_VELOCITY, RK4_STABILITY, STABLE_RATE_STEP, SUBSTEP_GROWTH, SUBSTEP_TRIES, UNSTABLE_SAMPLES,
+    default_substeps, needed_substeps, rate_checks, rates_along)
 from .vehicles import Vehicle
-
-
-@dataclass(frozen=True)
-class Response:
-    """The signals of one closed-loop run, sampled at the controller's rate.
-
-    Attributes
-    ----------
-    time : ndarray
-        Sample times, s.
-    signals : dict of str to ndarray
-        Every recorded signal by name.
-    derivatives : dict of str to str
-        For a signal whose time derivative the model gives, the name of that signal.
-    substeps : int or None
-        The RK4 sub-steps per sample the run was integrated with.
-    notes : tuple of str
-        What the run had to do or could not (a rerun with a finer sub-step).
-    """
-
-    time: np.ndarray
-    signals: dict[str, np.ndarray]
-    derivatives: dict[str, str] = field(default_factory=dict)
-    substeps: int | None = None
-    notes: tuple[str, ...] = ()
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        try:
-            return self.signals[name]
-        except KeyError:
-            raise UserError(f"no signal '{name}' in this response; signals: {', '.join(self.signals)}") from None
-
-    def derivative(self, name: str) -> np.ndarray | None:
-        """The model's own time derivative of ``name``, or ``None`` if it has none."""
-        other = self.derivatives.get(name)
-        return None if other is None else self.signals[other]
-
-    def to_pandas(self):
-        """The signals as a ``pandas.DataFrame`` indexed by time (needs pandas)."""
-        import pandas
-
-        return pandas.DataFrame(self.signals, index=pandas.Index(self.time, name="time"))
-
-    def plot(self, names=None, axes=None):
-        """Plot ``names`` (default: all) against time, one axis each; returns the axes."""
-        import matplotlib.pyplot as plt
-
-        names = list(names or self.signals)
-        if axes is None:
-            _, axes = plt.subplots(len(names), 1, sharex=True, figsize=(8, 1.8 * len(names)), squeeze=False)
-            axes = axes[:, 0]
-        for axis, name in zip(axes, names):
-            axis.plot(self.time, self.signals[name])
-            axis.set_ylabel(name, fontsize=8)
-        axes[-1].set_xlabel("time (s)")
-        return axes
 
 
 #: up to this many RK4 sub-steps the step is written out rather than looped: the benchmark's
@@ -122,36 +69,6 @@ STARTS = ("equilibrium", "zero")
 
 #: samples per call of the built loop (longer runs chain calls, carrying the state)
 CHUNK = 2000
-
-#: the largest ``rate * h`` the default sub-step allows (RK4 is stable up to 2.78)
-STABLE_RATE_STEP = 2.5
-#: RK4's stability limit on the negative real axis (the root of 1 - x + x^2/2 - x^3/6 + x^4/24 = 1)
-RK4_STABILITY = 2.785
-
-#: the stroke velocity (m/s) a run's first sub-step is chosen for; a run whose dampers then
-#: pass RK4's stability limit along the run is run again with the sub-step that holds it
-ASSUMED_STROKE_VELOCITY = 1.0
-#: the samples in a row at which ``rate * h`` may pass RK4's stability limit: an excursion of
-#: a few samples is damped by the samples around it. Measured (docs/closedloop.md): the
-#: benchmark design passes the limit over one stretch of 6 samples at its default sub-step and
-#: its indices are within 5e-6 of 48 sub-steps'; the fast bump of tests/data at 2 sub-steps
-#: passes it over stretches of 26 samples and diverges.
-UNSTABLE_SAMPLES = 8
-#: the runs of one simulation before the sub-step is given up on, and the most a rerun
-#: multiplies the sub-steps by
-SUBSTEP_TRIES = 6
-SUBSTEP_GROWTH = 4
-
-
-def _longest_stretch(mask: np.ndarray) -> int:
-    """The most consecutive true entries of ``mask``.
-
-    >>> _longest_stretch(np.array([0, 1, 1, 0, 1, 1, 1, 0], bool))
-    3
-    """
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    return int((edges[1::2] - edges[::2]).max()) if edges.size else 0
-
 
 def _padded(values: np.ndarray, count: int) -> np.ndarray:
     """``values`` (samples along the last axis) with the last sample repeated ``count`` times."""
@@ -309,65 +226,19 @@ class ClosedLoop:
         self.signal_names += tuple(self.vehicle.signal(site, "damper_rate_bound") for site, *_ in self._rate_checks)
 
     # -- sizes ----------------------------------------------------------------
+    # -- sub-steps (mrcontrol.substeps) ---------------------------------------------
     def _default_substeps(self) -> int:
-        """The first sub-step of a run: ``rate * h <= 2.5`` (:data:`STABLE_RATE_STEP`) for the
-        fastest element with stroke velocities up to :data:`ASSUMED_STROKE_VELOCITY`: each
-        damper's internal dynamics over its working range, and the vehicle with its dampers
-        linearised at rest at every command (a stateless damper's smoothed sign is a steep
-        viscous slope there)."""
-        rates = [model.fastest_rate(max_velocity=ASSUMED_STROKE_VELOCITY) for model in self.dampers.values()]
-        rates_function, _ = self.equations()
-        state = ca.SX.sym("state", rates_function.size1_in(0))
-        command = ca.SX.sym("command", rates_function.size1_in(1))
-        jacobian = ca.Function("jacobian", [state, command], [ca.jacobian(rates_function(
-            state, command, np.zeros(rates_function.size1_in(2)), self.parameters()), state)])
-        for corner in self._limits():
-            matrix = np.asarray(jacobian(self.initial_state()[: state.numel()],
-                                         np.nan_to_num(corner, posinf=0.0, neginf=0.0)))
-            rates.append(float(np.abs(np.linalg.eigvals(matrix)).max()) if matrix.size else 0.0)
-        return max(1, math.ceil(self.sample_time * max(rates) / STABLE_RATE_STEP))
+        return default_substeps(self)
 
     def _trajectory_rates(self) -> list[tuple[str, ca.Function, ca.Function, list[int]]]:
-        """For each damper with internal states: its site, the Jacobian of its state derivative
-        with respect to its state and a bound of that Jacobian's spectral radius (its largest
-        absolute row sum), as functions of ``[state; stroke; velocity; command]``, and the rows
-        of the recorded signals that hold those."""
-        checks = []
-        for site, model in self.actuator_models.items():
-            if model is None or not model.state_names:
-                continue
-            state, stroke, velocity, command = model._symbols()
-            derivative, _ = model.equations(state, stroke, velocity, command)
-            arguments = ca.vertcat(state, stroke, velocity, command)
-            matrix = ca.jacobian(ca.vec(derivative), state)
-            jacobian = ca.Function("jacobian", [arguments], [ca.vec(matrix)])
-            bound = ca.Function("rate_bound", [arguments], [ca.mmax(ca.sum2(ca.fabs(matrix)))])
-            _, stroke_name, velocity_name = self.sites[site]
-            names = [self.vehicle.signal(site, f"damper_{name}") for name in model.state_names]
-            names += [stroke_name, velocity_name, self.vehicle.signal(site, "command")]
-            checks.append((site, jacobian, bound, [self.signal_names.index(name) for name in names]))
-        return checks
+        return rate_checks(self)
 
     def rates_along(self, recorded: np.ndarray, floor: float = 0.0) -> np.ndarray:
-        """The fastest damper dynamics (1/s) at each recorded sample: the largest modulus of the
-        eigenvalues of the dampers' state Jacobians there (``recorded``: signals x samples).
+        """The fastest damper dynamics (1/s) at each recorded sample (:func:`mrcontrol.substeps.rates_along`)."""
+        return rates_along(self, recorded, floor)
 
-        Each run records a bound of that modulus (``<site>_damper_rate_bound``, the largest
-        absolute row sum of the Jacobian); where the bound is at most ``floor`` it is given
-        instead (it is then at most ``floor`` too): the eigenvalues are computed where they matter.
-        """
-        rates = np.zeros(recorded.shape[1])
-        for site, jacobian, _, rows in self._rate_checks:
-            found = recorded[self.signal_names.index(self.vehicle.signal(site, "damper_rate_bound"))].copy()
-            fast = np.flatnonzero(found > floor)
-            count = len(rows) - 3
-            for start in range(0, len(fast), 4096):
-                chosen = fast[start: start + 4096]
-                values = np.asarray(jacobian.map(len(chosen))(recorded[np.ix_(np.asarray(rows), chosen)]))
-                values = values.T.reshape(-1, count, count).transpose(0, 2, 1)  # CasADi's column-major blocks
-                found[chosen] = np.abs(np.linalg.eigvals(values)).max(axis=1)
-            rates = np.maximum(rates, found)
-        return rates
+    def _needed(self, block: np.ndarray, count: int) -> tuple[int, bool, str]:
+        return needed_substeps(self, block, count)
 
     def time_grid(self, duration: float) -> np.ndarray:
         """The sample times of a run of ``duration`` seconds.
@@ -679,24 +550,6 @@ class ClosedLoop:
         signals = {name: recorded[i] for i, name in enumerate(self.signal_names)}
         return Response(time[:-1].copy(), signals, self._derivatives, substeps, tuple(notes))
 
-    def _needed(self, block: np.ndarray, substeps: int) -> tuple[int, bool, str]:
-        """The sub-steps ``block`` (signals x samples, run with ``substeps``) calls for, whether it
-        diverged, and why: ``rate * h`` checked at every sample (:meth:`rates_along`) against RK4's
-        stability limit, passed over more than :data:`UNSTABLE_SAMPLES` samples in a row."""
-        finite = np.isfinite(block).all(axis=0)
-        diverged = not finite.all()
-        h = self.sample_time / substeps
-        # what a run reached after it began to diverge is no guide: its samples before that
-        rates = self.rates_along(block[:, : int(np.argmin(finite)) if diverged else None], RK4_STABILITY / h)
-        rate = float(rates.max()) if rates.size else 0.0
-        stretch = _longest_stretch(rates * h > RK4_STABILITY)
-        needed = substeps if stretch <= UNSTABLE_SAMPLES else math.ceil(self.sample_time * rate / STABLE_RATE_STEP)
-        if diverged:
-            return min(max(needed, 2 * substeps), SUBSTEP_GROWTH * substeps), True, "it diverged"
-        why = (f"the damper's rate times the sub-step passed RK4's stability limit {RK4_STABILITY} over {stretch} "
-               f"samples in a row (up to {rate * h:.3g})")
-        return min(needed, SUBSTEP_GROWTH * substeps), False, why
-
     def _run_checked(self, table, time, noise, parameters) -> Response:
         """Run chunk by chunk (:data:`CHUNK` samples); where the sub-step is the default and a
         chunk calls for more sub-steps (:meth:`_needed`), that chunk is run again, from the same
@@ -774,47 +627,8 @@ class ClosedLoop:
     def simulate_reference(self, time: np.ndarray, disturbances: dict[str, np.ndarray] | None = None,
                            noise: np.ndarray | float | None = None, seed: int = 0,
                            method: str = "LSODA", rtol: float = 1e-9, atol: float = 1e-12) -> Response:
-        """The same closed loop with scipy's variable-step ``solve_ivp`` between samples.
+        """The same closed loop with scipy's variable-step ``solve_ivp`` between samples
+        (:func:`mrcontrol.reference.simulate_reference`: the slow path that checks :meth:`simulate`)."""
+        from .reference import simulate_reference
 
-        The slow path that checks :meth:`simulate`: the same equations and the same
-        sampled controller, the vehicle and dampers integrated to ``rtol`` over each
-        sample with the command held and the disturbance interpolated linearly.
-        """
-        import scipy.integrate
-
-        time, table, noise = self._inputs(time, disturbances, noise, seed)
-        rates, signals = self.equations()
-        parameters = self.parameters()
-        law = self.law
-        n_state = rates.size1_in(0)
-        start = self.initial_state()
-        state = start[:n_state]
-        law_state = start[n_state: n_state + len(law.initial_state)]
-        held = start[n_state + len(law.initial_state):]
-        low, high = self._limits()
-        index = [self.signal_names.index(name) for name in law.measurements]
-        recorded = []
-        for k in range(len(time) - 1):
-            before = np.asarray(signals(state, held, table[:, k], parameters)).ravel()
-            measured = before[index] + noise[:, k]
-            previous_law_state = law_state
-            law_state, command = law.function(law_state, measured, time[k])
-            law_state = np.asarray(law_state).ravel()
-            command = np.clip(np.asarray(command).ravel(), low, high)
-            now = [np.asarray(signals(state, command, table[:, k], parameters)).ravel()]
-            if law.desired is not None:
-                now.append(np.asarray(law.desired(previous_law_state, measured, time[k])).ravel())
-            values = np.concatenate(now)
-            now += [np.asarray(bound(values[rows])).ravel() for _, _, bound, rows in self._rate_checks]
-            recorded.append(np.concatenate(now))
-            slope = (table[:, k + 1] - table[:, k]) / self.sample_time
-
-            def right_hand_side(t, y, k=k, slope=slope, command=command):
-                disturbance = table[:, k] + slope * (t - time[k])
-                return np.asarray(rates(y, command, disturbance, parameters)).ravel()
-
-            solution = scipy.integrate.solve_ivp(right_hand_side, (time[k], time[k + 1]), state,
-                                                 method=method, rtol=rtol, atol=atol)
-            state = solution.y[:, -1]
-            held = command
-        return self._response(time, np.array(recorded).T)
+        return simulate_reference(self, time, disturbances, noise, seed, method, rtol, atol)
