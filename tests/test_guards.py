@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -189,6 +190,17 @@ def test_a_controller_sampled_below_the_vehicles_modes_is_warned():
         "rate (50 Hz): realised up to 50 Hz only",
         "design 'skyhook', scenario 'iso_c_20': the controller samples at 100 Hz, below 163.9 Hz: "
         "10 x the highest natural frequency (16.39 Hz) of the vehicle it acts on (docs/closedloop.md)"]
+
+
+def test_a_flat_road_is_not_warned_where_an_engine_force_drives_the_car():
+    # designs/engine_mount.toml's impulse scenario: no road on purpose (seed 003 Sec. 4), an engine impulse at 0.05 s
+    study = designs.load_study(ROOT / "designs/engine_mount.toml")
+    study = replace(study, designs={study.baseline: study.designs[study.baseline]})
+    warnings = study.with_overrides(duration=0.2, compile=False).evaluate(["impulse"]).scenarios[0].warnings
+    assert not any("flat over the run" in w for w in warnings), warnings
+    # ended before the impulse: nothing drives the car, and the error says why
+    with pytest.raises(UserError, match="flat over the run"):
+        study.with_overrides(duration=0.04, compile=False).evaluate(["impulse"])
 
 
 def test_a_road_warning_is_said_once_per_scenario():
