@@ -532,6 +532,22 @@ source = "Table 2"
     assert heading_jumps(built.blocks()) == []
 
 
+def test_the_warnings_of_the_runs_are_in_the_report_after_its_summary(tmp_path):
+    # the on/off skyhook sampled at 100 Hz, below 10 x the car's 16.4 Hz wheel hop (docs/closedloop.md)
+    path = write_study(tmp_path, "").read_text().replace("sample_rate = 1000.0", "sample_rate = 100.0")
+    slow = tmp_path / "slow.toml"
+    slow.write_text(path)
+    built = build_report(load_study(slow).with_overrides(duration=0.5), scenarios=["iso_c"])
+    text = to_markdown(built.blocks())
+    assert text.index("## Summary") < text.index("## Warnings") < text.index("## Scores")
+    assert "design 'skyhook', scenario 'iso_c': the controller samples at 100 Hz, below 163.9 Hz" in text
+    said = built.to_json()["scenarios"]["scenarios"][0]["warnings"]
+    assert any(w.startswith("design 'skyhook', scenario 'iso_c': the controller samples") for w in said)
+    assert "above half the sampling rate (50 Hz)" in text   # ISO 8608's band reaches 200 Hz at 20 m/s
+    fine = build_report(load_study(write_study(tmp_path, "")).with_overrides(duration=0.5), scenarios=["iso_c"])
+    assert "## Warnings" not in to_markdown(fine.blocks())
+
+
 def test_vehicle_signal_units_name_rotations_forces_and_commands():
     from mrcontrol.vehicles import load_vehicle
 

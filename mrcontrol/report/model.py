@@ -151,7 +151,8 @@ class Report:
 
     def blocks(self) -> list:
         """The report as blocks (:class:`Heading`, :class:`Paragraph`, :class:`Table`, ...), in order."""
-        return (self._head_blocks() + self._summary_blocks() + self._score_blocks() + self._published_blocks()
+        return (self._head_blocks() + self._summary_blocks() + self._warning_blocks() + self._score_blocks()
+                + self._published_blocks()
                 + self._spread_blocks() + self._mode_blocks() + self._figure_blocks() + self._source_blocks())
 
     def _unit(self, scenario: str, signal: str) -> str:
@@ -223,6 +224,17 @@ class Report:
                                                "dotted lines mark 1 (a marker upper left or lower right lies on the "
                                                "other side of 1); crosses do not agree, labels are the rows below"))
         return blocks
+
+    def _warning_blocks(self) -> list:
+        """What the runs said out loud (a flat road, a controller sampled too slowly, a finer
+        sub-step...), as on standard error: right after the summary, which they may qualify."""
+        said = [warning for entry in self.evaluation["scenarios"] for warning in entry.get("warnings", [])]
+        if not said:
+            return []
+        return [Heading(2, "Warnings"),
+                Paragraph("What the runs of the nominal seed said (also in `results.json`, key `warnings` of each "
+                          "scenario); the figures above and below are computed all the same:"),
+                Items(tuple(dict.fromkeys(said)))]
 
     def _score_blocks(self) -> list:
         study = self.study
