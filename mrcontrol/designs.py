@@ -22,7 +22,7 @@ A design file (``designs/*.toml``) reads::
     actuation = "mr"                                # MR dampers replace the passive ones at [dampers]
     # actuation = "active": ideal force actuators beside the passive dampers
     # keep_passive = false: (active only) the actuators replace the passive dampers
-    # force_map = "clipped" | "inverse" | "active"; sample_rate; the controller's own keys
+    # force_map = "clipped" | "inverse" | "inverse_lag" | "active"; sample_rate; the controller's own keys
 
     [scenarios.iso_c]
     road = { kind = "iso8608", class = "C" }        # see mrcontrol.roads.road_from_section

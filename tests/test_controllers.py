@@ -185,3 +185,24 @@ def test_damper_state_is_the_damper_states_and_an_empty_column_for_an_ideal_actu
     assert [str(symbol) for symbol in mr.damper_state("wheel").nz] == ["damper_y", "damper_h"]
     ideal = BuildContext(None, {"wheel": None}, "active", 1e-3, (), corner_signal=QUARTER.signal, vehicle=QUARTER)
     assert ideal.damper_state("wheel").shape == (0, 1) and ideal.measured == []
+
+
+def test_force_map_inverse_lag_asks_the_inverse_model_for_one_controller_sample(monkeypatch):
+    # the documented sample_time of Damper.inverse_model, wired from a design file: force_map = "inverse_lag"
+    from mrcontrol.dampers.base import Damper
+
+    asked = []
+    original = Damper.inverse_model
+
+    def spy(self, sample_time=None):
+        asked.append((self.name, sample_time))
+        return original(self, sample_time)
+
+    monkeypatch.setattr(Damper, "inverse_model", spy)
+    path = Path(__file__).resolve().parents[1] / "designs/identified_quarter.toml"  # Dyke's damper, a 7.7-ms lag
+    commands = {}
+    for force_map in ("inverse", "inverse_lag"):
+        study = load_study(path, {"designs.skyhook.force_map": force_map}).with_overrides(duration=0.3, compile=False)
+        commands[force_map] = study.run(study.scenarios["iso_c_20"], "skyhook")["command"]
+    assert [sample_time for _, sample_time in asked] == [None, 1e-3] and asked[0][0] == asked[1][0]
+    assert not np.allclose(commands["inverse"], commands["inverse_lag"])

@@ -35,8 +35,14 @@ if TYPE_CHECKING:
     from ..vehicles import Vehicle
 
 #: How a desired force becomes a command: on/off clipping (Jansen & Dyke 2000), the
-#: inverse damper model, or an ideal force actuator (the "active" variants).
-FORCE_MAPS = ("clipped", "inverse", "active")
+#: inverse damper model ("inverse": the command whose steady field gives the force;
+#: "inverse_lag": for a damper whose field follows its command through a first-order lag,
+#: the command that brings the field there within one controller sample,
+#: :meth:`mrcontrol.dampers.Damper.inverse_model` with the sample time; the same as "inverse"
+#: for a damper without a lag), or an ideal force actuator (the "active" variants).
+FORCE_MAPS = ("clipped", "inverse", "inverse_lag", "active")
+#: the force maps that ask the inverse damper model
+INVERSE_MAPS = ("inverse", "inverse_lag")
 
 
 @dataclass(frozen=True, eq=False)
@@ -217,10 +223,11 @@ class BuildContext:
             _, velocity = self.stroke(corner)
             direction = ca.if_else(force != 0, force, velocity)
             return ca.if_else((desired_force - force) * direction > 0, high, low)
-        if self.force_map == "inverse":
+        if self.force_map in INVERSE_MAPS:
             state = self.damper_state(corner)
             stroke, velocity = self.stroke(corner)
-            return damper.inverse_model()(state, stroke, velocity, desired_force)
+            lag_time = self.sample_time if self.force_map == "inverse_lag" else None
+            return damper.inverse_model(lag_time)(state, stroke, velocity, desired_force)
         raise UserError(f"force_map must be one of {', '.join(FORCE_MAPS)}, got {self.force_map!r}")
 
 

@@ -63,7 +63,7 @@ import control
 import numpy as np
 
 from ..errors import UserError
-from .base import BuildContext, ControlLaw, Controller
+from .base import INVERSE_MAPS, BuildContext, ControlLaw, Controller
 from .nominal import (BODY_SENSORS, NOMINAL_MODES, NominalModel, commands_for_body_forces, design_nominal,
                       measured_states, quadratic_cost, ride_cost_rows)
 
@@ -465,9 +465,9 @@ class MPC(Controller):
             if arguments["passivity"] and section.data.get("actuation", "mr") != "mr":
                 raise section.error("actuation", "'mr' with passivity = true (the band is an MR damper's)",
                                     section.data.get("actuation"))
-            if arguments["passivity"] and section.data.get("force_map") != "inverse":
-                raise section.error("force_map", "'inverse' with passivity = true (the force within the damper's "
-                                                 "band is asked of the inverse model)",
+            if arguments["passivity"] and section.data.get("force_map") not in INVERSE_MAPS:
+                raise section.error("force_map", "'inverse' or 'inverse_lag' with passivity = true (the force "
+                                                 "within the damper's band is asked of the inverse model)",
                                     section.data.get("force_map", "clipped (the default)"))
         return cls(**arguments)
 
@@ -538,9 +538,9 @@ class MPC(Controller):
             damper = context.actuators[corner]
             if damper is None:
                 raise UserError(f"mpc: passivity = true needs an MR damper at corner '{corner}' (actuation = 'mr')")
-            if context.force_map != "inverse":
+            if context.force_map not in INVERSE_MAPS:
                 raise UserError(f"mpc: passivity = true asks the damper for the force within its band: set "
-                                f"force_map = 'inverse' (got '{context.force_map}')")
+                                f"force_map = 'inverse' or 'inverse_lag' (got '{context.force_map}')")
             stroke, velocity = context.stroke(corner)
             band_low, band_high = instantaneous_band(damper)(context.damper_state(corner), stroke, velocity)
             envelope = static_envelope(damper)
