@@ -17,6 +17,7 @@ from mrcontrol.report import (
     Heading, Image, Items, Paragraph, PublishedFigure, SerialExecutor, Table,
     build_report, compare, heading_jumps, read_published, read_report_options, to_html, to_markdown, write_report,
 )
+from mrcontrol.results import ComfortFigures, DesignResult, Indices, ScenarioResult, SignalResult
 from mrcontrol.report import figures as report_figures
 
 REPO = Path(__file__).resolve().parents[1]
@@ -291,12 +292,14 @@ def test_each_closed_loop_built_once_across_seeds(monkeypatch):
 
 
 # -- published against reproduced: the arithmetic ---------------------------------------------
-def entry(name: str, values: dict[str, float], a_w: dict[str, float] | None = None) -> dict:
-    """A scenario entry of Study.evaluate() with one signal 'x' whose rms per design is ``values``."""
-    return {"name": name, "designs": [
-        {"name": design, "indices": {"x": {"rms": rms, "max": rms, "d_rms": rms}},
-         "comfort": {"x": {"a_w": (a_w or {}).get(design, 1.0)}}}
-        for design, rms in values.items()]}
+def entry(name: str, values: dict[str, float], a_w: dict[str, float] | None = None) -> ScenarioResult:
+    """A scenario of Study.evaluate() with one signal 'x' whose rms per design is ``values``."""
+    def design(design: str, rms: float) -> DesignResult:
+        comfort = ComfortFigures("Wk", 1.0, (a_w or {}).get(design, 1.0), 1.0, 1.0, 1.0, "not uncomfortable")
+        return DesignResult(design, {"x": SignalResult("x", Indices(rms, rms, rms), Indices(1, 1, 1), 0.0)},
+                            {"x": comfort})
+
+    return ScenarioResult(name, tuple(design(d, rms) for d, rms in values.items()))
 
 
 def test_ratio_difference_tolerance_and_side_of_one():
@@ -569,7 +572,12 @@ def test_a_bump_shows_the_event_window():
     bump = replace(study.scenarios["iso_c_20"], name="bump", road=Bump(height=0.05, width=0.5, start=0.5),
                    duration=10.0)
     study = replace(study, scenarios={"bump": bump})
-    entry = {"designs": [{"settling_time": {"a": 1.2, "b": 0.9}}, {"settling_time": {"a": 1.5, "b": 2.0}}]}
+    def settling(name, times):
+        return DesignResult(name, {s: SignalResult(s, Indices(1, 1, 1), Indices(1, 1, 1), t)
+                                   for s, t in times.items()})
+
+    entry = ScenarioResult("bump", (settling("passive", {"a": 1.2, "b": 0.9}),
+                                    settling("skyhook", {"a": 1.5, "b": 2.0})))
     assert report.bump_window(study, "bump", entry, ("a",)) == pytest.approx((0.4, 1.75))
     assert report.bump_window(study, "bump", entry, ("a", "b")) == pytest.approx((0.4, 2.25))
     random = load_study(BENCHMARK)

@@ -25,6 +25,7 @@ from ..errors import UserError
 from ..execution import run_tasks
 from ..fileio import atomic_directory
 from ..published import FIGURE_KINDS
+from ..results import Evaluation, ScenarioResult
 from ..roads import Bump
 from ..vehicles import modes
 from . import figures as drawing
@@ -69,15 +70,15 @@ def _files(study: Study) -> tuple[list[SourceFile], list[ModelModes]]:
     return files, models
 
 
-def bump_window(study: Study, scenario: str, entry: dict, signals: tuple[str, ...]) -> tuple[float, float | None]:
+def bump_window(study: Study, scenario: str, entry: ScenarioResult,
+                signals: tuple[str, ...]) -> tuple[float, float | None]:
     """The part of a bump's run its time history shows: from :data:`BUMP_LEAD` before the front
     wheel reaches the bump to :data:`BUMP_TAIL` after the last of ``signals`` settled within 2 % of
     its peak (:func:`mrcontrol.indices.settling_time`, every design); the whole run for another road."""
     road = study.scenarios[scenario].road
     if not isinstance(road, Bump):
         return 0.0, None
-    settled = [design["settling_time"][s] for design in entry["designs"] for s in signals
-               if s in design.get("settling_time", {})]
+    settled = [design.signals[s].settling_time for design in entry.designs for s in signals if s in design.signals]
     duration = study.scenarios[scenario].duration
     stop = min(duration, max(settled, default=duration) + BUMP_TAIL)
     start = max(0.0, road.start - BUMP_LEAD)
@@ -143,7 +144,7 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
     digest = study_digest(study)
     results = run_tasks(run_realisation, [(study, name, k, traced[name] if k == 0 else None, digest)
                                           for name, k in tasks], executor, progress)
-    runs: dict[str, list[dict]] = {name: [] for name in names}
+    runs: dict[str, list[ScenarioResult]] = {name: [] for name in names}
     traces = {}
     for (name, k), (entry, trace) in zip(tasks, results):
         runs[name].append(entry)
@@ -166,8 +167,7 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
         else:
             comparisons.append(compare(figure, runs))
     files, models = _files(study)
-    evaluation = {"file": str(study.file), "baseline": study.baseline,
-                  "scenarios": [runs[name][0] for name in names]}
+    evaluation = Evaluation(str(study.file), study.baseline, tuple(runs[name][0] for name in names))
     return Report(
         study=study, command=command,
         date=datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),

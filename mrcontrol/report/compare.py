@@ -31,29 +31,29 @@ from ..published import SIGNAL_INDICES, PublishedFigure
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..designs import Study
+    from ..results import ScenarioResult
 
 #: comfort figures whose ratio to the baseline the spread shows
 COMFORT_RATIOS = ("a_w", "vdv", "mtvv")
 _EPSILON = 1e-12
 
 
-def index_value(entry: dict, design: str, signal: str, index: str) -> float:
-    """One index of one design in a scenario entry of :meth:`Study.evaluate`'s output."""
-    for scored in entry["designs"]:
-        if scored["name"] == design:
-            table = scored["indices"] if index in SIGNAL_INDICES else scored["comfort"]
-            return float(table[signal][index])
-    raise KeyError(f"no design {design!r} in scenario {entry['name']!r}")
+def index_value(entry: ScenarioResult, design: str, signal: str, index: str) -> float:
+    """One index of one design in a scenario of :meth:`Study.evaluate`'s results: a signal's
+    (``rms``, ``max``, ``d_rms``) or a comfort signal's ISO 2631-1 figure."""
+    scored = entry.design(design)
+    figures = scored.signals[signal].indices if index in SIGNAL_INDICES else scored.comfort[signal]
+    return float(getattr(figures, index))
 
 
-def reproduce(figure: PublishedFigure, runs: dict[str, list[dict]]) -> tuple[float, ...]:
+def reproduce(figure: PublishedFigure, runs: dict[str, list[ScenarioResult]]) -> tuple[float, ...]:
     """The reproduction of ``figure`` in each realisation.
 
     Parameters
     ----------
     figure : PublishedFigure
     runs : dict
-        Scenario name -> its entries of :meth:`Study.evaluate`'s output, one per realisation
+        Scenario name -> its results of :meth:`Study.evaluate`, one per realisation
         (the same number for every scenario; realisation ``k`` of one pairs with ``k`` of another).
     """
     found = []
@@ -141,7 +141,7 @@ class Comparison:
         ratio = abs(self.difference) / self.allowed if self.allowed else float("inf")
         return max(ratio, 1.0) if self.wrong_side else ratio
 
-def compare(figure: PublishedFigure, runs: dict[str, list[dict]]) -> Comparison:
+def compare(figure: PublishedFigure, runs: dict[str, list[ScenarioResult]]) -> Comparison:
     """``figure`` beside its reproduction in ``runs`` (see :func:`reproduce`); realisation 0 is the nominal."""
     found = reproduce(figure, runs)
     return Comparison(figure, found[0], found)
@@ -182,7 +182,7 @@ class Spread:
                 "min": self.min, "max": self.max}
 
 
-def spread_of(study: Study, runs: dict[str, list[dict]], seeds: dict[str, tuple[int, ...]]) -> list[Spread]:
+def spread_of(study: Study, runs: dict[str, list[ScenarioResult]], seeds: dict[str, tuple[int, ...]]) -> list[Spread]:
     """Every ratio to the baseline (and comfort ratio) of every other design, over the realisations."""
     rows = []
     for scenario in runs:

@@ -19,6 +19,7 @@ from .. import params
 from ..designs import Study
 from ..published import SIGNAL_INDICES, Published, PublishedFigure, PublishedFrequencies
 from ..vehicles import Mode
+from ..results import Evaluation
 from .compare import COMFORT_RATIOS, Comparison, Spread
 from .document import Heading, Image, Items, Paragraph, Table
 from .figures import FigurePlan
@@ -82,7 +83,7 @@ class Report:
     seeds: dict[str, tuple[int, ...]]
     files: tuple[SourceFile, ...]
     models: tuple[ModelModes, ...]
-    evaluation: dict
+    evaluation: Evaluation
     published: Published
     comparisons: tuple[Comparison, ...]
     not_compared: tuple[tuple[PublishedFigure, str], ...]
@@ -131,7 +132,7 @@ class Report:
                                    "damping_ratio": mode.damping_ratio, "dominant": mode.dominant,
                                    "energy_share": mode.energy_share} for mode in m.modes]}
                        for m in self.models],
-            "scenarios": self.evaluation,
+            "scenarios": self.evaluation.to_json(),
             "published": [c.to_json() for c in self.comparisons],
             "published_source": self.published.source,
             "published_summary": self.summary(),
@@ -182,16 +183,16 @@ class Report:
         if self.comparisons:
             header.append("published figures agreeing")
         rows: list[tuple[str, ...]] = []
-        for entry in self.evaluation["scenarios"]:
-            baseline = next(d for d in entry["designs"] if d["name"] == study.baseline)
-            for scored in entry["designs"]:
-                if scored["name"] == study.baseline:
+        for entry in self.evaluation.scenarios:
+            baseline = entry.design(study.baseline)
+            for scored in entry.designs:
+                if scored.name == study.baseline:
                     continue
-                row = [entry["name"], scored["name"]]
-                row += [number(scored["relative"][s][HEADLINE_INDEX]) for s in study.signals]
-                row += [number(scored["comfort"][s]["a_w"] / baseline["comfort"][s]["a_w"]) for s in study.comfort]
+                row = [entry.name, scored.name]
+                row += [number(getattr(scored.signals[s].ratios, HEADLINE_INDEX)) for s in study.signals]
+                row += [number(scored.comfort[s].a_w / baseline.comfort[s].a_w) for s in study.comfort]
                 if self.comparisons:
-                    agree, total = counted.get((entry["name"], scored["name"]), (0, 0))
+                    agree, total = counted.get((entry.name, scored.name), (0, 0))
                     row.append(f"{agree} of {total}" if total else "-")
                 rows.append(tuple(row))
         blocks.append(Paragraph(f"Each design against {study.baseline} on the same road (nominal seed): the "
@@ -228,7 +229,7 @@ class Report:
     def _warning_blocks(self) -> list:
         """What the runs said out loud (a flat road, a controller sampled too slowly, a finer
         sub-step...), as on standard error: right after the summary, which they may qualify."""
-        said = [warning for entry in self.evaluation["scenarios"] for warning in entry.get("warnings", [])]
+        said = [warning for entry in self.evaluation.scenarios for warning in entry.warnings]
         if not said:
             return []
         return [Heading(2, "Warnings"),
@@ -243,39 +244,41 @@ class Report:
             "derivative (the model's own derivative output where it has one, else second-order central "
             "differences; mrcontrol.indices.d_rms), in the unit of that derivative; then each over the same index "
             f"of {study.baseline} on the same road.")]
-        for entry in self.evaluation["scenarios"]:
-            name = entry["name"]
+        for entry in self.evaluation.scenarios:
+            name = entry.name
             scenario = study.scenarios[name]
             blocks.append(Heading(3, f"Scenario {name}"))
             road = describe_road(scenario.road, scenario.speed)
             blocks.append(Paragraph(f"{road[:1].upper()}{road[1:]}, for {number(scenario.duration)} s, seed "
                                     f"{scenario.seed}, vehicle `{shown(scenario.model)}`."))
-            for scored in entry["designs"]:
-                blocks.append(Heading(4, scored["name"]))
+            for scored in entry.designs:
+                blocks.append(Heading(4, scored.name))
                 rows: list[tuple[str, ...]] = []
-                for signal, values in scored["indices"].items():
-                    ratio = scored["relative"][signal]
+                for signal, result in scored.signals.items():
+                    values, ratio = result.indices, result.ratios
                     unit = self._unit(name, signal)
-                    rows.append((f"`{signal}`", unit or "-", number(values["rms"]), number(values["max"]),
-                                 number(values["d_rms"]), derivative_unit(unit) if unit else "-",
-                                 *(number(ratio[i]) for i in SIGNAL_INDICES)))
+                    rows.append((f"`{signal}`", unit or "-", number(values.rms), number(values.max),
+                                 number(values.d_rms), derivative_unit(unit) if unit else "-",
+                                 *(number(getattr(ratio, i)) for i in SIGNAL_INDICES)))
                 blocks.append(Table(("signal", "unit", "rms", "max", "d_rms", "d_rms unit", "rms ratio", "max ratio",
                                      "d_rms ratio"), tuple(rows)))
             if study.comfort:
                 blocks.append(Heading(4, f"ISO 2631-1 comfort ({study.weighting})"))
-                baseline = next(d for d in entry["designs"] if d["name"] == study.baseline)
+                baseline = entry.design(study.baseline)
                 rows = []
-                for scored in entry["designs"]:
-                    for signal, found in scored["comfort"].items():
-                        rows.append((scored["name"], f"`{signal}`", number(found["a_w"]), number(found["vdv"]),
-                                     number(found["mtvv"]), number(found["crest_factor"]), found["band"],
-                                     number(found["a_w"] / baseline["comfort"][signal]["a_w"])))
+                for scored in entry.designs:
+                    for signal, found in scored.comfort.items():
+                        rows.append((scored.name, f"`{signal}`", number(found.a_w), number(found.vdv),
+                                     number(found.mtvv), number(found.crest_factor), found.band,
+                                     number(found.a_w / baseline.comfort[signal].a_w)))
                 blocks.append(Table(("design", "signal", "a_w (m/s²)", "VDV (m/s^1.75)", "MTVV (m/s²)",
                                      "crest factor", "band", "a_w ratio"), tuple(rows)))
-            if any("achieved_fraction" in scored for scored in entry["designs"]):
+            bounded = [scored for scored in entry.designs if scored.bound is not None]
+            if bounded:
                 blocks.append(Heading(4, "How far each design is from the clairvoyant bound"))
-                bound_rows = tuple((scored["name"], scored["bound"], number(scored["objective"]),
-                                    number(scored["achieved_fraction"])) for scored in entry["designs"])
+                bound_rows = tuple((scored.name, scored.bound.bound, number(scored.bound.objective),
+                                    number(scored.bound.achieved_fraction)) for scored in bounded
+                                   if scored.bound is not None)
                 blocks.append(Table(("design", "bound", "objective J", "achieved fraction"), bound_rows))
                 blocks.append(Paragraph(f"J is the bound's objective (weighted mean squares) on each design's run; "
                                         f"the achieved fraction is (J_{study.baseline} - J) / (J_{study.baseline} "

@@ -21,6 +21,7 @@ from ..execution import loop_cache
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..designs import Study
+    from ..results import ScenarioResult
 
 _EPSILON = 1e-12
 
@@ -77,7 +78,7 @@ def _loop_cache(study: Study, digest: str | None = None):
 
 def run_realisation(study: Study, scenario: str, offset: int,
                     trace_signals: dict[str, tuple[str, ...]] | None = None,
-                    digest: str | None = None) -> tuple[dict, dict[str, Trace]]:
+                    digest: str | None = None) -> tuple[ScenarioResult, dict[str, Trace]]:
     """Score ``scenario`` with its road seed moved by ``offset``; the task each worker runs.
 
     Parameters
@@ -93,8 +94,8 @@ def run_realisation(study: Study, scenario: str, offset: int,
 
     Returns
     -------
-    entry : dict
-        The scenario's entry of :meth:`Study.evaluate`'s output.
+    entry : ScenarioResult
+        The scenario's result of :meth:`Study.evaluate`.
     traces : dict
         Design -> :class:`Trace` of its ``trace_signals``.
     """
@@ -103,7 +104,7 @@ def run_realisation(study: Study, scenario: str, offset: int,
     shifted = replace(nominal, seed=nominal.seed + offset)
     moved = replace(study, scenarios={**study.scenarios, scenario: shifted})
     responses: dict = {}
-    entry = moved.evaluate([scenario], cache, responses).to_json()["scenarios"][0]
+    entry = moved.evaluate([scenario], cache, responses).scenarios[0]
     traces = {}
     units = signal_units(study, nominal.model) if trace_signals else {}
     for design, names in (trace_signals or {}).items():
