@@ -248,8 +248,13 @@ def _median_ms(function, repeats: int) -> float:
     return 1e3 * statistics.median(times)
 
 
+#: what the benchmark is measuring, said on standard error (``mrcontrol bench --quiet``: not said)
+SAY = True
+
+
 def _say(text: str) -> None:
-    print(f"bench: {text}", file=sys.stderr, flush=True)
+    if SAY:
+        print(f"bench: {text}", file=sys.stderr, flush=True)
 
 
 def _per_horizon(loop, study, compile: bool, repeats: int) -> dict:
@@ -282,11 +287,16 @@ def _flexible_ms_per_second(compile: bool) -> float:
     return _median_ms(lambda: loop.simulate(time_grid, inputs), 3) / scenario.duration
 
 
-def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compile: bool | None = None) -> dict:
+def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compile: bool | None = None,
+        quiet: bool = False) -> dict:
     """Measure everything; returns the figures (milliseconds, runs per second, ratios).
+
+    ``quiet``: the stages are not said on standard error.
 
     ``compile``: the default path (None: :func:`mrcontrol.compiled.default_compile`).
     """
+    global SAY
+    SAY = not quiet
     from mrcontrol import compiled
     from mrcontrol.closedloop import ClosedLoop
 

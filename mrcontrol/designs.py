@@ -62,6 +62,7 @@ from __future__ import annotations
 import copy
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
@@ -267,19 +268,22 @@ class Study:
         return time, disturbances, parameters
 
     def evaluate(self, scenarios: list[str] | None = None, cache: LoopStore | None = None,
-                 responses: dict | None = None) -> Evaluation:
+                 responses: dict | None = None,
+                 progress: Callable[[int, int], None] | None = None) -> Evaluation:
         """Score every design on each scenario (:class:`~mrcontrol.results.Evaluation`;
         its ``to_json()`` is the output of ``mrcontrol simulate --json``).
 
         A scenario's result also has ``warnings`` where a run had to do something it says
         (a rerun with a finer sub-step, :meth:`ClosedLoop.simulate`). ``cache`` keeps the
         built closed loops between calls; ``responses``, if given, is filled with
-        ``(scenario, design) -> Response``. The road is realised once per scenario and
-        sample rate, for every design.
+        ``(scenario, design) -> Response``; ``progress(done, total)`` is called after each
+        run. The road is realised once per scenario and sample rate, for every design.
         """
         loops: LoopStore = {} if cache is None else cache
         results = []
-        for name in scenarios or list(self.scenarios):
+        chosen = scenarios or list(self.scenarios)
+        total, done = len(chosen) * len(self.designs), 0
+        for name in chosen:
             scenario = self.scenarios[name]
             scored: dict[str, dict[str, dict[str, float]]] = {}
             comforts: dict[str, dict[str, ComfortFigures]] = {}
@@ -288,6 +292,9 @@ class Study:
             runs: dict[str, Response] = {}
             for design in self.designs:
                 response = runs[design] = self.run(scenario, design, loops, roads)
+                done += 1
+                if progress is not None:
+                    progress(done, total)
                 for note in response.notes:  # a road's warning once per scenario, the rest per design
                     text = f"scenario '{name}': {note}" if note.startswith("road: ") else \
                         f"design '{design}', scenario '{name}': {note}"

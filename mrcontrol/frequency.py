@@ -110,7 +110,8 @@ def _tyre_signal(study: Study) -> str | None:
     return next((s for s in study.signals if s.endswith("tyre_deflection")), None)
 
 
-def gain_benchmark(study: Study, scenario: str | None = None, frequencies=None, responder=None) -> dict:
+def gain_benchmark(study: Study, scenario: str | None = None, frequencies=None, responder=None,
+                   progress=None) -> dict:
     """The gains and band indices of every design of ``study`` (module docstring).
 
     Parameters
@@ -123,6 +124,8 @@ def gain_benchmark(study: Study, scenario: str | None = None, frequencies=None, 
     responder : callable, optional
         ``responder(design, scenario, frequency) -> Response`` for a ``clairvoyant`` design (the
         bound on each sine road); without one, such designs are left out.
+    progress : callable, optional
+        ``progress(done, total)`` after each run (a design at a frequency).
 
     Returns
     -------
@@ -145,6 +148,7 @@ def gain_benchmark(study: Study, scenario: str | None = None, frequencies=None, 
     road_name = vehicle.signal(vehicle.corner_names[0], "road")
     cache: dict = {}
     designs: list[dict[str, Any]] = []
+    total, done = len(study.designs) * len(frequencies), 0
     for design in study.designs:
         gains: dict[str, list[float]] = {s: [] for s in signals}
         for frequency in frequencies:
@@ -156,6 +160,9 @@ def gain_benchmark(study: Study, scenario: str | None = None, frequencies=None, 
                 loop = study.closed_loop(design, chosen.model, cache)
                 response = loop.simulate(*sine_run(loop, frequency, chosen.speed))
             window = settled(response, frequency)
+            done += 1
+            if progress is not None:
+                progress(done, total)
             road_rms = rms(response[road_name][window])
             for s in signals:
                 gains[s].append(rms(response[s][window]) / road_rms)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -203,6 +204,30 @@ def test_progress_bar_on_a_terminal_and_plain_lines_elsewhere():
     assert terminal.getvalue().count("\r") == 21 and "[" + "#" * 30 + "] 20/20" in terminal.getvalue()
     lines = plain.getvalue().splitlines()
     assert len(lines) == 10 and lines[-1].startswith("sweep: 20/20 points") and "\r" not in plain.getvalue()
+
+
+def test_quiet_says_nothing_and_a_delayed_progress_nothing_before_its_time():
+    for progress in (Progress(20, io.StringIO(), quiet=True), Progress(20, io.StringIO(), after=60.0)):
+        for done in range(1, 21):
+            progress(done, 20)
+        assert progress.stream.getvalue() == ""
+    delayed = Progress(2, io.StringIO(), label="simulate", unit="runs", after=0.01)
+    time.sleep(0.02)
+    delayed(2, 2)
+    assert delayed.stream.getvalue() == "simulate: 2/2 runs, 0 s\n"
+
+
+def test_evaluate_reports_its_progress_and_sweep_quiet_hides_it(tmp_path, capsys):
+    study = load_study(BENCHMARK).with_overrides(duration=0.2, compile=False)
+    calls = []
+    study.evaluate(progress=lambda done, total: calls.append((done, total)))
+    total = len(study.scenarios) * len(study.designs)
+    assert calls == [(k, total) for k in range(1, total + 1)]
+    out = tmp_path / "g.csv"
+    argv = ["sweep", str(BENCHMARK), "--param", "scenarios.iso_c_20.speed=15:20:2", "--duration", "0.2", "--workers", "1",
+            "--no-compile", "--out", str(out)]
+    assert main(argv) == 0 and "sweep: 2/2 points" in capsys.readouterr().err
+    assert main(argv + ["--quiet"]) == 0 and capsys.readouterr().err == ""
 
 
 def test_a_plot_of_15_lines_repeats_no_colour(tmp_path, monkeypatch):

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from . import add_compile_option, compile_choice, print_json
+from .progress import add_quiet_option
 from ..errors import UserError
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
@@ -24,6 +25,7 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--no-reference", action="store_true", help="skip python-control and scipy (slow)")
     parser.add_argument("--json", action="store_true", help="print JSON")
     add_compile_option(parser)
+    add_quiet_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -44,7 +46,7 @@ def run(args) -> int:
     check_count("--batch", args.batch, TASK_BYTES, minimum=0)
     benchmark = _module()
     result = benchmark.run(repeats=args.repeats, batch_runs=args.batch, reference=not args.no_reference,
-                           compile=compile_choice(args))
+                           compile=compile_choice(args), quiet=args.quiet)
     if args.json:
         print_json(result)
     else:

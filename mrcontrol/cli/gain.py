@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from . import print_json
+from .progress import PROGRESS_AFTER, Progress, add_quiet_option
 
 #: the default band, START:STOP:COUNT in Hz: mrcontrol.frequency.DEFAULT_FREQUENCIES (written here too so that
 #: building the parser imports nothing heavy; tests/test_frequency.py checks that the two agree)
@@ -23,6 +24,7 @@ def add_parser(subparsers) -> None:
                         help=f"COUNT log-spaced frequencies from START to STOP, Hz (default {DEFAULT_FREQUENCIES})")
     parser.add_argument("--plot", metavar="FILE.png", help="draw the gains, log-log, one line per design")
     parser.add_argument("--json", action="store_true", help="print JSON")
+    add_quiet_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -49,7 +51,8 @@ def run(args) -> int:
     frequencies = parse_frequencies(args.frequencies)
     from ..bound import gain_responder  # the bound's periodic optimum on each sine road
 
-    result = gain_benchmark(study, args.scenario, frequencies, responder=gain_responder(study))
+    progress = Progress(0, label="gain", unit="runs", quiet=args.quiet, after=PROGRESS_AFTER)
+    result = gain_benchmark(study, args.scenario, frequencies, responder=gain_responder(study), progress=progress)
     if args.plot:
         bound = next((name for name, d in study.designs.items() if d.controller.name == "clairvoyant"), None)
         plot_gains(result, args.plot, bound=bound, title=study.meta.name)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 from . import add_compile_option, add_executor_option, compile_choice
-from .progress import Progress
+from .progress import Progress, add_quiet_option
 from .sweep import _duration, _folder_of, _workers
 
 
@@ -32,6 +32,7 @@ def add_parser(subparsers) -> None:
                         help="processes (default: the CPU count; 1 runs here)")
     add_executor_option(parser)
     add_compile_option(parser)
+    add_quiet_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -44,7 +45,7 @@ def run(args) -> int:
     if args.plot:
         _folder_of("--plot", args.plot)
     axes = parse_axes(args.axes)
-    progress = Progress(0, label="pareto", unit="runs")
+    progress = Progress(0, label="pareto", unit="runs", quiet=args.quiet)
     with executor_from(args.executor, args.workers) as executor:
         points = pareto(args.design_file, [a.text for a in axes], args.design, args.parameters, args.scenario,
                         executor=executor, realisations=args.realisations, duration=args.duration,

@@ -7,7 +7,7 @@ import time
 
 from . import add_compile_option, add_executor_option, compile_choice, print_warnings
 from ..errors import UserError
-from .progress import Progress
+from .progress import Progress, add_quiet_option
 
 
 def add_parser(subparsers) -> None:
@@ -29,6 +29,7 @@ def add_parser(subparsers) -> None:
                         help="processes running the realisations (default: the number of CPUs; 1: in this process)")
     add_executor_option(parser)
     add_compile_option(parser)
+    add_quiet_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -60,7 +61,7 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers: expected a whole number >= 1, got {args.workers}")
     study = load_study(args.design).with_overrides(args.duration, compile=compile_choice(args))
-    progress = Progress(0, label="report", unit="runs")
+    progress = Progress(0, label="report", unit="runs", quiet=args.quiet)
     with executor_from(args.executor, args.workers) as executor:
         report = build_report(study, args.realisations, args.scenario, executor, command_line(args), progress)
     print_warnings(report.evaluation)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from . import add_compile_option, compile_choice, print_json, print_warnings
+from .progress import PROGRESS_AFTER, Progress, add_quiet_option
 from ..errors import UserError
 from ..fileio import atomic_write, check_output_file
 
@@ -38,6 +39,7 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--signal", action="append", metavar="NAME", dest="signals",
                         help="a signal --signals-out writes (repeatable; default: the scored and comfort signals)")
     add_compile_option(parser)
+    add_quiet_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -59,7 +61,9 @@ def run(args) -> int:
         if design not in study.designs:
             raise UserError(f"--signals-design: no design '{design}' in {study.file}; designs: "
                             f"{', '.join(study.designs)}")
-    results = study.evaluate(scenarios, responses=responses)
+    # a simulation of a few seconds says nothing; a longer one (a clairvoyant bound) its progress
+    progress = Progress(0, label="simulate", unit="runs", quiet=args.quiet, after=PROGRESS_AFTER)
+    results = study.evaluate(scenarios, responses=responses, progress=progress)
     print_warnings(results)
     if responses is not None:
         write_signals(responses[(scenarios[0], design)], args.signals or list(study.signals + study.comfort),

@@ -8,7 +8,7 @@ import os
 from . import add_compile_option, add_executor_option, compile_choice
 from ..errors import UserError
 from ..indices import COMFORT_NUMBER_NAMES, INDEX_NAMES
-from .progress import Progress  # noqa: F401 - where it was before
+from .progress import Progress, add_quiet_option  # noqa: F401 - where it was before
 
 #: the quantities --plot-index may name
 PLOT_INDICES = INDEX_NAMES + tuple(f"{index}_ratio" for index in INDEX_NAMES) + COMFORT_NUMBER_NAMES
@@ -59,6 +59,7 @@ def add_parser(subparsers) -> None:
                         help="processes (default: the CPU count; 1 runs here, one point after another)")
     add_executor_option(parser)
     add_compile_option(parser)
+    add_quiet_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -90,7 +91,7 @@ def run(args) -> int:
         if not wanted:
             raise UserError(f"--plot: {study.file} scores no {'/'.join(indices)} of "
                             f"{', '.join(args.plot_signal or study.signals + study.comfort)}")
-    progress = Progress(len(tasks))
+    progress = Progress(len(tasks), quiet=args.quiet)
     with executor_from(args.executor, min(args.workers, len(tasks))) as executor:
         rows = run_tasks(tasks, executor, progress)
     write_csv(rows, args.out)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 from . import add_compile_option, add_executor_option, compile_choice, print_json
-from .progress import Progress
+from .progress import Progress, add_quiet_option
 from .sweep import _duration, _folder_of, _workers
 
 
@@ -39,6 +39,7 @@ def add_parser(subparsers) -> None:
                         help="processes (default: the CPU count; 1 runs here)")
     add_executor_option(parser)
     add_compile_option(parser)
+    add_quiet_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -49,7 +50,7 @@ def run(args) -> int:
 
     if args.out:
         _folder_of("--out", args.out)  # before anything runs
-    progress = Progress(args.evaluations, label="tune", unit="candidates")
+    progress = Progress(args.evaluations, label="tune", unit="candidates", quiet=args.quiet)
     with executor_from(args.executor, args.workers) as executor:
         result = tune(args.design_file, args.design, args.bounds, args.objective, args.constraints, args.scenario,
                       executor=executor, evaluations=args.evaluations, realisations=args.realisations,
