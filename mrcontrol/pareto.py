@@ -196,7 +196,12 @@ def pareto(path: str | Path, axes: str | Sequence[str], design: str | None = Non
     study = load_study(path).with_overrides(duration=duration, compile=compile)
     for expression in pair:
         expression.check(study, "axes")
-    grid = [parse_parameter(p) if isinstance(p, str) else p for p in parameters]
+    try:
+        grid = [parse_parameter(p) if isinstance(p, str) else p for p in parameters]
+    except UserError as error:  # sweep's reader names its own argument, the grid: here they are the parameters
+        if error.parameter != "grid":
+            raise
+        raise UserError(error.problem, parameter="parameters") from None
     if grid and design is None:
         raise UserError("name the design that the parameters belong to", parameter="design")
     if design is not None and not grid:

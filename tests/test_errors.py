@@ -39,6 +39,8 @@ def test_the_library_names_its_parameter_not_a_flag():
      "--constraint: 'a_w': expected EXPR <= NUMBER"),
     (["sweep", QUARTER, "--param", "designs.skyhook.c_sky=1:2:x", "--out", "x.csv"], "--param: 'designs.skyhook"),
     (["pareto", QUARTER, "--axes", "a_w", "--out", "x.csv"], "--axes: 'a_w': expected two expressions"),
+    (["pareto", QUARTER, "--axes", "a_w,a_w", "--design", "skyhook", "--param", "designs.skyhook.c_sky=1:2:x",
+      "--out", "x.csv"], "--param: 'designs.skyhook.c_sky=1:2:x'"),   # sweep's reader, pareto's flag
     (["simulate", QUARTER, "--duration", "0"], "--duration"),
 ])
 def test_the_command_line_names_the_flag(capsys, tmp_path, monkeypatch, arguments, line):
