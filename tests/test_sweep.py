@@ -224,8 +224,8 @@ def test_evaluate_reports_its_progress_and_sweep_quiet_hides_it(tmp_path, capsys
     total = len(study.scenarios) * len(study.designs)
     assert calls == [(k, total) for k in range(1, total + 1)]
     out = tmp_path / "g.csv"
-    argv = ["sweep", str(BENCHMARK), "--param", "scenarios.iso_c_20.speed=15:20:2", "--duration", "0.2", "--workers", "1",
-            "--no-compile", "--out", str(out)]
+    argv = ["sweep", str(BENCHMARK), "--param", "scenarios.iso_c_20.speed=15:20:2", "--duration", "0.2",
+            "--workers", "1", "--no-compile", "--out", str(out)]
     assert main(argv) == 0 and "sweep: 2/2 points" in capsys.readouterr().err
     assert main(argv + ["--quiet"]) == 0 and capsys.readouterr().err == ""
 
