@@ -37,10 +37,11 @@ OBJECTIVE = {"driver_acceleration": 1.0, "seat_base_acceleration": 1.0}
 FULL_SECONDS = 10.0
 
 
-def one(duration: float, substeps: int) -> dict:
+def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, solver_substeps: int | None = None,
+        warm: str = "MR-LQG") -> dict:
     """One solve of ``duration`` seconds (run in a child process)."""
     from mrcontrol.bound import (SMOOTHING, _advance, _solve_window, _trajectory, bound_loop, objective_rows,
-                                 objective_value)
+                                 objective_value, smoothed)
     from mrcontrol.controllers import Clairvoyant
     from mrcontrol.designs import Design, load_study
 
@@ -52,8 +53,10 @@ def one(duration: float, substeps: int) -> dict:
     scenario = study.scenarios["paved_rigid"]
     loop = bound_loop(study, "bound", scenario.model)
     time_grid, road, _ = study.inputs(scenario, loop)
+    warm_name = warm
     response = study.run(scenario, "MR-LQG")
-    warm = np.vstack([response[loop.vehicle.signal(site, "command")] for site in loop.sites])
+    warm_response = response if warm == "MR-LQG" else study.run(scenario, warm)
+    warm = np.vstack([warm_response[loop.vehicle.signal(site, "command")] for site in loop.sites])
     _, table, _ = loop._inputs(time_grid, road, None, 0)
     rates, _ = loop.equations()
     n, m = rates.size1_in(0), rates.size1_in(1)
@@ -64,14 +67,21 @@ def one(duration: float, substeps: int) -> dict:
     lam = ca.SX.sym("lam", n)
     step = advance(x, u, d0, d1, p)
     jacobian = ca.Function("step_jacobian", [x, u, d0, d1, p], [ca.jacobian(step, ca.vertcat(x, u))], {"cse": True})
-    hessian = ca.Function("step_hessian", [x, u, d0, d1, p, lam], [ca.hessian(ca.dot(lam, step), ca.vertcat(x, u))[0]],
-                          {"cse": True})
+    hessian_function = None if hessian != "exact" else ca.Function(
+        "step_hessian", [x, u, d0, d1, p, lam], [ca.hessian(ca.dot(lam, step), ca.vertcat(x, u))[0]], {"cse": True})
     rows = objective_rows(loop.signal_names, set(loop.sites), OBJECTIVE)
     low, high = loop._limits()
     started = time.perf_counter()
     commands, _, stats = _solve_window(loop, loop.initial_state()[:n], np.clip(warm, low[:, None], high[:, None]), table,
-                                loop.parameters(), rows, (low, high), 300, steps, smoothing=SMOOTHING)
+                                loop.parameters(), rows, (low, high), 300, steps, smoothing=SMOOTHING,
+                                hessian=hessian, hold=hold, substeps=solver_substeps)
     seconds = time.perf_counter() - started
+    # the NLP's own objective (its smoothed model, its sub-steps) on the commands found
+    nlp_step = smoothed(_advance(loop, solver_substeps), SMOOTHING)
+    nlp_states = _trajectory(nlp_step, loop.initial_state()[:n], commands, table, loop.parameters())
+    nlp_recorded = np.asarray(smoothed(loop.equations()[1], SMOOTHING).map(steps)(
+        nlp_states[:, :-1], commands, table[:, :-1], np.tile(loop.parameters()[:, None], steps)))
+    nlp_objective = sum(w * float(np.sum(np.square(nlp_recorded[row]))) for row, w in rows) / steps
     states = _trajectory(advance, loop.initial_state()[:n], commands, table, loop.parameters())
     recorded = np.asarray(loop.equations()[1].map(steps)(states[:, :-1], commands, table[:, :-1],
                                                          np.tile(loop.parameters()[:, None], steps)))
@@ -80,29 +90,39 @@ def one(duration: float, substeps: int) -> dict:
     return {"duration": duration, "samples": steps, "states": n, "commands": m, "substeps": loop.substeps,
             "variables": n * (steps + 1) + m * steps, "equality_constraints": n * (steps + 1),
             "step_instructions": advance.n_instructions(), "jacobian_instructions": jacobian.n_instructions(),
-            "hessian_instructions": hessian.n_instructions(),
+            "hessian_instructions": hessian_function.n_instructions() if hessian_function else 0,
+            "hessian": hessian, "command_hold": hold, "solver_substeps": solver_substeps or loop.substeps,
+            "warm_start": warm_name,
             "status": stats.get("return_status"), "iterations": int(stats.get("iter_count", 0)),
             "solve_seconds": seconds, "hess_l_seconds": calls["hess_l"], "jac_g_seconds": calls["jac_g"],
             "rest_seconds": seconds - calls["hess_l"] - calls["jac_g"],
             "hess_l_calls": int(stats.get("n_call_nlp_hess_l", 0)), "jac_g_calls": int(stats.get("n_call_nlp_jac_g", 0)),
             "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            "bound_objective": bound_objective, "mr_lqg_objective": objective_value(response, OBJECTIVE)}
+            "bound_objective": bound_objective, "nlp_objective": nlp_objective, "mr_lqg_objective": objective_value(response, OBJECTIVE)}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--durations", default="0.01,0.02,0.04", help="record lengths, s, comma-separated")
     parser.add_argument("--substeps", type=int, default=10, help="RK4 sub-steps per sample (the file's MR designs: 10)")
+    parser.add_argument("--hessian", default="exact", help="exact | gauss-newton | limited-memory")
+    parser.add_argument("--hold", type=int, default=1, help="the command held over this many samples in the NLP")
+    parser.add_argument("--solver-substeps", type=int, help="RK4 sub-steps of the NLP's step (default the loop's)")
+    parser.add_argument("--warm", default="MR-LQG", help="the causal design that starts the solver")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.add_argument("--one", type=float, help=argparse.SUPPRESS)
     arguments = parser.parse_args()
     if arguments.one is not None:
-        print(json.dumps(one(arguments.one, arguments.substeps)))
+        print(json.dumps(one(arguments.one, arguments.substeps, arguments.hessian, arguments.hold,
+                             arguments.solver_substeps, arguments.warm)))
         return
     runs = []
     for duration in (float(d) for d in arguments.durations.split(",")):
-        child = subprocess.run([sys.executable, __file__, "--one", str(duration), "--substeps", str(arguments.substeps)],
-                               capture_output=True, text=True, check=True)
+        extra = ["--hessian", arguments.hessian, "--hold", str(arguments.hold), "--warm", arguments.warm]
+        if arguments.solver_substeps:
+            extra += ["--solver-substeps", str(arguments.solver_substeps)]
+        child = subprocess.run([sys.executable, __file__, "--one", str(duration), "--substeps", str(arguments.substeps),
+                                *extra], capture_output=True, text=True, check=True)
         runs.append(json.loads(child.stdout.strip().splitlines()[-1]))
     samples = FULL_SECONDS * 5000.0
     last = runs[-1]
@@ -118,7 +138,7 @@ def main() -> None:
     if arguments.json:
         print(json.dumps(result, indent=2))
         return
-    keys = [k for k in runs[0] if k != "status"]
+    keys = [k for k in runs[0] if k not in ("status", "hessian", "warm_start")]
     print("  ".join(f"{k:>12}" for k in ("", *[f"{r['duration']:g} s" for r in runs])))
     for key in keys:
         print(f"{key:>22}  " + "  ".join(f"{r[key]:>12.4g}" if isinstance(r[key], float) else f"{r[key]:>12}"

@@ -164,8 +164,9 @@ def smoothed(function: ca.Function, smoothing: float) -> ca.Function:
                        {"cse": True})
 
 
-def _advance(loop: ClosedLoop) -> ca.Function:
-    """The evaluator's step as one SX function ``(state, command, now, after, parameters)``."""
+def _advance(loop: ClosedLoop, substeps: int | None = None) -> ca.Function:
+    """The evaluator's step as one SX function ``(state, command, now, after, parameters)``
+    (``substeps`` RK4 sub-steps: default the loop's)."""
     rates, _ = loop.equations()
     state = ca.SX.sym("state", rates.size1_in(0))
     command = ca.SX.sym("command", rates.size1_in(1))
@@ -173,16 +174,17 @@ def _advance(loop: ClosedLoop) -> ca.Function:
     after = ca.SX.sym("after", rates.size1_in(2))
     parameters = ca.SX.sym("parameters", rates.size1_in(3))
     return ca.Function("advance", [state, command, now, after, parameters],
-                       [loop.advance(state, command, now, after, parameters)], {"cse": True})
+                       [loop.advance(state, command, now, after, parameters, substeps)], {"cse": True})
 
 
-def _shooting(loop: ClosedLoop, steps: int, smoothing: float = 0.0):
-    """``(advance_map, signals_map, advance)`` over ``steps`` samples: the evaluator's step and its
-    recorded signals, mapped over columns (both :func:`smoothed` by ``smoothing``), and the
-    unsmoothed step."""
+def _shooting(loop: ClosedLoop, steps: int, smoothing: float = 0.0, substeps: int | None = None):
+    """``(advance_map, signals_map, advance)`` over ``steps`` samples: the step (``substeps`` RK4
+    sub-steps, default the evaluator's) and the recorded signals, mapped over columns (both
+    :func:`smoothed` by ``smoothing``), and the evaluator's unsmoothed step."""
     _, signals = loop.equations()
     advance = _advance(loop)
-    return smoothed(advance, smoothing).map(steps), smoothed(signals, smoothing).map(steps), advance
+    step = advance if substeps in (None, loop.substeps) else _advance(loop, substeps)
+    return smoothed(step, smoothing).map(steps), smoothed(signals, smoothing).map(steps), advance
 
 
 def _trajectory(advance: ca.Function, start_state, commands, table, parameters) -> np.ndarray:
@@ -194,14 +196,22 @@ def _trajectory(advance: ca.Function, start_state, commands, table, parameters) 
 
 
 def _solve_window(loop, start_state, commands, table, parameters, rows, limits, max_iterations, total_steps,
-                  periodic=False, smoothing=0.0):
+                  periodic=False, smoothing=0.0, hessian="exact", hold=1, substeps=None):
     """One IPOPT solve over the samples of ``commands`` (its warm start), on the model
     :func:`smoothed` by ``smoothing`` (the states guessed along the true model's trajectory of
     the warm start); ``periodic``: the state at the end equals the (free) state at the start
-    instead of ``start_state``."""
+    instead of ``start_state``. ``hessian`` other than ``exact``: :func:`_solve_window_structured`;
+    ``hold``: the command held over blocks of that many samples; ``substeps``: the NLP's RK4
+    sub-steps (default the evaluator's)."""
+    if hessian != "exact":
+        return _solve_window_structured(loop, start_state, commands, table, parameters, rows, limits,
+                                        max_iterations, total_steps, periodic, smoothing, hessian, hold, substeps)
     n_act, steps = commands.shape
-    advance_map, signals_map, advance = _shooting(loop, steps, smoothing)
-    guess = _trajectory(advance, start_state, commands, table, parameters)
+    advance_map, signals_map, advance = _shooting(loop, steps, smoothing, substeps)
+    blocks = _blocks(steps, hold)
+    n_blocks = int(blocks[-1]) + 1
+    commands = _held(commands, hold)
+    guess = _trajectory(advance, start_state, commands[:, blocks], table, parameters)
     # scaled variables: commands on [0, 1] over a finite range (else in units of the warm start's
     # largest force, at least 100 N), states in units of their largest value along the warm start
     low, high = limits
@@ -213,9 +223,9 @@ def _solve_window(loop, start_state, commands, table, parameters, rows, limits, 
     state_scale = np.maximum(np.abs(guess).max(axis=1), 1e-6)
     opti = ca.Opti()
     xi = opti.variable(len(start_state), steps + 1)
-    v = opti.variable(n_act, steps)
+    v = opti.variable(n_act, n_blocks)
     x = ca.diag(ca.DM(state_scale)) @ xi
-    u = ca.repmat(ca.DM(offset), 1, steps) + ca.diag(ca.DM(span)) @ v
+    u = ca.repmat(ca.DM(offset), 1, steps) + ca.diag(ca.DM(span)) @ (v[:, blocks.tolist()] if hold > 1 else v)
     p = ca.repmat(ca.DM(parameters), 1, steps)
     if periodic:
         opti.subject_to(xi[:, -1] == xi[:, 0])
@@ -254,9 +264,185 @@ def _solve_window(loop, start_state, commands, table, parameters, rows, limits, 
     return values, np.reshape(states, (len(start_state), steps + 1)), stats
 
 
+#: IPOPT's Hessian of the Lagrangian (design key ``hessian``): ``exact`` (CasADi's, through
+#: ``Opti``: the default), ``gauss-newton`` (the least-squares objective's ``2 J_r' J_r``, the
+#: constraints' curvature dropped) or ``limited-memory`` (IPOPT's L-BFGS); the last two on the
+#: structured NLP (:func:`_solve_window_structured`)
+HESSIANS = ("exact", "gauss-newton", "limited-memory")
+
+
+def _blocks(steps: int, hold: int) -> np.ndarray:
+    """The command block of each sample, ``k // hold`` (design key ``command_hold``)."""
+    return np.arange(steps) // max(1, int(hold))
+
+
+def _held(commands: np.ndarray, hold: int) -> np.ndarray:
+    """``commands`` ``(m, steps)`` averaged over blocks of ``hold`` samples: ``(m, blocks)``.
+
+    >>> _held(np.array([[0.0, 1.0, 2.0, 3.0, 4.0]]), 2).tolist()
+    [[0.5, 2.5, 4.0]]
+    """
+    if hold <= 1:
+        return commands
+    blocks = _blocks(commands.shape[1], hold)
+    count = np.bincount(blocks)
+    return np.vstack([np.bincount(blocks, row) / count for row in commands])
+
+
+def _stage(loop: ClosedLoop, rows, total_steps: int, smoothing: float, substeps: int | None,
+           state_scale, offset, span, hessian: str):
+    """One sample of the structured NLP in scaled variables ``(xi, v, now, after, parameters)``,
+    as three SX functions: ``value`` (the scaled next state and the objective's residuals
+    ``sqrt(w / N) s``, whose squares sum to the objective), ``step_jacobian`` (the next state's
+    Jacobian in ``(xi, v)``, its nonzeros) and ``residual_jacobian`` (the residuals' Jacobian,
+    and for ``gauss-newton`` the upper triangle of ``2 J_r' J_r``, both dense, column by
+    column); with the sparsities of the first two Jacobians."""
+    rates, signals = loop.equations()
+    n, m = rates.size1_in(0), rates.size1_in(1)
+    xi, v = ca.SX.sym("xi", n), ca.SX.sym("v", m)
+    now, after = ca.SX.sym("now", rates.size1_in(2)), ca.SX.sym("after", rates.size1_in(2))
+    parameters = ca.SX.sym("parameters", rates.size1_in(3))
+    inputs = [xi, v, now, after, parameters]
+    x = ca.DM(state_scale) * xi
+    u = ca.DM(offset) + ca.DM(span) * v
+    nxt = smoothed(_advance(loop, substeps), smoothing)(x, u, now, after, parameters) / ca.DM(state_scale)
+    recorded = smoothed(signals, smoothing)(x, u, now, parameters)
+    residual = ca.vertcat(*[np.sqrt(weight / total_steps) * recorded[row] for row, weight in rows])
+    z = ca.vertcat(xi, v)
+    j_next, j_res = ca.jacobian(nxt, z), ca.densify(ca.jacobian(residual, z))
+    value = ca.Function("bound_value", inputs, [nxt, residual], {"cse": True})
+    step_jacobian = ca.Function("bound_step_jacobian", inputs, [ca.vertcat(*j_next.nonzeros())], {"cse": True})
+    outputs = [ca.vec(j_res)]
+    if hessian == "gauss-newton":
+        gram = 2 * ca.mtimes(j_res.T, j_res)
+        outputs.append(ca.vertcat(*[gram[i, j] for j in range(n + m) for i in range(j + 1)]))
+    residual_jacobian = ca.Function("bound_residual_jacobian", inputs, outputs, {"cse": True})
+    return value, step_jacobian, residual_jacobian, j_next.sparsity()
+
+
+def _gather(rows, cols, shape):
+    """The sparsity of triplets ``(rows, cols)`` and the 0/1 matrix that maps the vector of their
+    values, in the triplets' order, to that sparsity's nonzeros (duplicates summed)."""
+    import scipy.sparse
+
+    rows, cols = np.asarray(rows, np.int64), np.asarray(cols, np.int64)
+    unique, where = np.unique(cols * shape[0] + rows, return_inverse=True)   # CasADi's column-major order
+    colind = np.searchsorted(unique // shape[0], np.arange(shape[1] + 1)).astype(np.int64)
+    sparsity = ca.Sparsity(shape[0], shape[1], colind, (unique % shape[0]).astype(np.int64))
+    matrix = scipy.sparse.csc_matrix((np.ones(len(where)), (where, np.arange(len(where)))),
+                                     shape=(len(unique), len(where)))
+    matrix.sort_indices()
+    gather = ca.DM(ca.Sparsity(matrix.shape[0], matrix.shape[1], matrix.indptr.astype(np.int64),
+                               matrix.indices.astype(np.int64)), matrix.data)
+    return sparsity, gather
+
+
+def _solve_window_structured(loop, start_state, commands, table, parameters, rows, limits, max_iterations,
+                             total_steps, periodic=False, smoothing=0.0, hessian="gauss-newton", hold=1,
+                             substeps=None):
+    """:func:`_solve_window` on the structured NLP, IPOPT called through ``nlpsol`` with its
+    derivatives given: the per-sample functions of :func:`_stage`, each mapped once over the
+    samples, give the constraints, the objective, the constraints' Jacobian, the objective's
+    gradient and (``gauss-newton``) the Hessian ``2 J_r' J_r``, put in place by fixed sparse
+    gathers; no AD through the mapped step. The command may be held over ``hold`` samples (one
+    variable per block); the NLP's step may take ``substeps`` RK4 sub-steps (default the loop's)."""
+    n_act, steps = commands.shape
+    n = len(start_state)
+    blocks = _blocks(steps, hold)
+    n_blocks = int(blocks[-1]) + 1
+    held = _held(commands, hold)
+    guess = _trajectory(_advance(loop), start_state, held[:, blocks], table, parameters)
+    low, high = limits
+    finite = np.isfinite(low) & np.isfinite(high)
+    offset = np.where(finite, low, 0.0)
+    typical = np.maximum(np.abs(commands).max(axis=1), 100.0)
+    span = np.where(finite, np.where(high > low, high - low, 1.0), typical)
+    state_scale = np.maximum(np.abs(guess).max(axis=1), 1e-6)
+    value, step_jacobian, residual_jacobian, next_sparsity = _stage(
+        loop, rows, total_steps, smoothing, substeps, state_scale, offset, span, hessian)
+    n_res, width = len(rows), n + n_act
+    # the decision vector: vec(XI) (n (steps + 1)), then vec(V) (m per block)
+    n_x = n * (steps + 1)
+    n_z = n_x + n_act * n_blocks
+    z = ca.MX.sym("z", n_z)
+    xi = ca.reshape(z[:n_x], n, steps + 1)
+    v = ca.reshape(z[n_x:], n_act, n_blocks)
+    v_samples = v[:, blocks.tolist()] if hold > 1 else v
+    arguments = [xi[:, :-1], v_samples, ca.DM(table[:, :-1]), ca.DM(table[:, 1:]),
+                 ca.DM(np.tile(np.reshape(parameters, (-1, 1)), steps))]
+    nxt, residual = value.map(steps)(*arguments)
+    g = ca.vec(xi[:, 1:] - nxt)
+    n_g = n * steps
+    f = ca.sumsqr(residual)
+    sample = np.arange(steps)
+    # the columns of z holding sample k's (xi_k, v_b(k)): (width, steps)
+    columns = np.vstack([(sample * n)[None, :] + np.arange(n)[:, None],
+                         (n_x + blocks * n_act)[None, :] + np.arange(n_act)[:, None]])
+    # the constraints' Jacobian: I on xi_{k+1} (rows k n + i), -J_next on (xi_k, v_b(k))
+    local_rows, local_cols = (np.asarray(a, np.int64) for a in next_sparsity.get_triplet())
+    triplet_rows = [((sample * n)[None, :] + local_rows[:, None]).ravel(order="F"),
+                    ((sample * n)[None, :] + np.arange(n)[:, None]).ravel(order="F")]
+    triplet_cols = [columns[local_cols, :].ravel(order="F"),
+                    (((sample + 1) * n)[None, :] + np.arange(n)[:, None]).ravel(order="F")]
+    values = [-ca.vec(step_jacobian.map(steps)(*arguments)), ca.DM.ones(n * steps)]
+    if periodic:   # the state at the end equals the (free) state at the start
+        g = ca.vertcat(g, xi[:, -1] - xi[:, 0])
+        triplet_rows += [n_g + np.arange(n), n_g + np.arange(n)]
+        triplet_cols += [n * steps + np.arange(n), np.arange(n)]
+        values += [ca.DM.ones(n), -ca.DM.ones(n)]
+        n_g += n
+    jac_sparsity, jac_gather = _gather(np.concatenate(triplet_rows), np.concatenate(triplet_cols), (n_g, n_z))
+    jacobian = ca.MX(jac_sparsity, ca.mtimes(jac_gather, ca.vertcat(*values)))
+    # the objective's gradient 2 J_r' r, per sample, summed into its columns
+    derivatives = residual_jacobian.map(steps)(*arguments)
+    j_res = ca.reshape(derivatives[0] if isinstance(derivatives, (list, tuple)) else derivatives,
+                       n_res, width * steps)
+    per_sample = sum(ca.reshape(j_res[i, :], width, steps) * ca.repmat(residual[i, :], width, 1)
+                     for i in range(n_res))
+    grad_sparsity, grad_gather = _gather(columns.ravel(order="F"), np.zeros(width * steps, np.int64), (n_z, 1))
+    gradient = ca.densify(ca.MX(grad_sparsity, ca.mtimes(grad_gather, 2 * ca.vec(per_sample))))
+    empty = ca.MX.sym("p", 0)
+    options = {"print_time": False,
+               "grad_f": ca.Function("grad_f", [z, empty], [f, gradient], ["x", "p"], ["f", "grad_f_x"]),
+               "jac_g": ca.Function("jac_g", [z, empty], [g, jacobian], ["x", "p"], ["g", "jac_g_x"])}
+    ipopt = {"print_level": 0, "sb": "yes", "max_iter": max_iterations, "tol": 1e-9, "acceptable_tol": 1e-6,
+             "acceptable_iter": 5, "bound_relax_factor": 0.0}
+    if hessian == "gauss-newton":
+        upper_i, upper_j = np.array([(i, j) for j in range(width) for i in range(j + 1)]).T
+        h_rows, h_cols = columns[upper_i, :].ravel(order="F"), columns[upper_j, :].ravel(order="F")
+        h_sparsity, h_gather = _gather(np.minimum(h_rows, h_cols), np.maximum(h_rows, h_cols), (n_z, n_z))
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
+        hess = ca.MX(h_sparsity, lam_f * ca.mtimes(h_gather, ca.vec(derivatives[1])))
+        options["hess_lag"] = ca.Function("hess_lag", [z, empty, lam_f, lam_g], [hess],
+                                          ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+    else:
+        ipopt["hessian_approximation"] = "limited-memory"
+    options["ipopt"] = ipopt
+    solver = ca.nlpsol("bound", "ipopt", {"x": z, "f": f, "g": g}, options)
+    lbx, ubx = np.full(n_z, -np.inf), np.full(n_z, np.inf)
+    if not periodic:
+        lbx[:n] = ubx[:n] = np.asarray(start_state) / state_scale
+    v_low = np.where(finite, 0.0, np.where(np.isfinite(low), low / span, -np.inf))
+    v_high = np.where(finite, np.where(high > low, 1.0, 0.0), np.where(np.isfinite(high), high / span, np.inf))
+    lbx[n_x:], ubx[n_x:] = np.tile(v_low, n_blocks), np.tile(v_high, n_blocks)
+    start = np.concatenate([(guess / state_scale[:, None]).ravel(order="F"),
+                            ((held - offset[:, None]) / span[:, None]).ravel(order="F")])
+    result = solver(x0=np.clip(start, lbx, ubx), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+    stats = solver.stats()
+    if not stats.get("success") and stats.get("return_status") not in ("Maximum_Iterations_Exceeded",
+                                                                         "Solved_To_Acceptable_Level"):
+        raise UserError(f"clairvoyant bound: IPOPT failed ({stats.get('return_status')}) on a window of "
+                        f"{steps} samples")
+    solution = np.asarray(result["x"]).ravel()
+    states = solution[:n_x].reshape(n, steps + 1, order="F") * state_scale[:, None]
+    values = offset[:, None] + span[:, None] * solution[n_x:].reshape(n_act, n_blocks, order="F")
+    return values[:, blocks], states, stats
+
+
 def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, warm_commands=None,
                 parameters=None, limits=None, window: float | None = None, overlap: float = 0.0,
-                max_iterations: int = 300, periodic: bool = False, smoothing: float = SMOOTHING) -> BoundSolution:
+                max_iterations: int = 300, periodic: bool = False, smoothing: float = SMOOTHING,
+                hessian: str = "exact", command_hold: int = 1, solver_substeps: int | None = None) -> BoundSolution:
     """The command sequence of ``loop``'s actuators that minimises ``objective`` on a known road.
 
     Parameters
@@ -283,7 +469,21 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
     smoothing : float
         ``e`` of the NLP's smoothed ``|x|`` (:func:`smoothed`; 0: none), in the SI unit of each
         argument. The returned ``objective`` is always the true model's.
+    hessian : str
+        One of :data:`HESSIANS`: ``exact`` (``Opti``, CasADi's exact Hessian), ``gauss-newton``
+        or ``limited-memory`` (the structured NLP, :func:`_solve_window_structured`: its
+        derivatives from one per-sample function mapped over the record).
+    command_hold : int
+        The command is one variable per block of this many samples (held over the block) in
+        the NLP; the returned sequence, one command per sample, is what the evaluator replays.
+    solver_substeps : int, optional
+        RK4 sub-steps of the NLP's step (default the loop's); the objective returned is the
+        evaluator's, on its own sub-steps.
     """
+    if hessian not in HESSIANS:
+        raise UserError(f"clairvoyant bound: hessian {hessian!r}: expected one of {', '.join(HESSIANS)}")
+    if int(command_hold) != command_hold or command_hold < 1:
+        raise UserError(f"clairvoyant bound: command_hold {command_hold!r}: expected a whole number of samples >= 1")
     started = clock.perf_counter()
     time, table, _ = loop._inputs(time, disturbances, None, 0)
     parameters = loop.parameters() if parameters is None else np.asarray(parameters, float)
@@ -308,10 +508,12 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
         stop = min(start + length, steps)
         values, states, stats = _solve_window(loop, state, warm_commands[:, start:stop], table[:, start:stop + 1],
                                               parameters, rows, (low, high), max_iterations, steps,
-                                              periodic and window is None, smoothing)
+                                              periodic and window is None, smoothing, hessian,
+                                              int(command_hold), solver_substeps)
         last = stop if stop == steps else min(start + keep, stop)
         commands[:, start:last] = values[:, : last - start]
-        if smooth and last < steps:   # the next window starts where the true model is, not the NLP's
+        if (smooth or solver_substeps not in (None, loop.substeps)) and last < steps:
+            # the next window starts where the true model is, not the NLP's
             state = _trajectory(advance, state, commands[:, start:last], table[:, start:last + 1], parameters)[:, -1]
         else:
             state = states[:, last - start]
