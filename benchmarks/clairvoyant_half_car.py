@@ -55,8 +55,11 @@ def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, s
     time_grid, road, _ = study.inputs(scenario, loop)
     warm_name = warm
     response = study.run(scenario, "MR-LQG")
-    warm_response = response if warm == "MR-LQG" else study.run(scenario, warm)
-    warm = np.vstack([warm_response[loop.vehicle.signal(site, "command")] for site in loop.sites])
+    if warm == "lowest":   # the dampers' lowest command throughout (solve_bound's default)
+        warm = np.tile(loop._limits()[0][:, None], len(time_grid) - 1)
+    else:
+        warm_response = response if warm == "MR-LQG" else study.run(scenario, warm)
+        warm = np.vstack([warm_response[loop.vehicle.signal(site, "command")] for site in loop.sites])
     _, table, _ = loop._inputs(time_grid, road, None, 0)
     rates, _ = loop.equations()
     n, m = rates.size1_in(0), rates.size1_in(1)
@@ -108,7 +111,7 @@ def main() -> None:
     parser.add_argument("--hessian", default="exact", help="exact | gauss-newton | limited-memory")
     parser.add_argument("--hold", type=int, default=1, help="the command held over this many samples in the NLP")
     parser.add_argument("--solver-substeps", type=int, help="RK4 sub-steps of the NLP's step (default the loop's)")
-    parser.add_argument("--warm", default="MR-LQG", help="the causal design that starts the solver")
+    parser.add_argument("--warm", default="MR-LQG", help="the causal MR design that starts the solver (MR-LQG, MR-VSC) or 'lowest'")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.add_argument("--one", type=float, help=argparse.SUPPRESS)
     arguments = parser.parse_args()

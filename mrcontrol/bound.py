@@ -52,7 +52,7 @@ import casadi as ca
 import numpy as np
 
 from .closedloop import ClosedLoop, Response
-from .controllers.clairvoyant import FORCE, Clairvoyant, Playback
+from .controllers.clairvoyant import FORCE, HESSIANS, Clairvoyant, Playback
 from .controllers.skyhook import Passive
 from .errors import UserError
 from .results import BoundFigures
@@ -262,13 +262,6 @@ def _solve_window(loop, start_state, commands, table, parameters, rows, limits, 
         values, states = np.atleast_2d(opti.debug.value(u)), opti.debug.value(x)
     values = np.reshape(values, (n_act, steps))
     return values, np.reshape(states, (len(start_state), steps + 1)), stats
-
-
-#: IPOPT's Hessian of the Lagrangian (design key ``hessian``): ``exact`` (CasADi's, through
-#: ``Opti``: the default), ``gauss-newton`` (the least-squares objective's ``2 J_r' J_r``, the
-#: constraints' curvature dropped) or ``limited-memory`` (IPOPT's L-BFGS); the last two on the
-#: structured NLP (:func:`_solve_window_structured`)
-HESSIANS = ("exact", "gauss-newton", "limited-memory")
 
 
 def _blocks(steps: int, hold: int) -> np.ndarray:
@@ -589,7 +582,8 @@ def run_bound(study, scenario, design: str, cache: dict | None = None, roads: di
     warm = _warm_commands(study, scenario, design, loop, cache, roads)
     solution = solve_bound(loop, time, disturbances, controller.objective, warm, parameters,
                            bound_limits(study, design, loop), controller.window, controller.overlap,
-                           controller.max_iterations, smoothing=controller.smoothing)
+                           controller.max_iterations, smoothing=controller.smoothing, hessian=controller.hessian,
+                           command_hold=controller.command_hold, solver_substeps=controller.solver_substeps)
     response = replay(study, design, solution.commands, scenario.model, time, disturbances, parameters,
                       scenario.noise, scenario.seed)
     return response

@@ -248,6 +248,10 @@ def test_simulate_json_gives_each_designs_achieved_fraction(capsys):
     ('warm_start = "skyhook"', 'warm_start = "clairvoyant"', "key 'designs.clairvoyant.warm_start'"),
     ('warm_start = "skyhook"', 'warm_start = "skyhook"\nforce_max = 100.0', "designs.clairvoyant.force_max"),
     ('warm_start = "skyhook"', 'warm_start = "skyhook"\nsmoothing = -0.001', "key 'designs.clairvoyant.smoothing'"),
+    ('warm_start = "skyhook"', 'warm_start = "skyhook"\nhessian = "newton"', "key 'designs.clairvoyant.hessian'"),
+    ('warm_start = "skyhook"', 'warm_start = "skyhook"\ncommand_hold = 0', "key 'designs.clairvoyant.command_hold'"),
+    ('warm_start = "skyhook"', 'warm_start = "skyhook"\nsolver_substeps = 2.5',
+     "key 'designs.clairvoyant.solver_substeps'"),
 ])
 def test_bad_bound_keys_give_one_line(tmp_path, capsys, old, new, words):
     from mrcontrol.cli import main
@@ -259,3 +263,64 @@ def test_bad_bound_keys_give_one_line(tmp_path, capsys, old, new, words):
     assert main(["simulate", str(path), "--duration", "0.1"]) == 2
     error = capsys.readouterr().err
     assert words in error and len(error.strip().splitlines()) == 1
+
+
+# the structured NLP (hessian = "gauss-newton" / "limited-memory"), command blocking, the NLP's sub-steps
+
+@pytest.mark.parametrize("hessian", ["gauss-newton", "limited-memory"])
+def test_structured_hessians_give_the_exact_finite_horizon_lq(hessian):
+    # the same reference as the exact Hessian's: one sparse KKT solve of the affine step (scipy, no IPOPT)
+    loop = ClosedLoop(SOSTHENE, actuators=("wheel",), controller=Passive(), force_map="active")
+    time, road = iso_road(loop, 0.5)
+    solution = solve_bound(loop, time, road, RIDE, hessian=hessian)
+    cost, forces = exact_lq(loop, time, road, RIDE)
+    assert solution.objective == pytest.approx(cost, rel=1e-6)
+    assert np.abs(solution.commands - forces).max() < 1e-3 * np.abs(forces).max()
+
+
+def test_gauss_newton_reaches_the_exact_hessians_optimum_on_a_bounded_damper():
+    # the Shen damper (its hysteresis smoothed in the NLP), 0.2 s: Gauss-Newton and the exact Hessian
+    # (CasADi's, through Opti: an independent assembly of the same NLP) find the same optimum
+    loop = ClosedLoop(SOSTHENE, dampers={"wheel": SHEN}, controller=Passive())
+    time, road = iso_road(loop, 0.2)
+    exact = solve_bound(loop, time, road, RIDE)
+    newton = solve_bound(loop, time, road, RIDE, hessian="gauss-newton")
+    assert newton.objective == pytest.approx(exact.objective, rel=1e-4)
+    assert newton.model_objective == pytest.approx(exact.model_objective, rel=1e-4)
+    passive = objective_value(loop.simulate(time, road), RIDE)
+    assert newton.objective < passive
+
+
+@pytest.mark.parametrize("hessian", ["exact", "gauss-newton"])
+def test_a_held_command_is_one_value_per_block_and_costs_at_least_the_free_one(hessian):
+    loop = ClosedLoop(SOSTHENE, actuators=("wheel",), controller=Passive(), force_map="active")
+    time, road = iso_road(loop, 0.3)
+    free = solve_bound(loop, time, road, RIDE, limits=(-50.0, 50.0), hessian=hessian)
+    held = solve_bound(loop, time, road, RIDE, limits=(-50.0, 50.0), hessian=hessian, command_hold=4)
+    blocks = held.commands[0, : 4 * (held.commands.shape[1] // 4)].reshape(-1, 4)
+    assert np.all(blocks == blocks[:, :1])
+    assert held.objective > free.objective          # a restricted sequence (the blocks) cannot do better
+    assert held.objective < 1.01 * free.objective   # and a 4-ms hold loses little here (measured 0.03 %)
+    replayed = objective_value(_replay(loop, held.commands, time, road), RIDE)
+    assert replayed == pytest.approx(held.objective, rel=1e-9)
+
+
+def test_the_nlps_substeps_are_scored_on_the_evaluators():
+    # the NLP on 2 RK4 sub-steps of the Shen damper's loop (5): the objective returned is the replay's,
+    # whatever the NLP reached (on 2 sub-steps it does not converge: docs/controllers.md)
+    from mrcontrol.controllers import Playback
+
+    loop = ClosedLoop(SOSTHENE, dampers={"wheel": SHEN}, controller=Passive())
+    time, road = iso_road(loop, 0.2)
+    solution = solve_bound(loop, time, road, RIDE, hessian="gauss-newton", solver_substeps=2, max_iterations=20)
+    again = ClosedLoop(SOSTHENE, dampers={"wheel": SHEN}, controller=Playback(solution.commands))
+    assert objective_value(again.simulate(time, road), RIDE) == pytest.approx(solution.objective, rel=1e-9)
+
+
+@pytest.mark.parametrize("keys, words", [({"hessian": "newton"}, "hessian"), ({"command_hold": 0}, "command_hold"),
+                                         ({"command_hold": 1.5}, "command_hold")])
+def test_bad_structured_options_are_refused(keys, words):
+    loop = ClosedLoop(SOSTHENE, actuators=("wheel",), controller=Passive(), force_map="active")
+    time, road = iso_road(loop, 0.01)
+    with pytest.raises(UserError, match=words):
+        solve_bound(loop, time, road, RIDE, **keys)

@@ -20,6 +20,10 @@ A design table reads::
     # window = 2.0                   # s: solve in windows of this length ...
     # overlap = 0.5                  # s: ... each overlapping the next by this much
     # smoothing = 1e-3               # |x| -> sqrt(x^2 + e^2) inside the NLP only (SI unit of x; 0: none)
+    # hessian = "gauss-newton"       # IPOPT's Hessian: "exact" (default), "gauss-newton", "limited-memory"
+    # command_hold = 5               # samples: the command is one NLP variable per block (the replay
+    #                                # plays it sample by sample on the evaluator)
+    # solver_substeps = 5            # RK4 sub-steps of the NLP's step (default the design's)
 
 Examples
 --------
@@ -44,6 +48,11 @@ from .base import BuildContext, ControlLaw, Controller
 
 #: the objective's key for every actuator's force (the others are signal names)
 FORCE = "force"
+#: IPOPT's Hessian of the Lagrangian (design key ``hessian``): ``exact`` (CasADi's, through
+#: ``Opti``: the default), ``gauss-newton`` (the least-squares objective's ``2 J_r' J_r``, the
+#: constraints' curvature dropped) or ``limited-memory`` (IPOPT's L-BFGS); the last two on the
+#: structured NLP (:func:`mrcontrol.bound._solve_window_structured`)
+HESSIANS = ("exact", "gauss-newton", "limited-memory")
 
 
 class Clairvoyant(Controller):
@@ -66,13 +75,22 @@ class Clairvoyant(Controller):
         ``e`` of the smoothed ``|x| -> sqrt(x^2 + e^2)`` (and ``sign``) of the damper model inside
         the NLP only (:func:`mrcontrol.bound.smoothed`), in the SI unit of each argument (m, m/s);
         0: the true model. The solution is scored and replayed on the true model.
+    hessian : str
+        IPOPT's Hessian of the Lagrangian (:data:`HESSIANS`): ``exact`` (CasADi's,
+        the default), ``gauss-newton`` or ``limited-memory`` (the structured NLP: docs/controllers.md).
+    command_hold : int
+        Samples over which the NLP holds each command (1: every sample its own).
+    solver_substeps : int, optional
+        RK4 sub-steps of the NLP's step (default the design's ``substeps``); the bound is always
+        scored and replayed on the evaluator's.
     """
 
     name = "clairvoyant"
 
     def __init__(self, objective: dict, warm_start: str | None = None, force_max: float | None = None,
                  window: float | None = None, overlap: float = 0.0, max_iterations: int = 300,
-                 smoothing: float = 1e-3):
+                 smoothing: float = 1e-3, hessian: str = "exact", command_hold: int = 1,
+                 solver_substeps: int | None = None):
         if not objective or any(not (math.isfinite(w) and w >= 0) for w in objective.values()) \
                 or not any(w > 0 for w in objective.values()):
             raise UserError(f"clairvoyant: objective needs weights >= 0, at least one > 0; got {objective!r}")
@@ -86,7 +104,16 @@ class Clairvoyant(Controller):
         self.objective = dict(objective)
         self.warm_start, self.force_max = warm_start, force_max
         self.window, self.overlap, self.max_iterations = window, overlap, max_iterations
+        if hessian not in HESSIANS:
+            raise UserError(f"clairvoyant: hessian must be one of {', '.join(HESSIANS)}, got {hessian!r}")
+        if isinstance(command_hold, bool) or int(command_hold) != command_hold or command_hold < 1:
+            raise UserError(f"clairvoyant: command_hold must be a whole number of samples >= 1, got {command_hold!r}")
+        if solver_substeps is not None and (isinstance(solver_substeps, bool) or int(solver_substeps) != solver_substeps
+                                            or solver_substeps < 1):
+            raise UserError(f"clairvoyant: solver_substeps must be a whole number >= 1, got {solver_substeps!r}")
         self.smoothing = float(smoothing)
+        self.hessian, self.command_hold = hessian, int(command_hold)
+        self.solver_substeps = None if solver_substeps is None else int(solver_substeps)
 
     @classmethod
     def from_section(cls, section) -> Clairvoyant:
@@ -109,6 +136,12 @@ class Clairvoyant(Controller):
                                                     expected="a number >= 0 in the SI unit of each smoothed |x| (m, m/s)")
         if "max_iterations" in section:
             arguments["max_iterations"] = section.integer("max_iterations", minimum=1)
+        if "hessian" in section:
+            arguments["hessian"] = section.string("hessian", choices=HESSIANS)
+        if "command_hold" in section:
+            arguments["command_hold"] = section.integer("command_hold", minimum=1)
+        if "solver_substeps" in section:
+            arguments["solver_substeps"] = section.integer("solver_substeps", minimum=1)
         return cls(**arguments)
 
     def build(self, context: BuildContext) -> ControlLaw:
