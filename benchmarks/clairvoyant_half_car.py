@@ -38,7 +38,7 @@ FULL_SECONDS = 10.0
 
 
 def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, solver_substeps: int | None = None,
-        warm: str = "MR-LQG") -> dict:
+        warm: str = "MR-LQG", compile: bool = False) -> dict:
     """One solve of ``duration`` seconds (run in a child process)."""
     from mrcontrol.bound import (SMOOTHING, _advance, _solve_window, _trajectory, bound_loop, objective_rows,
                                  objective_value, smoothed)
@@ -77,7 +77,7 @@ def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, s
     started = time.perf_counter()
     commands, _, stats = _solve_window(loop, loop.initial_state()[:n], np.clip(warm, low[:, None], high[:, None]), table,
                                 loop.parameters(), rows, (low, high), 300, steps, smoothing=SMOOTHING,
-                                hessian=hessian, hold=hold, substeps=solver_substeps)
+                                hessian=hessian, hold=hold, substeps=solver_substeps, compile=compile)
     seconds = time.perf_counter() - started
     # the NLP's own objective (its smoothed model, its sub-steps) on the commands found
     nlp_step = smoothed(_advance(loop, solver_substeps), SMOOTHING)
@@ -95,7 +95,7 @@ def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, s
             "step_instructions": advance.n_instructions(), "jacobian_instructions": jacobian.n_instructions(),
             "hessian_instructions": hessian_function.n_instructions() if hessian_function else 0,
             "hessian": hessian, "command_hold": hold, "solver_substeps": solver_substeps or loop.substeps,
-            "warm_start": warm_name,
+            "warm_start": warm_name, "compiled": compile,
             "status": stats.get("return_status"), "iterations": int(stats.get("iter_count", 0)),
             "solve_seconds": seconds, "hess_l_seconds": calls["hess_l"], "jac_g_seconds": calls["jac_g"],
             "rest_seconds": seconds - calls["hess_l"] - calls["jac_g"],
@@ -112,16 +112,20 @@ def main() -> None:
     parser.add_argument("--hold", type=int, default=1, help="the command held over this many samples in the NLP")
     parser.add_argument("--solver-substeps", type=int, help="RK4 sub-steps of the NLP's step (default the loop's)")
     parser.add_argument("--warm", default="MR-LQG", help="the causal MR design that starts the solver (MR-LQG, MR-VSC) or 'lowest'")
+    parser.add_argument("--compile", action="store_true",
+                        help="the structured NLP's per-sample functions compiled to C (cached on disk)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.add_argument("--one", type=float, help=argparse.SUPPRESS)
     arguments = parser.parse_args()
     if arguments.one is not None:
         print(json.dumps(one(arguments.one, arguments.substeps, arguments.hessian, arguments.hold,
-                             arguments.solver_substeps, arguments.warm)))
+                             arguments.solver_substeps, arguments.warm, arguments.compile)))
         return
     runs = []
     for duration in (float(d) for d in arguments.durations.split(",")):
         extra = ["--hessian", arguments.hessian, "--hold", str(arguments.hold), "--warm", arguments.warm]
+        if arguments.compile:
+            extra.append("--compile")
         if arguments.solver_substeps:
             extra += ["--solver-substeps", str(arguments.solver_substeps)]
         child = subprocess.run([sys.executable, __file__, "--one", str(duration), "--substeps", str(arguments.substeps),

@@ -196,16 +196,17 @@ def _trajectory(advance: ca.Function, start_state, commands, table, parameters) 
 
 
 def _solve_window(loop, start_state, commands, table, parameters, rows, limits, max_iterations, total_steps,
-                  periodic=False, smoothing=0.0, hessian="exact", hold=1, substeps=None):
+                  periodic=False, smoothing=0.0, hessian="exact", hold=1, substeps=None, compile=False):
     """One IPOPT solve over the samples of ``commands`` (its warm start), on the model
     :func:`smoothed` by ``smoothing`` (the states guessed along the true model's trajectory of
     the warm start); ``periodic``: the state at the end equals the (free) state at the start
     instead of ``start_state``. ``hessian`` other than ``exact``: :func:`_solve_window_structured`;
     ``hold``: the command held over blocks of that many samples; ``substeps``: the NLP's RK4
-    sub-steps (default the evaluator's)."""
+    sub-steps (default the evaluator's); ``compile``: the structured NLP's per-sample functions in C."""
     if hessian != "exact":
         return _solve_window_structured(loop, start_state, commands, table, parameters, rows, limits,
-                                        max_iterations, total_steps, periodic, smoothing, hessian, hold, substeps)
+                                        max_iterations, total_steps, periodic, smoothing, hessian, hold, substeps,
+                                        compile)
     n_act, steps = commands.shape
     advance_map, signals_map, advance = _shooting(loop, steps, smoothing, substeps)
     blocks = _blocks(steps, hold)
@@ -282,25 +283,29 @@ def _held(commands: np.ndarray, hold: int) -> np.ndarray:
     return np.vstack([np.bincount(blocks, row) / count for row in commands])
 
 
-def _stage(loop: ClosedLoop, rows, total_steps: int, smoothing: float, substeps: int | None,
-           state_scale, offset, span, hessian: str):
-    """One sample of the structured NLP in scaled variables ``(xi, v, now, after, parameters)``,
-    as three SX functions: ``value`` (the scaled next state and the objective's residuals
-    ``sqrt(w / N) s``, whose squares sum to the objective), ``step_jacobian`` (the next state's
-    Jacobian in ``(xi, v)``, its nonzeros) and ``residual_jacobian`` (the residuals' Jacobian,
-    and for ``gauss-newton`` the upper triangle of ``2 J_r' J_r``, both dense, column by
-    column); with the sparsities of the first two Jacobians."""
+def _stage(loop: ClosedLoop, rows, smoothing: float, substeps: int | None, hessian: str):
+    """One sample of the structured NLP in scaled variables, as three SX functions of
+    ``(xi, v, now, after, parameters, state_scale, offset, span, weights)`` (``x = state_scale xi``,
+    ``u = offset + span v``, the residuals ``sqrt(weights) s``; the scales are inputs, so that the
+    functions are the same for every solve of a loop and :func:`mrcontrol.compiled.compiled`
+    finds them in its cache): ``value`` (the scaled next state and the residuals, whose squares
+    sum to the objective), ``step_jacobian`` (the next state's Jacobian in ``(xi, v)``, its
+    nonzeros) and ``residual_jacobian`` (the residuals' Jacobian and, for ``gauss-newton``, the
+    upper triangle of ``2 J_r' J_r``, both dense, column by column); and the sparsity of the
+    next state's Jacobian."""
     rates, signals = loop.equations()
     n, m = rates.size1_in(0), rates.size1_in(1)
     xi, v = ca.SX.sym("xi", n), ca.SX.sym("v", m)
     now, after = ca.SX.sym("now", rates.size1_in(2)), ca.SX.sym("after", rates.size1_in(2))
     parameters = ca.SX.sym("parameters", rates.size1_in(3))
-    inputs = [xi, v, now, after, parameters]
-    x = ca.DM(state_scale) * xi
-    u = ca.DM(offset) + ca.DM(span) * v
-    nxt = smoothed(_advance(loop, substeps), smoothing)(x, u, now, after, parameters) / ca.DM(state_scale)
+    state_scale, offset, span = ca.SX.sym("state_scale", n), ca.SX.sym("offset", m), ca.SX.sym("span", m)
+    weights = ca.SX.sym("weights", len(rows))
+    inputs = [xi, v, now, after, parameters, state_scale, offset, span, weights]
+    x = state_scale * xi
+    u = offset + span * v
+    nxt = smoothed(_advance(loop, substeps), smoothing)(x, u, now, after, parameters) / state_scale
     recorded = smoothed(signals, smoothing)(x, u, now, parameters)
-    residual = ca.vertcat(*[np.sqrt(weight / total_steps) * recorded[row] for row, weight in rows])
+    residual = ca.sqrt(weights) * ca.vertcat(*[recorded[row] for row, _ in rows])
     z = ca.vertcat(xi, v)
     j_next, j_res = ca.jacobian(nxt, z), ca.densify(ca.jacobian(residual, z))
     value = ca.Function("bound_value", inputs, [nxt, residual], {"cse": True})
@@ -332,13 +337,15 @@ def _gather(rows, cols, shape):
 
 def _solve_window_structured(loop, start_state, commands, table, parameters, rows, limits, max_iterations,
                              total_steps, periodic=False, smoothing=0.0, hessian="gauss-newton", hold=1,
-                             substeps=None):
+                             substeps=None, compile=False):
     """:func:`_solve_window` on the structured NLP, IPOPT called through ``nlpsol`` with its
     derivatives given: the per-sample functions of :func:`_stage`, each mapped once over the
     samples, give the constraints, the objective, the constraints' Jacobian, the objective's
     gradient and (``gauss-newton``) the Hessian ``2 J_r' J_r``, put in place by fixed sparse
     gathers; no AD through the mapped step. The command may be held over ``hold`` samples (one
-    variable per block); the NLP's step may take ``substeps`` RK4 sub-steps (default the loop's)."""
+    variable per block); the NLP's step may take ``substeps`` RK4 sub-steps (default the loop's).
+    ``compile``: the per-sample functions compiled to C (:func:`mrcontrol.compiled.compiled`, kept
+    in its on-disk cache: the first solve of a loop compiles, every later one loads)."""
     n_act, steps = commands.shape
     n = len(start_state)
     blocks = _blocks(steps, hold)
@@ -351,8 +358,11 @@ def _solve_window_structured(loop, start_state, commands, table, parameters, row
     typical = np.maximum(np.abs(commands).max(axis=1), 100.0)
     span = np.where(finite, np.where(high > low, high - low, 1.0), typical)
     state_scale = np.maximum(np.abs(guess).max(axis=1), 1e-6)
-    value, step_jacobian, residual_jacobian, next_sparsity = _stage(
-        loop, rows, total_steps, smoothing, substeps, state_scale, offset, span, hessian)
+    value, step_jacobian, residual_jacobian, next_sparsity = _stage(loop, rows, smoothing, substeps, hessian)
+    if compile:
+        from .compiled import compiled
+
+        value, step_jacobian, residual_jacobian = (compiled(f) for f in (value, step_jacobian, residual_jacobian))
     n_res, width = len(rows), n + n_act
     # the decision vector: vec(XI) (n (steps + 1)), then vec(V) (m per block)
     n_x = n * (steps + 1)
@@ -361,8 +371,10 @@ def _solve_window_structured(loop, start_state, commands, table, parameters, row
     xi = ca.reshape(z[:n_x], n, steps + 1)
     v = ca.reshape(z[n_x:], n_act, n_blocks)
     v_samples = v[:, blocks.tolist()] if hold > 1 else v
-    arguments = [xi[:, :-1], v_samples, ca.DM(table[:, :-1]), ca.DM(table[:, 1:]),
-                 ca.DM(np.tile(np.reshape(parameters, (-1, 1)), steps))]
+    weights = np.array([weight for _, weight in rows]) / total_steps
+    arguments = [xi[:, :-1], v_samples, ca.DM(table[:, :-1]), ca.DM(table[:, 1:])] + [
+        ca.DM(np.tile(np.reshape(constant, (-1, 1)), steps)) for constant in (parameters, state_scale, offset, span,
+                                                                               weights)]
     nxt, residual = value.map(steps)(*arguments)
     g = ca.vec(xi[:, 1:] - nxt)
     n_g = n * steps
