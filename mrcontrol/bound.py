@@ -362,7 +362,8 @@ def _solve_window_structured(loop, start_state, commands, table, parameters, row
     if compile:
         from .compiled import compiled
 
-        value, step_jacobian, residual_jacobian = (compiled(f) for f in (value, step_jacobian, residual_jacobian))
+        # (the value stays on the virtual machine: nlpsol differentiates it once, for the final multipliers)
+        step_jacobian, residual_jacobian = compiled(step_jacobian), compiled(residual_jacobian)
     n_res, width = len(rows), n + n_act
     # the decision vector: vec(XI) (n (steps + 1)), then vec(V) (m per block)
     n_x = n * (steps + 1)
