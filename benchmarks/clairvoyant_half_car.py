@@ -14,8 +14,15 @@ accelerations, warm-started from MR-LQG. For each record length it measures, eac
 
 and extrapolates linearly in samples, per iteration, to the scenario's 10 s (50 000 samples).
 
+The structured NLP (docs/controllers.md, issue 12's second round) by ``--hessian gauss-newton`` or
+``limited-memory``, ``--hold K`` (the command held over K samples in the NLP), ``--solver-substeps S``
+(the NLP's RK4 sub-steps), ``--compile`` (its per-sample Jacobians in C, cached on disk), ``--warm``
+(MR-LQG, MR-VSC or lowest), and ``--window W --overlap O`` (the whole ``solve_bound`` in windows; no
+split of the time then):
+
     /work/main/.venv/bin/python benchmarks/clairvoyant_half_car.py [--durations 0.01,0.02,0.04]
-                                                                   [--substeps 10] [--json]
+        [--substeps 10] [--hessian exact] [--hold 1] [--solver-substeps S] [--compile] [--warm MR-LQG]
+        [--window W] [--overlap 0.05] [--json]
 """
 
 from __future__ import annotations
@@ -38,8 +45,9 @@ FULL_SECONDS = 10.0
 
 
 def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, solver_substeps: int | None = None,
-        warm: str = "MR-LQG", compile: bool = False) -> dict:
-    """One solve of ``duration`` seconds (run in a child process)."""
+        warm: str = "MR-LQG", compile: bool = False, window: float | None = None, overlap: float = 0.05) -> dict:
+    """One solve of ``duration`` seconds (run in a child process); with ``window``, the whole
+    :func:`mrcontrol.bound.solve_bound` in windows of that many seconds overlapping by ``overlap``."""
     from mrcontrol.bound import (SMOOTHING, _advance, _solve_window, _trajectory, bound_loop, objective_rows,
                                  objective_value, smoothed)
     from mrcontrol.controllers import Clairvoyant
@@ -74,6 +82,18 @@ def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, s
         "step_hessian", [x, u, d0, d1, p, lam], [ca.hessian(ca.dot(lam, step), ca.vertcat(x, u))[0]], {"cse": True})
     rows = objective_rows(loop.signal_names, set(loop.sites), OBJECTIVE)
     low, high = loop._limits()
+    if window is not None:
+        from mrcontrol.bound import solve_bound
+
+        started = time.perf_counter()
+        solution = solve_bound(loop, time_grid, road, OBJECTIVE, warm, window=window, overlap=overlap,
+                               hessian=hessian, command_hold=hold, solver_substeps=solver_substeps, compile=compile)
+        return {"duration": duration, "samples": steps, "window": window, "overlap": overlap, "hessian": hessian,
+                "command_hold": hold, "compiled": compile, "warm_start": warm_name, "status": solution.status,
+                "iterations": solution.iterations, "solve_seconds": time.perf_counter() - started,
+                "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                "bound_objective": solution.objective, "nlp_objective": solution.model_objective,
+                "mr_lqg_objective": objective_value(response, OBJECTIVE)}
     started = time.perf_counter()
     commands, _, stats = _solve_window(loop, loop.initial_state()[:n], np.clip(warm, low[:, None], high[:, None]), table,
                                 loop.parameters(), rows, (low, high), 300, steps, smoothing=SMOOTHING,
@@ -114,12 +134,15 @@ def main() -> None:
     parser.add_argument("--warm", default="MR-LQG", help="the causal MR design that starts the solver (MR-LQG, MR-VSC) or 'lowest'")
     parser.add_argument("--compile", action="store_true",
                         help="the structured NLP's per-sample functions compiled to C (cached on disk)")
+    parser.add_argument("--window", type=float, help="s: solve_bound in windows of this length (one run per duration)")
+    parser.add_argument("--overlap", type=float, default=0.05, help="s: the windows' overlap")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.add_argument("--one", type=float, help=argparse.SUPPRESS)
     arguments = parser.parse_args()
     if arguments.one is not None:
         print(json.dumps(one(arguments.one, arguments.substeps, arguments.hessian, arguments.hold,
-                             arguments.solver_substeps, arguments.warm, arguments.compile)))
+                             arguments.solver_substeps, arguments.warm, arguments.compile, arguments.window,
+                             arguments.overlap)))
         return
     runs = []
     for duration in (float(d) for d in arguments.durations.split(",")):
@@ -131,6 +154,9 @@ def main() -> None:
         child = subprocess.run([sys.executable, __file__, "--one", str(duration), "--substeps", str(arguments.substeps),
                                 *extra], capture_output=True, text=True, check=True)
         runs.append(json.loads(child.stdout.strip().splitlines()[-1]))
+    if arguments.window is not None:   # the windows' runs: no split of the time to extrapolate
+        print(json.dumps({"runs": runs}, indent=2))
+        return
     samples = FULL_SECONDS * 5000.0
     last = runs[-1]
     per_sample_iteration = {k: last[f"{k}_seconds"] / (last["samples"] * max(1, last["iterations"]))

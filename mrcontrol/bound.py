@@ -196,7 +196,8 @@ def _trajectory(advance: ca.Function, start_state, commands, table, parameters) 
 
 
 def _solve_window(loop, start_state, commands, table, parameters, rows, limits, max_iterations, total_steps,
-                  periodic=False, smoothing=0.0, hessian="exact", hold=1, substeps=None, compile=False):
+                  periodic=False, smoothing=0.0, hessian="exact", hold=1, substeps=None, compile=False,
+                  stages=None):
     """One IPOPT solve over the samples of ``commands`` (its warm start), on the model
     :func:`smoothed` by ``smoothing`` (the states guessed along the true model's trajectory of
     the warm start); ``periodic``: the state at the end equals the (free) state at the start
@@ -206,7 +207,7 @@ def _solve_window(loop, start_state, commands, table, parameters, rows, limits, 
     if hessian != "exact":
         return _solve_window_structured(loop, start_state, commands, table, parameters, rows, limits,
                                         max_iterations, total_steps, periodic, smoothing, hessian, hold, substeps,
-                                        compile)
+                                        compile, stages)
     n_act, steps = commands.shape
     advance_map, signals_map, advance = _shooting(loop, steps, smoothing, substeps)
     blocks = _blocks(steps, hold)
@@ -337,7 +338,7 @@ def _gather(rows, cols, shape):
 
 def _solve_window_structured(loop, start_state, commands, table, parameters, rows, limits, max_iterations,
                              total_steps, periodic=False, smoothing=0.0, hessian="gauss-newton", hold=1,
-                             substeps=None, compile=False):
+                             substeps=None, compile=False, stages=None):
     """:func:`_solve_window` on the structured NLP, IPOPT called through ``nlpsol`` with its
     derivatives given: the per-sample functions of :func:`_stage`, each mapped once over the
     samples, give the constraints, the objective, the constraints' Jacobian, the objective's
@@ -345,7 +346,8 @@ def _solve_window_structured(loop, start_state, commands, table, parameters, row
     gathers; no AD through the mapped step. The command may be held over ``hold`` samples (one
     variable per block); the NLP's step may take ``substeps`` RK4 sub-steps (default the loop's).
     ``compile``: the per-sample functions compiled to C (:func:`mrcontrol.compiled.compiled`, kept
-    in its on-disk cache: the first solve of a loop compiles, every later one loads)."""
+    in its on-disk cache: the first solve of a loop compiles, every later one loads); ``stages``: a
+    dict that keeps them from one window to the next."""
     n_act, steps = commands.shape
     n = len(start_state)
     blocks = _blocks(steps, hold)
@@ -358,12 +360,16 @@ def _solve_window_structured(loop, start_state, commands, table, parameters, row
     typical = np.maximum(np.abs(commands).max(axis=1), 100.0)
     span = np.where(finite, np.where(high > low, high - low, 1.0), typical)
     state_scale = np.maximum(np.abs(guess).max(axis=1), 1e-6)
-    value, step_jacobian, residual_jacobian, next_sparsity = _stage(loop, rows, smoothing, substeps, hessian)
-    if compile:
-        from .compiled import compiled
+    stages = {} if stages is None else stages
+    if "functions" not in stages:
+        value, step_jacobian, residual_jacobian, next_sparsity = _stage(loop, rows, smoothing, substeps, hessian)
+        if compile:
+            from .compiled import compiled
 
-        # (the value stays on the virtual machine: nlpsol differentiates it once, for the final multipliers)
-        step_jacobian, residual_jacobian = compiled(step_jacobian), compiled(residual_jacobian)
+            # (the value stays on the virtual machine: nlpsol differentiates it once, for the final multipliers)
+            step_jacobian, residual_jacobian = compiled(step_jacobian), compiled(residual_jacobian)
+        stages["functions"] = value, step_jacobian, residual_jacobian, next_sparsity
+    value, step_jacobian, residual_jacobian, next_sparsity = stages["functions"]
     n_res, width = len(rows), n + n_act
     # the decision vector: vec(XI) (n (steps + 1)), then vec(V) (m per block)
     n_x = n * (steps + 1)
@@ -448,7 +454,8 @@ def _solve_window_structured(loop, start_state, commands, table, parameters, row
 def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, warm_commands=None,
                 parameters=None, limits=None, window: float | None = None, overlap: float = 0.0,
                 max_iterations: int = 300, periodic: bool = False, smoothing: float = SMOOTHING,
-                hessian: str = "exact", command_hold: int = 1, solver_substeps: int | None = None) -> BoundSolution:
+                hessian: str = "exact", command_hold: int = 1, solver_substeps: int | None = None,
+                compile: bool = False) -> BoundSolution:
     """The command sequence of ``loop``'s actuators that minimises ``objective`` on a known road.
 
     Parameters
@@ -485,6 +492,9 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
     solver_substeps : int, optional
         RK4 sub-steps of the NLP's step (default the loop's); the objective returned is the
         evaluator's, on its own sub-steps.
+    compile : bool
+        The structured NLP's per-sample Jacobians compiled to C (:mod:`mrcontrol.compiled`, cached
+        on disk: the first solve of a loop compiles them, a few minutes for the rigid half car).
     """
     if hessian not in HESSIANS:
         raise UserError(f"clairvoyant bound: hessian {hessian!r}: expected one of {', '.join(HESSIANS)}")
@@ -510,12 +520,13 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
     commands, iterations, start = np.empty((n_act, steps)), 0, 0
     advance = _advance(loop)
     smooth = smoothed(advance, smoothing) is not advance
+    stages: dict = {}
     while start < steps:
         stop = min(start + length, steps)
         values, states, stats = _solve_window(loop, state, warm_commands[:, start:stop], table[:, start:stop + 1],
                                               parameters, rows, (low, high), max_iterations, steps,
                                               periodic and window is None, smoothing, hessian,
-                                              int(command_hold), solver_substeps)
+                                              int(command_hold), solver_substeps, compile, stages)
         last = stop if stop == steps else min(start + keep, stop)
         commands[:, start:last] = values[:, : last - start]
         if (smooth or solver_substeps not in (None, loop.substeps)) and last < steps:
