@@ -121,7 +121,8 @@ def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, s
             "rest_seconds": seconds - calls["hess_l"] - calls["jac_g"],
             "hess_l_calls": int(stats.get("n_call_nlp_hess_l", 0)), "jac_g_calls": int(stats.get("n_call_nlp_jac_g", 0)),
             "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            "bound_objective": bound_objective, "nlp_objective": nlp_objective, "mr_lqg_objective": objective_value(response, OBJECTIVE)}
+            "bound_objective": bound_objective, "nlp_objective": nlp_objective,
+            "mr_lqg_objective": objective_value(response, OBJECTIVE)}
 
 
 def main() -> None:
@@ -131,7 +132,8 @@ def main() -> None:
     parser.add_argument("--hessian", default="exact", help="exact | gauss-newton | limited-memory")
     parser.add_argument("--hold", type=int, default=1, help="the command held over this many samples in the NLP")
     parser.add_argument("--solver-substeps", type=int, help="RK4 sub-steps of the NLP's step (default the loop's)")
-    parser.add_argument("--warm", default="MR-LQG", help="the causal MR design that starts the solver (MR-LQG, MR-VSC) or 'lowest'")
+    parser.add_argument("--warm", default="MR-LQG",
+                        help="the causal MR design that starts the solver (MR-LQG, MR-VSC) or 'lowest'")
     parser.add_argument("--compile", action="store_true",
                         help="the structured NLP's per-sample functions compiled to C (cached on disk)")
     parser.add_argument("--window", type=float, help="s: solve_bound in windows of this length (one run per duration)")
