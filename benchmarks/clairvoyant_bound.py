@@ -15,8 +15,8 @@ Cases (each one IPOPT solve on one two-core machine, multiple shooting on the ev
   ``paved_rigid``, the Lai & Liao dampers with their voltage lag), comfort objective on the driver
   and seat accelerations, warm-started from MR-LQG: ``--half-duration`` seconds (default 10).
 
-    /work/main/.venv/bin/python benchmarks/clairvoyant_bound.py [--case quarter|active|mr|half|all]
-                                                                [--half-duration S] [--smoothing E] [--window S] [--json]
+    python benchmarks/clairvoyant_bound.py [--case quarter|active|mr|half|all]
+                                           [--half-duration S] [--smoothing E] [--window S] [--json]
 """
 
 from __future__ import annotations

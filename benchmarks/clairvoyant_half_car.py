@@ -95,7 +95,8 @@ def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, s
                 "bound_objective": solution.objective, "nlp_objective": solution.model_objective,
                 "mr_lqg_objective": objective_value(response, OBJECTIVE)}
     started = time.perf_counter()
-    commands, _, stats = _solve_window(loop, loop.initial_state()[:n], np.clip(warm, low[:, None], high[:, None]), table,
+    start = np.clip(warm, low[:, None], high[:, None])
+    commands, _, stats = _solve_window(loop, loop.initial_state()[:n], start, table,
                                 loop.parameters(), rows, (low, high), 300, steps, smoothing=SMOOTHING,
                                 hessian=hessian, hold=hold, substeps=solver_substeps, compile=compile)
     seconds = time.perf_counter() - started
@@ -119,7 +120,8 @@ def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, s
             "status": stats.get("return_status"), "iterations": int(stats.get("iter_count", 0)),
             "solve_seconds": seconds, "hess_l_seconds": calls["hess_l"], "jac_g_seconds": calls["jac_g"],
             "rest_seconds": seconds - calls["hess_l"] - calls["jac_g"],
-            "hess_l_calls": int(stats.get("n_call_nlp_hess_l", 0)), "jac_g_calls": int(stats.get("n_call_nlp_jac_g", 0)),
+            "hess_l_calls": int(stats.get("n_call_nlp_hess_l", 0)),
+            "jac_g_calls": int(stats.get("n_call_nlp_jac_g", 0)),
             "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
             "bound_objective": bound_objective, "nlp_objective": nlp_objective,
             "mr_lqg_objective": objective_value(response, OBJECTIVE)}

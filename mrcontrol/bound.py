@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import time as clock
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -56,6 +57,9 @@ from .controllers.clairvoyant import FORCE, HESSIANS, Clairvoyant, Playback
 from .controllers.skyhook import Passive
 from .errors import UserError
 from .results import BoundFigures
+
+if TYPE_CHECKING:  # pragma: no cover - types only: designs imports this module
+    from .designs import LoopStore
 
 
 @dataclass(frozen=True)
@@ -581,7 +585,8 @@ def _warm_commands(study, scenario, design: str, loop: ClosedLoop, cache, roads=
         causal = [n for n, d in study.designs.items() if d.controller.name != Clairvoyant.name]
         raise UserError(f"{where}: expected a causal design of this file ({', '.join(causal)}), got {name!r}")
     other = study.designs[name]
-    if (other.actuation, other.keep_passive, other.sample_time) != (spec.actuation, spec.keep_passive, spec.sample_time):
+    if ((other.actuation, other.keep_passive, other.sample_time)
+            != (spec.actuation, spec.keep_passive, spec.sample_time)):
         raise UserError(f"{where}: design '{name}' must have the bound's actuation, keep_passive and sample rate")
     response = study.run(scenario, name, cache, roads)
     return np.vstack([response[loop.vehicle.signal(site, "command")] for site in loop.sites])
@@ -594,7 +599,8 @@ def replay(study, design: str, commands: np.ndarray, model, time, disturbances, 
     return loop.simulate(time, disturbances, noise=noise, seed=seed, parameters=parameters)
 
 
-def run_bound(study, scenario, design: str, cache: dict | None = None, roads: dict | None = None) -> Response:
+def run_bound(study, scenario, design: str, cache: LoopStore | None = None,
+              roads: dict | None = None) -> Response:
     """Solve clairvoyant ``design`` on ``scenario``'s road and replay it (:meth:`Study.run`'s path);
     ``cache`` keeps the closed loops of the causal design it starts from."""
     spec = study.designs[design]

@@ -39,6 +39,7 @@ Examples
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -123,7 +124,7 @@ class Clairvoyant(Controller):
         table.done()
         if not any(w > 0 for w in objective.values()):
             raise section.error("objective", "a table of weights >= 0, at least one > 0", objective)
-        arguments = {"objective": objective}
+        arguments: dict[str, Any] = {"objective": objective}
         if "warm_start" in section:
             arguments["warm_start"] = section.string("warm_start")
         for key in ("force_max", "window"):
@@ -132,8 +133,8 @@ class Clairvoyant(Controller):
         if "overlap" in section:
             arguments["overlap"] = section.nonnegative("overlap", "s")
         if "smoothing" in section:
-            arguments["smoothing"] = section.number("smoothing", "", minimum=0.0,
-                                                    expected="a number >= 0 in the SI unit of each smoothed |x| (m, m/s)")
+            arguments["smoothing"] = section.number(
+                "smoothing", "", minimum=0.0, expected="a number >= 0 in the SI unit of each smoothed |x| (m, m/s)")
         if "max_iterations" in section:
             arguments["max_iterations"] = section.integer("max_iterations", minimum=1)
         if "hessian" in section:
