@@ -57,12 +57,10 @@ def _refusal(what: str, problem: str, parameter: str | None) -> UserError:
     return UserError(f"{what}: {problem}" if what else problem, parameter=parameter)
 
 
-def check_bytes(what: str, size: float, *, parameter: str | None = None) -> float:
-    """``size`` (bytes that ``what`` would hold) if it fits in :func:`memory_budget`, else a UserError
-    (naming ``parameter``, the library's argument that asks for it, where one does)."""
+def check_bytes(what: str, size: float) -> float:
+    """``size`` (bytes that ``what`` would hold) if it fits in :func:`memory_budget`, else a UserError."""
     if not size <= memory_budget():
-        raise UserError(f"{what} would hold about {size / 1e9:.3g} GB, more than {_budget_text()}",
-                        parameter=parameter)
+        raise UserError(f"{what} would hold about {size / 1e9:.3g} GB, more than {_budget_text()}")
     return size
 
 

@@ -92,13 +92,8 @@ def compile_choice(args) -> bool | None:
 
 def print_warnings(results) -> None:
     """The warnings of a :meth:`~mrcontrol.designs.Study.evaluate` result (an
-    :class:`~mrcontrol.results.Evaluation`, or its JSON as a report holds it), one line each on
-    standard error."""
-    if isinstance(results, dict):
-        warnings = [w for scenario in results.get("scenarios", []) for w in scenario.get("warnings", [])]
-    else:
-        warnings = list(results.warnings())
-    for warning in warnings:
+    :class:`~mrcontrol.results.Evaluation`), one line each on standard error."""
+    for warning in results.warnings():
         print(f"mrcontrol: warning: {warning}", file=sys.stderr)
 
 
