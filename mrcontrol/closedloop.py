@@ -70,6 +70,7 @@ STARTS = ("equilibrium", "zero")
 #: samples per call of the built loop (longer runs chain calls, carrying the state)
 CHUNK = 2000
 
+
 def _padded(values: np.ndarray, count: int) -> np.ndarray:
     """``values`` (samples along the last axis) with the last sample repeated ``count`` times."""
     values = np.asarray(values, float)

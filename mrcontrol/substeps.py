@@ -67,6 +67,7 @@ def default_substeps(loop: ClosedLoop) -> int:
         rates.append(float(np.abs(np.linalg.eigvals(matrix)).max()) if matrix.size else 0.0)
     return max(1, math.ceil(loop.sample_time * max(rates) / STABLE_RATE_STEP))
 
+
 def rate_checks(loop: ClosedLoop) -> list[tuple[str, ca.Function, ca.Function, list[int]]]:
     """For each damper with internal states: its site, the Jacobian of its state derivative
     with respect to its state and a bound of that Jacobian's spectral radius (its largest
@@ -87,6 +88,7 @@ def rate_checks(loop: ClosedLoop) -> list[tuple[str, ca.Function, ca.Function, l
         names += [stroke_name, velocity_name, loop.vehicle.signal(site, "command")]
         checks.append((site, jacobian, bound, [loop.signal_names.index(name) for name in names]))
     return checks
+
 
 def rates_along(loop: ClosedLoop, recorded: np.ndarray, floor: float = 0.0) -> np.ndarray:
     """The fastest damper dynamics (1/s) at each recorded sample: the largest modulus of the

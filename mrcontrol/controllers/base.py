@@ -230,7 +230,6 @@ class BuildContext:
             return damper.inverse_model(lag_time)(state, stroke, velocity, desired_force)
         raise UserError(f"force_map must be one of {', '.join(FORCE_MAPS)}, got {self.force_map!r}")
 
-
     def law(self, name: str, state: ca.SX, time: ca.SX, next_state, commands, initial_state,
             design: object = None) -> ControlLaw:
         """The :class:`ControlLaw` of a law built in this context, with its desired forces.

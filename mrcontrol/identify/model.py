@@ -25,6 +25,7 @@ MAX_SUBSTEPS = 64
 #: (docs/figures/identify_dyke_loops.png; the Bingham fit's smoothing velocity is 4.4 cm/s).
 PREYIELD_VELOCITY = 0.02
 
+
 # -- the model with symbolic parameters ------------------------------------------------
 def _with_parameters(damper: Damper, values: dict) -> Damper:
     """``damper`` with some parameters replaced (numbers or CasADi symbols)."""

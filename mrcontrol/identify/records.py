@@ -22,6 +22,7 @@ MIN_FITTED_SAMPLES = 50
 QUANTITIES = {"time": "s", "displacement": "m", "velocity": "m/s", "command": None, "force": "N"}
 REQUIRED = ("time", "displacement", "command", "force")
 
+
 # -- the records ------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Column:

@@ -158,6 +158,7 @@ def frequency_weighted(acceleration, dt: float, weighting: str = "Wk") -> np.nda
 # ISO 2631-1 indices of a weighted signal
 # ---------------------------------------------------------------------------------------------
 
+
 def vibration_dose_value(weighted, dt: float) -> float:
     """Fourth-power vibration dose value, ``(integral a_w^4 dt)^(1/4)``, m/s^1.75.
 

@@ -13,6 +13,7 @@ import numpy as np
 # Indices of one signal (seed 001)
 # ---------------------------------------------------------------------------------------------
 
+
 def _samples(signal, name: str = "signal") -> np.ndarray:
     """``signal`` as a 1-D float array of at least one finite sample."""
     values = np.asarray(signal, dtype=float)
@@ -211,6 +212,7 @@ def index_ratios(indices: Mapping[str, Mapping[str, float]],
 # Road holding, packaging, energy
 # ---------------------------------------------------------------------------------------------
 
+
 def dynamic_tyre_load(tyre_deflection, tyre_stiffness: float, tyre_damping: float = 0.0,
                       dt: float | None = None, tyre_deflection_velocity=None) -> np.ndarray:
     """Variation of the tyre's contact force around the static wheel load, N.
@@ -315,6 +317,7 @@ def damper_power(force, stroke_velocity) -> float:
 # ---------------------------------------------------------------------------------------------
 # The time grid
 # ---------------------------------------------------------------------------------------------
+
 
 class GridError(ValueError):
     """A time vector that is not a uniform, increasing grid; ``index`` is the first bad sample."""

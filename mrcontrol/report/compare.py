@@ -132,14 +132,13 @@ class Comparison:
             "realisations_min": min(self.realisations), "realisations_max": max(self.realisations),
         }
 
-
-
     @property
     def severity(self) -> float:
         """How far it is from agreeing: ``|difference|`` over the allowed one, at least 1 on the
         wrong side of 1 (the worst disagreements of the summary are the largest)."""
         ratio = abs(self.difference) / self.allowed if self.allowed else float("inf")
         return max(ratio, 1.0) if self.wrong_side else ratio
+
 
 def compare(figure: PublishedFigure, runs: dict[str, list[ScenarioResult]]) -> Comparison:
     """``figure`` beside its reproduction in ``runs`` (see :func:`reproduce`); realisation 0 is the nominal."""

@@ -143,7 +143,6 @@ class Report:
                          "signals": list(f.signals), "designs": list(f.designs)} for f in self.figures],
         }
 
-
     def worst(self, count: int = WORST_SHOWN) -> list[int]:
         """The numbers (1-based, as the published table's rows) of the ``count`` worst disagreements."""
         found = sorted((c for c in enumerate(self.comparisons, 1) if not c[1].agrees),

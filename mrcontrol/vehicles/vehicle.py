@@ -381,7 +381,6 @@ class Vehicle:
                                      f"for double precision); expected physical values in SI units")
         return plant
 
-
     def signal_units(self, command_units: Mapping[str, str] | None = None) -> dict[str, str]:
         """Signal name -> its SI unit, for every signal the vehicle names: the plant's outputs
         and inputs, and at each actuator site the damper or actuator force, the desired force
