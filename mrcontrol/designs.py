@@ -233,11 +233,10 @@ class Study:
         front = max(c.x for c in corners)
         profile = RoadProfile(time, np.array([disturbances[n] for n in names]),
                               np.array([disturbances[n + "_velocity"] for n in names]), tuple(names))
-        notes = road_warnings(scenario.road, profile, scenario.speed, [(front - c.x) / scenario.speed for c in corners])
         road_signals = set(names) | {n + "_velocity" for n in names}
-        if any(np.any(values != 0) for name, values in disturbances.items() if name not in road_signals):
-            # an engine force or an impulse drives the car: a flat road is then what the scenario means
-            notes = [note for note in notes if not note.startswith("road: flat over the run")]
+        driven = any(np.any(values != 0) for name, values in disturbances.items() if name not in road_signals)
+        notes = road_warnings(scenario.road, profile, scenario.speed, [(front - c.x) / scenario.speed for c in corners],
+                              driven=driven)
         spec = self.designs[design]
         if spec.controller.name != "passive":
             bound = sampling_bound(self.vehicle(spec.design_model or scenario.model))

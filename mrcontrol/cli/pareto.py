@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import os
-
-from . import add_compile_option, add_executor_option, compile_choice
-from .progress import Progress, add_quiet_option
-from .sweep import _duration, _folder_of, _workers
+from . import compile_choice
+from .progress import Progress
+from .sweep import _folder_of
+from .tune import add_candidate_options
 
 
 def add_parser(subparsers) -> None:
@@ -22,17 +21,9 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--design", metavar="NAME", help="only this design, over the grid of its --param")
     parser.add_argument("--param", dest="parameters", action="append", default=[], metavar="KEY=LOW:HIGH:COUNT",
                         help="with --design: a key of it and its values, as mrcontrol sweep takes them; repeatable")
-    parser.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
-    parser.add_argument("--realisations", type=_workers, metavar="N",
-                        help="road realisations per scenario (default: the file's [report] realisations)")
-    parser.add_argument("--duration", type=_duration, metavar="S", help="override every scenario's duration, s")
     parser.add_argument("--out", required=True, metavar="FRONT.csv", help="the CSV to write")
     parser.add_argument("--plot", metavar="FILE.png", help="draw the fronts")
-    parser.add_argument("--workers", type=_workers, default=os.cpu_count() or 1, metavar="N",
-                        help="processes (default: the CPU count; 1 runs here)")
-    add_executor_option(parser)
-    add_compile_option(parser)
-    add_quiet_option(parser)
+    add_candidate_options(parser)
     parser.set_defaults(run=run)
 
 

@@ -25,22 +25,28 @@ def add_parser(subparsers) -> None:
                         help="what to minimise (default a_w, of the study's comfort signal)")
     parser.add_argument("--constraint", dest="constraints", action="append", default=[], metavar="EXPR",
                         help="EXPR <= NUMBER (or <, >=, >), averaged as the objective; repeatable")
-    parser.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
-    parser.add_argument("--realisations", type=_workers, metavar="N",
-                        help="road realisations per scenario (default: the file's [report] realisations)")
-    parser.add_argument("--duration", type=_duration, metavar="S", help="override every scenario's duration, s")
     # the default is tune.EVALUATIONS, not imported here so that --help stays fast
     parser.add_argument("--evaluations", type=_workers, default=40, metavar="N",
                         help="candidates to score (default 40)")
     parser.add_argument("--seed", type=int, default=0, help="of the global search (default 0)")
     parser.add_argument("--out", metavar="TUNED.toml", help="write the tuned design file")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
+    add_candidate_options(parser)
+    parser.set_defaults(run=run)
+
+
+def add_candidate_options(parser) -> None:
+    """What scores the candidates of ``tune`` and ``pareto``: scenarios, realisations, duration,
+    where they run, compiled or not, progress."""
+    parser.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
+    parser.add_argument("--realisations", type=_workers, metavar="N",
+                        help="road realisations per scenario (default: the file's [report] realisations)")
+    parser.add_argument("--duration", type=_duration, metavar="S", help="override every scenario's duration, s")
     parser.add_argument("--workers", type=_workers, default=os.cpu_count() or 1, metavar="N",
                         help="processes (default: the CPU count; 1 runs here)")
     add_executor_option(parser)
     add_compile_option(parser)
     add_quiet_option(parser)
-    parser.set_defaults(run=run)
 
 
 def run(args) -> int:

@@ -26,9 +26,11 @@ from .analytic import Bump
 from .profile import RoadProfile
 
 
-def road_warnings(road, profile: RoadProfile, speed: float, wheel_delays=(0.0,)) -> list[str]:
+def road_warnings(road, profile: RoadProfile, speed: float, wheel_delays=(0.0,), *,
+                  driven: bool = False) -> list[str]:
     """The warnings of ``profile``, the realisation of ``road`` at ``speed`` (m/s) with each
-    wheel lagging by ``wheel_delays`` (s)."""
+    wheel lagging by ``wheel_delays`` (s). ``driven``: something else excites the car (an
+    engine force, an impulse), so a flat road is what the scenario means and is not warned of."""
     time = profile.time
     end = float(time[-1])
     step = float(time[1] - time[0]) if time.size > 1 else float("inf")
@@ -60,6 +62,6 @@ def road_warnings(road, profile: RoadProfile, speed: float, wheel_delays=(0.0,))
         if high * (end - time[0]) < 1:
             warnings.append(f"road: the band's upper edge {high:.3g} Hz makes less than one cycle over the run "
                             f"({end - time[0]:g} s)")
-    if profile.displacement.size and np.all(np.ptp(profile.displacement, axis=1) == 0):
+    if not driven and profile.displacement.size and np.all(np.ptp(profile.displacement, axis=1) == 0):
         warnings.append("road: flat over the run (every wheel's profile is constant)")
     return warnings
