@@ -9,6 +9,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,6 +104,7 @@ def modes(vehicle: Vehicle, removed_dampers: tuple[str, ...] = ()) -> list[Mode]
 SAMPLES_PER_MODE = 10
 
 
+@functools.lru_cache(maxsize=64)  # asked of every controlled run (Study.run's sanity check): 2 ms each
 def sampling_bound(vehicle: Vehicle) -> float:
     """The lowest sensible controller sampling rate (Hz) for ``vehicle``:
     :data:`SAMPLES_PER_MODE` times its highest undamped natural frequency.
