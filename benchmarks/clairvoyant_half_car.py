@@ -18,11 +18,14 @@ The structured NLP (docs/controllers.md, issue 12's second round) by ``--hessian
 ``limited-memory``, ``--hold K`` (the command held over K samples in the NLP), ``--solver-substeps S``
 (the NLP's RK4 sub-steps), ``--compile`` (its per-sample Jacobians in C, cached on disk), ``--warm``
 (MR-LQG, MR-VSC or lowest), and ``--window W --overlap O`` (the whole ``solve_bound`` in windows; no
-split of the time then):
+split of the time then). ``--shooting single``: the commands alone, L-BFGS-B on the adjoint gradient
+(:func:`mrcontrol.bound._solve_window_single`), what ``designs/stutz2011.toml``'s bound uses;
+``--scenario bump_rigid`` the other rigid scenario:
 
     /work/main/.venv/bin/python benchmarks/clairvoyant_half_car.py [--durations 0.01,0.02,0.04]
         [--substeps 10] [--hessian exact] [--hold 1] [--solver-substeps S] [--compile] [--warm MR-LQG]
-        [--window W] [--overlap 0.05] [--json]
+        [--window W] [--overlap 0.05] [--shooting single] [--scenario paved_rigid] [--max-iterations 300]
+        [--json]
 """
 
 from __future__ import annotations
@@ -45,7 +48,9 @@ FULL_SECONDS = 10.0
 
 
 def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, solver_substeps: int | None = None,
-        warm: str = "MR-LQG", compile: bool = False, window: float | None = None, overlap: float = 0.05) -> dict:
+        warm: str = "MR-LQG", compile: bool = False, window: float | None = None, overlap: float = 0.05,
+        shooting: str = "multiple", scenario_name: str = "paved_rigid", max_iterations: int = 300,
+        objective_of: str = "comfort") -> dict:
     """One solve of ``duration`` seconds (run in a child process); with ``window``, the whole
     :func:`mrcontrol.bound.solve_bound` in windows of that many seconds overlapping by ``overlap``."""
     from mrcontrol.bound import (SMOOTHING, _advance, _solve_window, _trajectory, bound_loop, objective_rows,
@@ -54,11 +59,12 @@ def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, s
     from mrcontrol.designs import Design, load_study
 
     study = load_study(ROOT / "designs/stutz2011.toml").with_overrides(duration=duration)
+    objective = OBJECTIVE if objective_of == "comfort" else study.designs["bound"].controller.objective
     lqg = study.designs["MR-LQG"]
-    bound = Design("bound", Clairvoyant(OBJECTIVE, warm_start="MR-LQG"), "mr", "clipped", lqg.sample_time,
+    bound = Design("bound", Clairvoyant(objective, warm_start="MR-LQG"), "mr", "clipped", lqg.sample_time,
                    substeps=substeps)
     study = replace(study, designs={**study.designs, "bound": bound})
-    scenario = study.scenarios["paved_rigid"]
+    scenario = study.scenarios[scenario_name]
     loop = bound_loop(study, "bound", scenario.model)
     time_grid, road, _ = study.inputs(scenario, loop)
     warm_name = warm
@@ -80,25 +86,27 @@ def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, s
     jacobian = ca.Function("step_jacobian", [x, u, d0, d1, p], [ca.jacobian(step, ca.vertcat(x, u))], {"cse": True})
     hessian_function = None if hessian != "exact" else ca.Function(
         "step_hessian", [x, u, d0, d1, p, lam], [ca.hessian(ca.dot(lam, step), ca.vertcat(x, u))[0]], {"cse": True})
-    rows = objective_rows(loop.signal_names, set(loop.sites), OBJECTIVE)
+    rows = objective_rows(loop.signal_names, set(loop.sites), objective)
     low, high = loop._limits()
     if window is not None:
         from mrcontrol.bound import solve_bound
 
         started = time.perf_counter()
-        solution = solve_bound(loop, time_grid, road, OBJECTIVE, warm, window=window, overlap=overlap,
-                               hessian=hessian, command_hold=hold, solver_substeps=solver_substeps, compile=compile)
+        solution = solve_bound(loop, time_grid, road, objective, warm, window=window, overlap=overlap,
+                               hessian=hessian, command_hold=hold, solver_substeps=solver_substeps, compile=compile,
+                               shooting=shooting, max_iterations=max_iterations)
         return {"duration": duration, "samples": steps, "window": window, "overlap": overlap, "hessian": hessian,
                 "command_hold": hold, "compiled": compile, "warm_start": warm_name, "status": solution.status,
                 "iterations": solution.iterations, "solve_seconds": time.perf_counter() - started,
                 "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                 "bound_objective": solution.objective, "nlp_objective": solution.model_objective,
-                "mr_lqg_objective": objective_value(response, OBJECTIVE)}
+                "mr_lqg_objective": objective_value(response, objective)}
     started = time.perf_counter()
     start = np.clip(warm, low[:, None], high[:, None])
     commands, _, stats = _solve_window(loop, loop.initial_state()[:n], start, table,
-                                loop.parameters(), rows, (low, high), 300, steps, smoothing=SMOOTHING,
-                                hessian=hessian, hold=hold, substeps=solver_substeps, compile=compile)
+                                       loop.parameters(), rows, (low, high), max_iterations, steps,
+                                       smoothing=SMOOTHING, hessian=hessian, hold=hold, substeps=solver_substeps,
+                                       compile=compile, shooting=shooting)
     seconds = time.perf_counter() - started
     # the NLP's own objective (its smoothed model, its sub-steps) on the commands found
     nlp_step = smoothed(_advance(loop, solver_substeps), SMOOTHING)
@@ -115,7 +123,8 @@ def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, s
             "variables": n * (steps + 1) + m * steps, "equality_constraints": n * (steps + 1),
             "step_instructions": advance.n_instructions(), "jacobian_instructions": jacobian.n_instructions(),
             "hessian_instructions": hessian_function.n_instructions() if hessian_function else 0,
-            "hessian": hessian, "command_hold": hold, "solver_substeps": solver_substeps or loop.substeps,
+            "hessian": hessian, "shooting": shooting, "scenario": scenario_name, "command_hold": hold,
+            "solver_substeps": solver_substeps or loop.substeps,
             "warm_start": warm_name, "compiled": compile,
             "status": stats.get("return_status"), "iterations": int(stats.get("iter_count", 0)),
             "solve_seconds": seconds, "hess_l_seconds": calls["hess_l"], "jac_g_seconds": calls["jac_g"],
@@ -124,7 +133,8 @@ def one(duration: float, substeps: int, hessian: str = "exact", hold: int = 1, s
             "jac_g_calls": int(stats.get("n_call_nlp_jac_g", 0)),
             "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
             "bound_objective": bound_objective, "nlp_objective": nlp_objective,
-            "mr_lqg_objective": objective_value(response, OBJECTIVE)}
+            "mr_lqg_objective": objective_value(response, objective),
+            "history": stats.get("history", [])}
 
 
 def main() -> None:
@@ -140,17 +150,25 @@ def main() -> None:
                         help="the structured NLP's per-sample functions compiled to C (cached on disk)")
     parser.add_argument("--window", type=float, help="s: solve_bound in windows of this length (one run per duration)")
     parser.add_argument("--overlap", type=float, default=0.05, help="s: the windows' overlap")
+    parser.add_argument("--shooting", default="multiple", help="multiple (IPOPT) | single (L-BFGS-B)")
+    parser.add_argument("--scenario", default="paved_rigid", help="paved_rigid | bump_rigid")
+    parser.add_argument("--max-iterations", type=int, default=300, help="the solver's iteration limit")
+    parser.add_argument("--objective", default="comfort", choices=("comfort", "file"),
+                        help="comfort: the driver and seat accelerations; file: the design file's bound's (Eq. 46)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.add_argument("--one", type=float, help=argparse.SUPPRESS)
     arguments = parser.parse_args()
     if arguments.one is not None:
         print(json.dumps(one(arguments.one, arguments.substeps, arguments.hessian, arguments.hold,
                              arguments.solver_substeps, arguments.warm, arguments.compile, arguments.window,
-                             arguments.overlap)))
+                             arguments.overlap, arguments.shooting, arguments.scenario, arguments.max_iterations,
+                             arguments.objective)))
         return
     runs = []
     for duration in (float(d) for d in arguments.durations.split(",")):
-        extra = ["--hessian", arguments.hessian, "--hold", str(arguments.hold), "--warm", arguments.warm]
+        extra = ["--hessian", arguments.hessian, "--hold", str(arguments.hold), "--warm", arguments.warm,
+                 "--shooting", arguments.shooting, "--scenario", arguments.scenario,
+                 "--max-iterations", str(arguments.max_iterations), "--objective", arguments.objective]
         if arguments.compile:
             extra.append("--compile")
         if arguments.solver_substeps:
@@ -175,7 +193,7 @@ def main() -> None:
     if arguments.json:
         print(json.dumps(result, indent=2))
         return
-    keys = [k for k in runs[0] if k not in ("status", "hessian", "warm_start")]
+    keys = [k for k in runs[0] if k not in ("status", "hessian", "warm_start", "shooting", "scenario")]
     print("  ".join(f"{k:>12}" for k in ("", *[f"{r['duration']:g} s" for r in runs])))
     for key in keys:
         print(f"{key:>22}  " + "  ".join(f"{r[key]:>12.4g}" if isinstance(r[key], float) else f"{r[key]:>12}"

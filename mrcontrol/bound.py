@@ -45,6 +45,7 @@ The quarter car with an ideal actuator that may only push up to 50 N, on a 0.2-s
 
 from __future__ import annotations
 
+import math
 import time as clock
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
@@ -53,7 +54,7 @@ import casadi as ca
 import numpy as np
 
 from .closedloop import ClosedLoop, Response
-from .controllers.clairvoyant import FORCE, HESSIANS, Clairvoyant, Playback
+from .controllers.clairvoyant import FORCE, HESSIANS, SHOOTINGS, Clairvoyant, Playback
 from .controllers.skyhook import Passive
 from .errors import UserError
 from .results import BoundFigures
@@ -191,6 +192,19 @@ def _shooting(loop: ClosedLoop, steps: int, smoothing: float = 0.0, substeps: in
     return smoothed(step, smoothing).map(steps), smoothed(signals, smoothing).map(steps), advance
 
 
+def state_limits(loop: ClosedLoop) -> tuple[np.ndarray, np.ndarray]:
+    """``(low, high)`` of each state of ``loop``'s step: the vehicle's free, each damper's
+    :meth:`~mrcontrol.dampers.Damper.state_limits` (the Bouc-Wen variables' invariant range, a
+    voltage lag's command range). The NLP bounds its states by them, so that IPOPT's trial points
+    stay where the stiff hysteresis is stable on the step's sub-steps."""
+    limits = [(-np.inf, np.inf)] * loop.plant.nstates
+    for model in loop.actuator_models.values():
+        if model is not None:
+            limits += model.state_limits()
+    low, high = np.array(limits, float).reshape(-1, 2).T
+    return low, high
+
+
 def _trajectory(advance: ca.Function, start_state, commands, table, parameters) -> np.ndarray:
     """The states ``(n, samples + 1)`` that ``commands`` produce from ``start_state``."""
     steps = commands.shape[1]
@@ -201,13 +215,17 @@ def _trajectory(advance: ca.Function, start_state, commands, table, parameters) 
 
 def _solve_window(loop, start_state, commands, table, parameters, rows, limits, max_iterations, total_steps,
                   periodic=False, smoothing=0.0, hessian="exact", hold=1, substeps=None, compile=False,
-                  stages=None):
+                  stages=None, shooting="multiple"):
     """One IPOPT solve over the samples of ``commands`` (its warm start), on the model
     :func:`smoothed` by ``smoothing`` (the states guessed along the true model's trajectory of
     the warm start); ``periodic``: the state at the end equals the (free) state at the start
     instead of ``start_state``. ``hessian`` other than ``exact``: :func:`_solve_window_structured`;
     ``hold``: the command held over blocks of that many samples; ``substeps``: the NLP's RK4
-    sub-steps (default the evaluator's); ``compile``: the structured NLP's per-sample functions in C."""
+    sub-steps (default the evaluator's); ``compile``: the structured NLP's per-sample functions in C;
+    ``shooting = "single"``: :func:`_solve_window_single`."""
+    if shooting == "single":
+        return _solve_window_single(loop, start_state, commands, table, parameters, rows, limits, max_iterations,
+                                    total_steps, smoothing, hold, substeps, compile, stages)
     if hessian != "exact":
         return _solve_window_structured(loop, start_state, commands, table, parameters, rows, limits,
                                         max_iterations, total_steps, periodic, smoothing, hessian, hold, substeps,
@@ -436,6 +454,10 @@ def _solve_window_structured(loop, start_state, commands, table, parameters, row
     options["ipopt"] = ipopt
     solver = ca.nlpsol("bound", "ipopt", {"x": z, "f": f, "g": g}, options)
     lbx, ubx = np.full(n_z, -np.inf), np.full(n_z, np.inf)
+    # the dampers' invariant ranges (widened to hold the warm start's RK4 trajectory)
+    state_low, state_high = state_limits(loop)
+    lbx[:n_x] = np.tile(np.minimum(state_low, guess.min(axis=1)) / state_scale, steps + 1)
+    ubx[:n_x] = np.tile(np.maximum(state_high, guess.max(axis=1)) / state_scale, steps + 1)
     if not periodic:
         lbx[:n] = ubx[:n] = np.asarray(start_state) / state_scale
     v_low = np.where(finite, 0.0, np.where(np.isfinite(low), low / span, -np.inf))
@@ -455,11 +477,146 @@ def _solve_window_structured(loop, start_state, commands, table, parameters, row
     return values[:, blocks], states, stats
 
 
+#: samples per chunk of the single-shooting sweep (:func:`_sweep_functions`): its compiled functions
+#: do not depend on the record's length, so one library serves every record of a loop
+CHUNK = 500
+
+
+def _sweep_functions(loop: ClosedLoop, rows, smoothing: float, substeps: int | None, compile: bool):
+    """The single-shooting sweep's two functions over a chunk of :data:`CHUNK` samples (both
+    mapped over it, in C with ``compile``, kept in the on-disk cache of :mod:`mrcontrol.compiled`):
+
+    - ``forward(start_state, commands, now, after, parameters, weights)``: the states after each
+      sample ``(n, CHUNK)`` and the chunk's cost ``sum_k sum_i w_ik s_i(x_k, u_k)^2`` (``weights``
+      per residual and sample: 0 on the samples that pad the record's last chunk);
+    - ``backward(adjoint, states, commands, now, after, parameters, weights)``, its arguments in
+      reverse sample order (``states`` those at the start of each sample): the adjoint carried back
+      over each sample, ``lam_k = d(cost_k + lam_{k+1}' x_{k+1}) / dx_k``, and the gradient in
+      each command (each sample's reverse mode on its own step: no sweep is run twice).
+
+    The step is the evaluator's (``substeps`` RK4 sub-steps, default the loop's), :func:`smoothed`
+    by ``smoothing``."""
+    rates, signals = loop.equations()
+    n, m = rates.size1_in(0), rates.size1_in(1)
+    state, command = ca.SX.sym("state", n), ca.SX.sym("command", m)
+    now, after = ca.SX.sym("now", rates.size1_in(2)), ca.SX.sym("after", rates.size1_in(2))
+    parameters, weights = ca.SX.sym("parameters", rates.size1_in(3)), ca.SX.sym("weights", len(rows))
+    adjoint = ca.SX.sym("adjoint", n)
+    recorded = smoothed(signals, smoothing)(state, command, now, parameters)
+    cost = sum(weights[i] * recorded[row] ** 2 for i, (row, _) in enumerate(rows))
+    step = smoothed(_advance(loop, substeps), smoothing)(state, command, now, after, parameters)
+    stage = ca.Function("bound_stage", [state, command, now, after, parameters, weights], [step, cost], {"cse": True})
+    lagrangian = cost + ca.dot(adjoint, step)
+    stage_adjoint = ca.Function("bound_stage_adjoint", [adjoint, state, command, now, after, parameters, weights],
+                                [ca.gradient(lagrangian, state), ca.gradient(lagrangian, command)], {"cse": True})
+    constants = ca.MX.sym("parameters", rates.size1_in(3))
+    sequence = [ca.MX.sym(name, rows_, CHUNK) for name, rows_ in
+                (("commands", m), ("now", rates.size1_in(2)), ("after", rates.size1_in(2)))]
+    weights_k = ca.MX.sym("weights", len(rows), CHUNK)
+    start, adjoint_end, states = ca.MX.sym("start_state", n), ca.MX.sym("adjoint", n), ca.MX.sym("states", n, CHUNK)
+    after_each, costs = stage.mapaccum("bound_stages", CHUNK, [0], [0])(
+        start, *sequence, ca.repmat(constants, 1, CHUNK), weights_k)
+    forward = ca.Function("bound_chunk", [start, *sequence, constants, weights_k], [after_each, ca.sum2(costs)])
+    adjoints, gradients = stage_adjoint.mapaccum("bound_stage_adjoints", CHUNK, [0], [0])(
+        adjoint_end, states, *sequence, ca.repmat(constants, 1, CHUNK), weights_k)
+    backward = ca.Function("bound_chunk_adjoint", [adjoint_end, states, *sequence, constants, weights_k],
+                           [adjoints[:, -1], gradients])
+    if compile:
+        from .compiled import compiled
+
+        forward, backward = compiled(forward), compiled(backward)
+    return forward, backward
+
+
+def _sweep(functions, start_state, commands, table, parameters, weights) -> tuple[float, np.ndarray]:
+    """The cost of ``commands`` ``(m, steps)`` from ``start_state`` and its gradient in them: a
+    forward sweep over the chunks (keeping the states), then a backward one (the adjoint carried
+    from the record's end to its start)."""
+    forward, backward = functions
+    steps = commands.shape[1]
+    chunks = -(-steps // CHUNK)
+    pad = chunks * CHUNK - steps
+    padded = [np.pad(a, ((0, 0), (0, pad)), mode="edge") for a in (commands, table[:, :steps], table[:, 1:steps + 1])]
+    weight = np.zeros((len(weights), chunks * CHUNK))
+    weight[:, :steps] = np.reshape(weights, (-1, 1))
+    padded.append(weight)
+    states = np.empty((len(start_state), chunks * CHUNK + 1))
+    states[:, 0] = start_state
+    total = 0.0
+    for k in range(chunks):
+        part = slice(k * CHUNK, (k + 1) * CHUNK)
+        after_each, cost = forward(states[:, k * CHUNK], *[a[:, part] for a in padded[:3]], parameters,
+                                   padded[3][:, part])
+        states[:, k * CHUNK + 1:(k + 1) * CHUNK + 1] = np.asarray(after_each)
+        total += float(cost)
+    gradient = np.empty((commands.shape[0], chunks * CHUNK))
+    adjoint = np.zeros(len(start_state))
+    for k in reversed(range(chunks)):
+        backwards = slice((k + 1) * CHUNK - 1, k * CHUNK - 1 if k else None, -1)
+        adjoint_start, gradients = backward(adjoint, states[:, backwards], *[a[:, backwards] for a in padded[:3]],
+                                            parameters, padded[3][:, backwards])
+        adjoint = np.asarray(adjoint_start).ravel()
+        gradient[:, backwards] = np.asarray(gradients)
+    return total, gradient[:, :steps]
+
+
+def _solve_window_single(loop, start_state, commands, table, parameters, rows, limits, max_iterations,
+                         total_steps, smoothing=0.0, hold=1, substeps=None, compile=False, stages=None):
+    """:func:`_solve_window` by single shooting: the commands alone are the variables (scaled to
+    ``[0, 1]`` over a finite range), the states are the evaluator's step run forward from
+    ``start_state``, and scipy's L-BFGS-B minimises the cost on the gradient of :func:`_sweep`.
+    Every iterate is a run the evaluator could make (the commands within range): no trial point
+    leaves the model's own dynamics, which is what multiple shooting on the stiff Bouc-Wen half
+    car met (docs/controllers.md). ``stages`` keeps the compiled functions between windows."""
+    import scipy.optimize
+
+    n_act, steps = commands.shape
+    blocks = _blocks(steps, hold)
+    n_blocks = int(blocks[-1]) + 1
+    held = _held(commands, hold)
+    low, high = limits
+    finite = np.isfinite(low) & np.isfinite(high)
+    offset = np.where(finite, low, 0.0)
+    span = np.where(finite, np.where(high > low, high - low, 1.0), np.maximum(np.abs(commands).max(axis=1), 100.0))
+    stages = {} if stages is None else stages
+    if "sweep" not in stages:
+        stages["sweep"] = _sweep_functions(loop, rows, smoothing, substeps, compile)
+    weights = np.array([weight for _, weight in rows]) / total_steps
+    v_low = np.where(finite, 0.0, np.where(np.isfinite(low), low / span, -np.inf))
+    v_high = np.where(finite, np.where(high > low, 1.0, 0.0), np.where(np.isfinite(high), high / span, np.inf))
+
+    def commands_of(v):
+        return offset[:, None] + span[:, None] * np.reshape(v, (n_act, n_blocks), order="F")[:, blocks]
+
+    def cost(v):
+        value, gradient = _sweep(stages["sweep"], start_state, commands_of(v), table, parameters, weights)
+        if not (math.isfinite(value) and np.all(np.isfinite(gradient))):
+            raise UserError(f"clairvoyant bound: the run diverged on a command sequence within range ({steps} "
+                            f"samples); expected a step that holds the damper's dynamics (the design's substeps)")
+        per_block = np.vstack([np.bincount(blocks, row, n_blocks) for row in gradient * span[:, None]])
+        return value, per_block.ravel(order="F")
+
+    start = np.clip(((held - offset[:, None]) / span[:, None]).ravel(order="F"),
+                    np.tile(v_low, n_blocks), np.tile(v_high, n_blocks))
+    bounds = scipy.optimize.Bounds(np.tile(v_low, n_blocks), np.tile(v_high, n_blocks))
+    history: list[float] = []   # the solver's objective after each iteration (benchmarks/clairvoyant_half_car.py)
+    result = scipy.optimize.minimize(cost, start, jac=True, method="L-BFGS-B", bounds=bounds,
+                                     callback=lambda intermediate_result: history.append(intermediate_result.fun),
+                                     options={"maxiter": max_iterations, "maxcor": 20, "ftol": 1e-12, "gtol": 1e-9})
+    values = commands_of(result.x)
+    states = _trajectory(_advance(loop), start_state, values, table, parameters)
+    iterations = int(result.get("nit", 0))   # (none where every command is fixed)
+    status = "Solve_Succeeded" if result.success else ("Maximum_Iterations_Exceeded" if iterations >= max_iterations
+                                                       else str(result.message))
+    return values, states, {"iter_count": iterations, "return_status": status, "success": bool(result.success),
+                            "message": str(result.message), "history": history}
+
+
 def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, warm_commands=None,
                 parameters=None, limits=None, window: float | None = None, overlap: float = 0.0,
                 max_iterations: int = 300, periodic: bool = False, smoothing: float = SMOOTHING,
                 hessian: str = "exact", command_hold: int = 1, solver_substeps: int | None = None,
-                compile: bool = False) -> BoundSolution:
+                compile: bool = False, shooting: str = "multiple") -> BoundSolution:
     """The command sequence of ``loop``'s actuators that minimises ``objective`` on a known road.
 
     Parameters
@@ -497,9 +654,18 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
         RK4 sub-steps of the NLP's step (default the loop's); the objective returned is the
         evaluator's, on its own sub-steps.
     compile : bool
-        The structured NLP's per-sample Jacobians compiled to C (:mod:`mrcontrol.compiled`, cached
-        on disk: the first solve of a loop compiles them, a few minutes for the rigid half car).
+        The structured NLP's per-sample Jacobians, or the single-shooting sweep, compiled to C
+        (:mod:`mrcontrol.compiled`, cached on disk: the first solve of a loop compiles them).
+    shooting : str
+        One of :data:`SHOOTINGS`: ``multiple`` (IPOPT on states and commands, ``hessian``) or
+        ``single`` (the commands alone, scipy's L-BFGS-B on the adjoint gradient of the
+        evaluator's step, :func:`_solve_window_single`; ``periodic`` needs ``multiple``).
     """
+    if shooting not in SHOOTINGS:
+        raise UserError(f"clairvoyant bound: shooting {shooting!r}: expected one of {', '.join(SHOOTINGS)}")
+    if periodic and shooting != "multiple":
+        raise UserError("clairvoyant bound: the periodic optimum (the frequency benchmark) needs shooting = "
+                        "'multiple': its start state is a variable")
     if hessian not in HESSIANS:
         raise UserError(f"clairvoyant bound: hessian {hessian!r}: expected one of {', '.join(HESSIANS)}")
     if int(command_hold) != command_hold or command_hold < 1:
@@ -530,7 +696,7 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
         values, states, stats = _solve_window(loop, state, warm_commands[:, start:stop], table[:, start:stop + 1],
                                               parameters, rows, (low, high), max_iterations, steps,
                                               periodic and window is None, smoothing, hessian,
-                                              int(command_hold), solver_substeps, compile, stages)
+                                              int(command_hold), solver_substeps, compile, stages, shooting)
         last = stop if stop == steps else min(start + keep, stop)
         commands[:, start:last] = values[:, : last - start]
         if (smooth or solver_substeps not in (None, loop.substeps)) and last < steps:
@@ -557,6 +723,17 @@ def _with_controller(study, design: str, controller):
     replay's loop carries its own road's sequence: compiling it would compile once per road)."""
     spec = study.designs[design]
     return replace(study, designs={**study.designs, design: replace(spec, controller=controller)}, compile=False)
+
+
+#: the solvers' statuses of a converged bound (IPOPT's; L-BFGS-B's success is said as IPOPT's first)
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def _compiles(study) -> bool:
+    """Whether the bound's solver functions are compiled: as the study's loops are."""
+    from .compiled import default_compile
+
+    return default_compile() if study.compile is None else bool(study.compile)
 
 
 def bound_loop(study, design: str, model=None) -> ClosedLoop:
@@ -613,9 +790,15 @@ def run_bound(study, scenario, design: str, cache: LoopStore | None = None,
     solution = solve_bound(loop, time, disturbances, controller.objective, warm, parameters,
                            bound_limits(study, design, loop), controller.window, controller.overlap,
                            controller.max_iterations, smoothing=controller.smoothing, hessian=controller.hessian,
-                           command_hold=controller.command_hold, solver_substeps=controller.solver_substeps)
+                           command_hold=controller.command_hold, solver_substeps=controller.solver_substeps,
+                           compile=_compiles(study), shooting=controller.shooting)
     response = replay(study, design, solution.commands, scenario.model, time, disturbances, parameters,
                       scenario.noise, scenario.seed)
+    if solution.status not in CONVERGED:
+        response = replace(response, notes=(*response.notes, (
+            f"clairvoyant bound: the solver stopped ({solution.status}) after {solution.iterations} iterations "
+            f"({solution.seconds:.0f} s): its objective is that of the best sequence found, above the bound by how "
+            f"much more iterations (max_iterations) would gain")))
     return response
 
 
@@ -656,10 +839,12 @@ def gain_responder(study):
     return respond
 
 
-def bound_of(study, design: str) -> str | None:
+def bound_of(study, design: str, present=None) -> str | None:
     """The clairvoyant design that ``design`` is measured against: the bound of the same actuation
-    (and ``keep_passive``), else the study's first bound; ``None`` without one."""
-    bounds = [n for n, d in study.designs.items() if d.controller.name == Clairvoyant.name]
+    (and ``keep_passive``), else the study's first bound; ``None`` without one. ``present``: the
+    designs run on the scenario (a bound may run on some scenarios only), default every one."""
+    bounds = [n for n, d in study.designs.items() if d.controller.name == Clairvoyant.name
+              and (present is None or n in present)]
     spec = study.designs[design]
     same = [n for n in bounds if (study.designs[n].actuation, study.designs[n].keep_passive)
             == (spec.actuation, spec.keep_passive)]
@@ -677,7 +862,7 @@ def achieved_fractions(study, responses: dict) -> dict:
     """
     result = {}
     for design, response in responses.items():
-        bound = bound_of(study, design)
+        bound = bound_of(study, design, responses)
         if bound is None:
             return {}
         objective = study.designs[bound].controller.objective

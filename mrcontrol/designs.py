@@ -23,6 +23,7 @@ A design file (``designs/*.toml``) reads::
     # actuation = "active": ideal force actuators beside the passive dampers
     # keep_passive = false: (active only) the actuators replace the passive dampers
     # force_map = "clipped" | "inverse" | "inverse_lag" | "active"; sample_rate; the controller's own keys
+    # scenarios = ["iso_c"]: the scenarios this design runs on (default: every one; not the baseline)
 
     [scenarios.iso_c]
     road = { kind = "iso8608", class = "C" }        # see mrcontrol.roads.road_from_section
@@ -112,6 +113,8 @@ class Design:
     #: RK4 sub-steps per sample (None: ClosedLoop's default from the fastest element); the
     #: design's own ``substeps`` key, else the file's
     substeps: int | None = None
+    #: the scenarios the design runs on (its ``scenarios`` key; None: every scenario of the file)
+    scenarios: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -266,6 +269,12 @@ class Study:
             parameters = loop.parameters(self.vehicle(scenario.model, scenario.perturb))
         return time, disturbances, parameters
 
+    def designs_on(self, scenario: str) -> tuple[str, ...]:
+        """The designs that run on ``scenario``: every design but those whose ``scenarios`` key
+        leaves it out (a clairvoyant bound solved on the rigid scenarios only, say)."""
+        return tuple(name for name, design in self.designs.items()
+                     if design.scenarios is None or scenario in design.scenarios)
+
     def evaluate(self, scenarios: list[str] | None = None, cache: LoopStore | None = None,
                  responses: dict | None = None,
                  progress: Callable[[int, int], None] | None = None) -> Evaluation:
@@ -281,7 +290,7 @@ class Study:
         loops: LoopStore = {} if cache is None else cache
         results = []
         chosen = scenarios or list(self.scenarios)
-        total, done = len(chosen) * len(self.designs), 0
+        total, done = sum(len(self.designs_on(name)) for name in chosen), 0
         for name in chosen:
             scenario = self.scenarios[name]
             scored: dict[str, dict[str, dict[str, float]]] = {}
@@ -289,7 +298,7 @@ class Study:
             warnings: list[str] = []
             roads: dict = {}
             runs: dict[str, Response] = {}
-            for design in self.designs:
+            for design in self.designs_on(name):
                 response = runs[design] = self.run(scenario, design, loops, roads)
                 done += 1
                 if progress is not None:
@@ -486,8 +495,10 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
             raise table.error("keep_passive", "true unless actuation = 'active' (MR dampers always replace "
                                               "the passive ones)", keep_passive)
         own_substeps = table.integer("substeps") if "substeps" in table else substeps
+        runs_on = table.strings("scenarios") if "scenarios" in table else None
         designs[name] = Design(name, REGISTRY[controller].from_section(table), actuation, force_map,
-                               1.0 / rate, design_model, keep_passive, own_substeps)
+                               1.0 / rate, design_model, keep_passive, own_substeps,
+                               None if runs_on is None else tuple(runs_on))
         table.done()
 
     scenarios = {}
@@ -519,9 +530,17 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
         )
         table.done()
 
+    for name, design in designs.items():
+        unknown = [s for s in design.scenarios or () if s not in scenarios]
+        if unknown or design.scenarios == ():
+            raise ParameterError(f"{path}: key 'designs.{name}.scenarios': expected a list of scenarios of this file "
+                                 f"({', '.join(scenarios)}), got {list(design.scenarios or ())!r}")
     scoring = top.section("scoring")
     signals = scoring.strings("signals")
     baseline = scoring.string("baseline", choices=tuple(designs))
+    if designs[baseline].scenarios is not None:
+        raise ParameterError(f"{path}: key 'designs.{baseline}.scenarios': the baseline runs on every scenario "
+                             f"(every ratio is to it); remove the key")
     comfort_signals = scoring.strings("comfort", ())
     weighting = scoring.string("weighting", "Wk", choices=("Wk", "Wd"))
     scoring.done()

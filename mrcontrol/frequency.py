@@ -148,8 +148,8 @@ def gain_benchmark(study: Study, scenario: str | None = None, frequencies=None, 
     road_name = vehicle.signal(vehicle.corner_names[0], "road")
     cache: dict = {}
     designs: list[dict[str, Any]] = []
-    total, done = len(study.designs) * len(frequencies), 0
-    for design in study.designs:
+    total, done = len(study.designs_on(scenario)) * len(frequencies), 0
+    for design in study.designs_on(scenario):
         gains: dict[str, list[float]] = {s: [] for s in signals}
         for frequency in frequencies:
             if study.designs[design].controller.name == "clairvoyant":

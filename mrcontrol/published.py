@@ -215,8 +215,9 @@ def read_published(table: dict[str, Any], study: Study) -> Published:
                 raise ratios.error(scenario, f"a scenario of the study ({', '.join(study.scenarios)})", scenario)
             by_design = ratios.section(scenario)
             for design in by_design.data:
-                if design not in study.designs:
-                    raise by_design.error(design, f"a design of the study ({', '.join(study.designs)})", design)
+                if design not in study.designs_on(scenario):
+                    raise by_design.error(design, f"a design run on scenario {scenario} "
+                                                  f"({', '.join(study.designs_on(scenario))})", design)
                 figures += _published_ratios(study, by_design.section(design), scenario, design, tolerance)
             by_design.done()
         ratios.done()
@@ -279,7 +280,7 @@ def _published_value(study: Study, table: Section) -> PublishedFigure:
                                   f"value = {{ value = ..., unit = {unit!r} }})", unit)
     value = table.number("value", unit)
     scenario = _choice(table, "scenario", tuple(study.scenarios), "a scenario")
-    design = _choice(table, "design", tuple(study.designs), "a design")
+    design = _choice(table, "design", study.designs_on(scenario), f"a design run on scenario {scenario}")
     index = table.string("index", choices=SIGNAL_INDICES + COMFORT_INDICES)
     signal = _signal_for(study, table, index)
     relative = table.boolean("relative", False)
@@ -290,6 +291,9 @@ def _published_value(study: Study, table: Section) -> PublishedFigure:
         other = table.section("relative_to")
         reference = (_choice(other, "scenario", tuple(study.scenarios), "a scenario", scenario),
                      _choice(other, "design", tuple(study.designs), "a design", design))
+        if reference[1] not in study.designs_on(reference[0]):
+            raise other.error("design", f"a design run on scenario {reference[0]} "
+                                        f"({', '.join(study.designs_on(reference[0]))})", reference[1])
         other.done()
         if reference == (scenario, design):
             raise table.error("relative_to", "another run than the value's own scenario and design",
@@ -339,10 +343,11 @@ def read_report_options(table: dict[str, Any], study: Study) -> ReportOptions:
         signals = entry.strings("signals")
         if not signals:
             raise entry.error("signals", "at least one signal")
-        designs = entry.strings("designs", tuple(study.designs))
+        designs = entry.strings("designs", study.designs_on(scenario))
         for design in designs:
-            if design not in study.designs:
-                raise entry.error("designs", f"designs of the study ({', '.join(study.designs)})", design)
+            if design not in study.designs_on(scenario):
+                raise entry.error("designs", f"designs run on scenario {scenario} "
+                                             f"({', '.join(study.designs_on(scenario))})", design)
         kind = entry.string("kind", "time", choices=FIGURE_KINDS)
         start = entry.nonnegative("start", "s", 0.0)
         stop = entry.positive("stop", "s", None)

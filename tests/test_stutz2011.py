@@ -214,14 +214,17 @@ def test_bad_inputs_are_user_errors(rigid):
         load_study(DESIGN, {"designs.LQG.estimator": "magic"})
 
 
-def test_design_file_runs_with_its_five_designs():
+def test_design_file_runs_with_its_five_designs_and_the_bound():
     result = subprocess.run([sys.executable, "-m", "mrcontrol", "simulate", str(DESIGN), "--scenario", "bump_rigid",
                              "--duration", "2", "--json"], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     scenario = json.loads(result.stdout)["scenarios"][0]
     assert scenario["name"] == "bump_rigid"
     names = [design["name"] for design in scenario["designs"]]
-    assert names == ["passive", "LQG", "VSC", "MR-LQG", "MR-VSC"]
+    assert names == ["passive", "LQG", "VSC", "MR-LQG", "MR-VSC", "bound"]   # the bound on the rigid scenarios
+    fractions = {design["name"]: design["achieved_fraction"] for design in scenario["designs"]}
+    assert fractions["passive"] == 0.0 and fractions["bound"] == 1.0
+    assert all(fractions[name] < 1.0 for name in ("MR-LQG", "MR-VSC"))   # no MR design beats its bound
     for design in scenario["designs"]:
         for signal, ratios in design["relative"].items():
             assert all(np.isfinite(list(ratios.values()))), (design["name"], signal)

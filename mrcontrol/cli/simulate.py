@@ -57,10 +57,11 @@ def run(args) -> int:
     scenarios = pick_scenarios(study, args.scenario)
     responses: dict | None = {} if args.signals_out is not None else None
     if responses is not None:
-        design = args.signals_design or next((d for d in study.designs if d != study.baseline), study.baseline)
-        if design not in study.designs:
-            raise UserError(f"--signals-design: no design '{design}' in {study.file}; designs: "
-                            f"{', '.join(study.designs)}")
+        present = study.designs_on(scenarios[0])
+        design = args.signals_design or next((d for d in present if d != study.baseline), study.baseline)
+        if design not in present:
+            raise UserError(f"--signals-design: no design '{design}' runs on scenario {scenarios[0]} of "
+                            f"{study.file}; designs: {', '.join(present)}")
     # a simulation of a few seconds says nothing; a longer one (a clairvoyant bound) its progress
     progress = Progress(0, label="simulate", unit="runs", quiet=args.quiet, after=PROGRESS_AFTER)
     results = study.evaluate(scenarios, responses=responses, progress=progress)

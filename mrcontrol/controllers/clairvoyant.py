@@ -24,6 +24,8 @@ A design table reads::
     # command_hold = 5               # samples: the command is one NLP variable per block (the replay
     #                                # plays it sample by sample on the evaluator)
     # solver_substeps = 5            # RK4 sub-steps of the NLP's step (default the design's)
+    # shooting = "single"            # "multiple" (default: IPOPT on states and commands) or "single"
+    #                                # (the commands alone, L-BFGS-B on the adjoint gradient)
 
 Examples
 --------
@@ -54,6 +56,10 @@ FORCE = "force"
 #: constraints' curvature dropped) or ``limited-memory`` (IPOPT's L-BFGS); the last two on the
 #: structured NLP (:func:`mrcontrol.bound._solve_window_structured`)
 HESSIANS = ("exact", "gauss-newton", "limited-memory")
+#: how the bound is solved (design key ``shooting``): ``multiple`` (IPOPT on the states and the
+#: commands, the default) or ``single`` (the commands alone, scipy's L-BFGS-B on the adjoint
+#: gradient of the evaluator's step: :func:`mrcontrol.bound._solve_window_single`)
+SHOOTINGS = ("multiple", "single")
 
 
 class Clairvoyant(Controller):
@@ -84,6 +90,9 @@ class Clairvoyant(Controller):
     solver_substeps : int, optional
         RK4 sub-steps of the NLP's step (default the design's ``substeps``); the bound is always
         scored and replayed on the evaluator's.
+    shooting : str
+        :data:`SHOOTINGS`: ``multiple`` (IPOPT, the default) or ``single`` (L-BFGS-B on the
+        commands alone; ``max_iterations`` is then its limit, ``hessian`` does not apply).
     """
 
     name = "clairvoyant"
@@ -91,7 +100,7 @@ class Clairvoyant(Controller):
     def __init__(self, objective: dict, warm_start: str | None = None, force_max: float | None = None,
                  window: float | None = None, overlap: float = 0.0, max_iterations: int = 300,
                  smoothing: float = 1e-3, hessian: str = "exact", command_hold: int = 1,
-                 solver_substeps: int | None = None):
+                 solver_substeps: int | None = None, shooting: str = "multiple"):
         if not objective or any(not (math.isfinite(w) and w >= 0) for w in objective.values()) \
                 or not any(w > 0 for w in objective.values()):
             raise UserError(f"clairvoyant: objective needs weights >= 0, at least one > 0; got {objective!r}")
@@ -112,7 +121,12 @@ class Clairvoyant(Controller):
         if solver_substeps is not None and (isinstance(solver_substeps, bool) or int(solver_substeps) != solver_substeps
                                             or solver_substeps < 1):
             raise UserError(f"clairvoyant: solver_substeps must be a whole number >= 1, got {solver_substeps!r}")
-        self.smoothing = float(smoothing)
+        if shooting not in SHOOTINGS:
+            raise UserError(f"clairvoyant: shooting must be one of {', '.join(SHOOTINGS)}, got {shooting!r}")
+        if shooting == "single" and hessian != "exact":
+            raise UserError(f"clairvoyant: hessian {hessian!r} is multiple shooting's (IPOPT's); shooting = 'single' "
+                            f"takes none (L-BFGS-B)")
+        self.smoothing, self.shooting = float(smoothing), shooting
         self.hessian, self.command_hold = hessian, int(command_hold)
         self.solver_substeps = None if solver_substeps is None else int(solver_substeps)
 
@@ -143,6 +157,8 @@ class Clairvoyant(Controller):
             arguments["command_hold"] = section.integer("command_hold", minimum=1)
         if "solver_substeps" in section:
             arguments["solver_substeps"] = section.integer("solver_substeps", minimum=1)
+        if "shooting" in section:
+            arguments["shooting"] = section.string("shooting", choices=SHOOTINGS)
         return cls(**arguments)
 
     def build(self, context: BuildContext) -> ControlLaw:

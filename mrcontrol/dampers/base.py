@@ -189,6 +189,19 @@ class Damper(abc.ABC):
         _, force = self.function()(self.initial_state(), 0.0, 0.0, self.command_range[0])
         return float(force)
 
+    def state_limits(self) -> list[tuple[float, float]]:
+        """The range each internal state cannot leave from :meth:`initial_state` (an invariant
+        set of the model's dynamics; ``(-inf, inf)`` where there is none): the clairvoyant bound
+        keeps IPOPT's trial points inside it (:mod:`mrcontrol.bound`).
+
+        Examples
+        --------
+        >>> from mrcontrol.dampers import PassiveDamper
+        >>> PassiveDamper(coefficient=1000.0).state_limits()
+        []
+        """
+        return [(-np.inf, np.inf)] * len(self.state_names)
+
     # -- the fastest internal dynamics -----------------------------------------
     def _state_bounds(self, max_stroke: float, max_velocity: float) -> list[tuple[float, float]]:
         """Ranges of the internal states to sample in :meth:`fastest_rate`."""

@@ -92,6 +92,10 @@ class CommandLag(Damper):
     def _state_bounds(self, max_stroke, max_velocity):
         return [*self.inner._state_bounds(max_stroke, max_velocity), self.command_range]
 
+    def state_limits(self):
+        """The inner damper's, and ``psi`` within the command range (a first-order lag of it)."""
+        return [*self.inner.state_limits(), tuple(map(float, self.command_range))]
+
     def _inverse(self, state, stroke, velocity, desired_force, sample_time):
         """Invert the force for ``psi``, then map that ``psi`` to the command that reaches it.
 

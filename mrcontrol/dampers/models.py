@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import casadi
+import numpy as np
 
 from .base import Damper, _ratio, parameter, smooth_sign
 
@@ -36,6 +37,17 @@ def _bouc_wen_rate(relative_velocity, h, gamma: float, beta: float, a: float, n:
 def _bouc_wen_bound(gamma: float, beta: float, a: float, n: float) -> float:
     """The bound ``(A / (beta + gamma))^(1/n)`` a Bouc-Wen variable approaches from rest."""
     return (a / (beta + gamma)) ** (1.0 / n) if beta + gamma > 0 else 1.0
+
+
+def _bouc_wen_limits(gamma: float, beta: float, a: float, n: float) -> tuple[float, float]:
+    """The invariant range of a Bouc-Wen variable: ``+-(A / (beta + gamma))^(1/n)`` when ``gamma > 0``
+    (at its edge ``hdot = v (A - (beta + gamma) |h|^n) = 0`` as the stroke velocity ``v`` pushes
+    outwards and ``hdot = v (A - (beta - gamma) |h|^n)`` points inwards as it pulls back); without
+    ``gamma`` the variable can overshoot it (``(-inf, inf)``)."""
+    if gamma > 0 and beta + gamma > 0:
+        bound = _bouc_wen_bound(gamma, beta, a, n)
+        return (-bound, bound)
+    return (-np.inf, np.inf)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -122,6 +134,9 @@ class BoucWenDamper(Damper):
         bound = _bouc_wen_bound(self.gamma, self.beta, self.A, self.n)
         return [(-bound, bound)]
 
+    def state_limits(self):
+        return [_bouc_wen_limits(self.gamma, self.beta, self.A, self.n)]
+
 
 @dataclass(frozen=True, kw_only=True)
 class ModifiedBoucWenDamper(Damper):
@@ -174,6 +189,9 @@ class ModifiedBoucWenDamper(Damper):
     def _state_bounds(self, max_stroke, max_velocity):
         bound = _bouc_wen_bound(self.gamma, self.beta, self.A, self.n)
         return [(-max_stroke, max_stroke), (-bound, bound)]
+
+    def state_limits(self):
+        return [(-np.inf, np.inf), _bouc_wen_limits(self.gamma, self.beta, self.A, self.n)]
 
 
 @dataclass(frozen=True, kw_only=True)

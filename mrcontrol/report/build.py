@@ -125,7 +125,7 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
     for name in names:
         for kind in FIGURE_KINDS:
             own.append(FigurePlan(f"Scenario {name}: {'time histories' if kind == 'time' else 'PSDs (Welch)'}",
-                                    name, study.signals, tuple(study.designs), kind,
+                                    name, study.signals, study.designs_on(name), kind,
                                     filename=f"{slug(name)}_{kind}.png", band=options.psd_band))
     for number, request in enumerate(options.figures, 1):
         if request.scenario not in names:

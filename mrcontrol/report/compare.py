@@ -182,12 +182,15 @@ class Spread:
 
 
 def spread_of(study: Study, runs: dict[str, list[ScenarioResult]], seeds: dict[str, tuple[int, ...]]) -> list[Spread]:
-    """Every ratio to the baseline (and comfort ratio) of every other design, over the realisations."""
+    """Every ratio to the baseline (and comfort ratio) of every other design, over the realisations
+    (but a design's that ran on the nominal road only: a clairvoyant bound)."""
     rows = []
-    for scenario in runs:
-        for design in study.designs:
+    for scenario, entries in runs.items():
+        for design in (entry.name for entry in entries[0].designs):
             if design == study.baseline:
                 continue
+            if not all(any(d.name == design for d in entry.designs) for entry in entries):
+                continue   # a clairvoyant bound runs on the nominal road only: it has no spread
             wanted = [(s, i) for s in study.signals for i in SIGNAL_INDICES]
             wanted += [(s, i) for s in study.comfort for i in COMFORT_RATIOS]
             for signal, index in wanted:

@@ -327,7 +327,11 @@ class Report:
         blocks.append(Paragraph(f"Each scenario run with {self.realisations} road seeds (seed, seed + 1, ...); "
                                 "each cell: mean ± sample std [min, max] of the ratio to the baseline. A "
                                 "difference between designs smaller than this spread is the road's, not the "
-                                "model's."))
+                                "model's."
+                                + (" A clairvoyant bound is solved on the nominal road only (each solve takes "
+                                   "minutes): it has no spread." if any(d.controller.name == "clairvoyant"
+                                                                         for d in self.study.designs.values())
+                                   else "")))
         for scenario, seeds in self.seeds.items():
             if len(seeds) == 1:  # the seed does not change this scenario: nothing spreads
                 blocks.append(Paragraph(f"Scenario {scenario}: the same for every seed (no random road, no "

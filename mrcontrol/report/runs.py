@@ -86,7 +86,8 @@ def run_realisation(study: Study, scenario: str, offset: int,
     study : Study
     scenario : str
     offset : int
-        The road seed is the scenario's ``seed + offset``.
+        The road seed is the scenario's ``seed + offset``; a clairvoyant design runs on the
+        nominal road (``offset = 0``) only.
     trace_signals : dict, optional
         Design -> the signals whose time histories to return.
     digest : str, optional
@@ -103,6 +104,9 @@ def run_realisation(study: Study, scenario: str, offset: int,
     nominal = study.scenarios[scenario]
     shifted = replace(nominal, seed=nominal.seed + offset)
     moved = replace(study, scenarios={**study.scenarios, scenario: shifted})
+    if offset:   # a clairvoyant bound is solved on the nominal road only (minutes a road on the half car)
+        moved = replace(moved, designs={name: design for name, design in study.designs.items()
+                                        if design.controller.name != "clairvoyant"})
     responses: dict = {}
     entry = moved.evaluate([scenario], cache, responses).scenarios[0]
     traces = {}
