@@ -48,6 +48,7 @@ from __future__ import annotations
 import math
 import time as clock
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import casadi as ca
@@ -477,6 +478,11 @@ def _solve_window_structured(loop, start_state, commands, table, parameters, row
     return values[:, blocks], states, stats
 
 
+#: single shooting stops where an iteration improves the objective by less than this fraction of it
+#: (L-BFGS-B's ``ftol``): on the rigid half car's paved road, about 100 iterations, within 1e-6 of the
+#: optimum of 455 iterations (``benchmarks/clairvoyant_half_car.py --shooting single``, docs/controllers.md)
+SINGLE_TOLERANCE = 1e-8
+
 #: samples per chunk of the single-shooting sweep (:func:`_sweep_functions`): its compiled functions
 #: do not depend on the record's length, so one library serves every record of a loop
 CHUNK = 500
@@ -602,14 +608,15 @@ def _solve_window_single(loop, start_state, commands, table, parameters, rows, l
     history: list[float] = []   # the solver's objective after each iteration (benchmarks/clairvoyant_half_car.py)
     result = scipy.optimize.minimize(cost, start, jac=True, method="L-BFGS-B", bounds=bounds,
                                      callback=lambda intermediate_result: history.append(intermediate_result.fun),
-                                     options={"maxiter": max_iterations, "maxcor": 20, "ftol": 1e-12, "gtol": 1e-9})
+                                     options={"maxiter": max_iterations, "maxcor": 20, "ftol": SINGLE_TOLERANCE,
+                                              "gtol": 1e-9})
     values = commands_of(result.x)
-    states = _trajectory(_advance(loop), start_state, values, table, parameters)
     iterations = int(result.get("nit", 0))   # (none where every command is fixed)
     status = "Solve_Succeeded" if result.success else ("Maximum_Iterations_Exceeded" if iterations >= max_iterations
                                                        else str(result.message))
-    return values, states, {"iter_count": iterations, "return_status": status, "success": bool(result.success),
-                            "message": str(result.message), "history": history}
+    # (no states: solve_bound runs the true model from where each window starts)
+    return values, None, {"iter_count": iterations, "return_status": status, "success": bool(result.success),
+                          "message": str(result.message), "history": history}
 
 
 def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, warm_commands=None,
@@ -699,10 +706,10 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
                                               int(command_hold), solver_substeps, compile, stages, shooting)
         last = stop if stop == steps else min(start + keep, stop)
         commands[:, start:last] = values[:, : last - start]
-        if (smooth or solver_substeps not in (None, loop.substeps)) and last < steps:
+        if last < steps and (states is None or smooth or solver_substeps not in (None, loop.substeps)):
             # the next window starts where the true model is, not the NLP's
             state = _trajectory(advance, state, commands[:, start:last], table[:, start:last + 1], parameters)[:, -1]
-        else:
+        elif states is not None:
             state = states[:, last - start]
         iterations += int(stats.get("iter_count", 0))
         status = str(stats.get("return_status", ""))
@@ -776,6 +783,59 @@ def replay(study, design: str, commands: np.ndarray, model, time, disturbances, 
     return loop.simulate(time, disturbances, noise=noise, seed=seed, parameters=parameters)
 
 
+def _solution_key(loop: ClosedLoop, time, disturbances, objective: dict, warm, parameters, limits, options) -> str:
+    """A digest of everything a bound's solution follows from: this module's code, CasADi's and
+    scipy's versions, the evaluator's step and signals (CasADi's serialisation: the vehicle, the
+    dampers, the sub-steps), the road, the vehicle's parameters, the warm start, the limits, the
+    objective and the solver's options."""
+    import hashlib
+
+    import scipy
+
+    digest = hashlib.sha256(Path(__file__).read_bytes())
+    for text in (ca.__version__, scipy.__version__, _advance(loop).serialize(), loop.equations()[1].serialize(),
+                 repr(sorted(objective.items())), repr(sorted(options.items()))):
+        digest.update(text.encode())
+    _, table, _ = loop._inputs(time, disturbances, None, 0)
+    for array in (np.asarray(time, float), table, np.asarray(parameters, float), *limits,
+                  np.zeros(0) if warm is None else np.asarray(warm, float)):
+        digest.update(np.ascontiguousarray(array, float).tobytes())
+    return digest.hexdigest()[:32]
+
+
+def _solve_cached(loop: ClosedLoop, time, disturbances, objective: dict, warm, parameters, limits,
+                  options: dict) -> BoundSolution:
+    """:func:`solve_bound`, its solution kept in the cache folder (:func:`mrcontrol.compiled.cache_folder`,
+    ``bound-DIGEST.npz``, :func:`_solution_key`): the same bound asked again, in this run or the next
+    (a report written again), is read back instead of solved; an entry that cannot be read is solved
+    again. Written to a temporary name and renamed into place, so an entry is whole or absent."""
+    import os
+    import tempfile
+
+    from .compiled import cache_folder
+
+    key = _solution_key(loop, time, disturbances, objective, warm, parameters, limits, options)
+    path = cache_folder() / f"bound-{key}.npz"
+    try:
+        with np.load(path) as stored:
+            return BoundSolution(stored["commands"], float(stored["objective"]), str(stored["status"]),
+                                 int(stored["iterations"]), float(stored["seconds"]), float(stored["model_objective"]))
+    except (OSError, KeyError, ValueError):
+        pass
+    solution = solve_bound(loop, time, disturbances, objective, warm, parameters, limits, **options)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".bound-", suffix=".part")
+        with os.fdopen(handle, "wb") as stream:
+            np.savez(stream, commands=solution.commands, objective=solution.objective, status=solution.status,
+                     iterations=solution.iterations, seconds=solution.seconds,
+                     model_objective=solution.model_objective)
+        os.replace(temporary, path)
+    except OSError:   # a cache folder that cannot be written: the solution stands, unkept
+        pass
+    return solution
+
+
 def run_bound(study, scenario, design: str, cache: LoopStore | None = None,
               roads: dict | None = None) -> Response:
     """Solve clairvoyant ``design`` on ``scenario``'s road and replay it (:meth:`Study.run`'s path);
@@ -787,11 +847,12 @@ def run_bound(study, scenario, design: str, cache: LoopStore | None = None,
     objective_rows(loop.signal_names, set(loop.sites), controller.objective, str(study.file),
                    f"designs.{design}.objective.")
     warm = _warm_commands(study, scenario, design, loop, cache, roads)
-    solution = solve_bound(loop, time, disturbances, controller.objective, warm, parameters,
-                           bound_limits(study, design, loop), controller.window, controller.overlap,
-                           controller.max_iterations, smoothing=controller.smoothing, hessian=controller.hessian,
-                           command_hold=controller.command_hold, solver_substeps=controller.solver_substeps,
-                           compile=_compiles(study), shooting=controller.shooting)
+    options = {"window": controller.window, "overlap": controller.overlap, "max_iterations": controller.max_iterations,
+               "smoothing": controller.smoothing, "hessian": controller.hessian,
+               "command_hold": controller.command_hold, "solver_substeps": controller.solver_substeps,
+               "compile": _compiles(study), "shooting": controller.shooting}
+    solution = _solve_cached(loop, time, disturbances, controller.objective, warm, parameters,
+                             bound_limits(study, design, loop), options)
     response = replay(study, design, solution.commands, scenario.model, time, disturbances, parameters,
                       scenario.noise, scenario.seed)
     if solution.status not in CONVERGED:

@@ -190,9 +190,10 @@ def compiled(function: ca.Function) -> ca.Function:
 
 
 def cache_entries() -> list[Path]:
-    """The compiled libraries in the cache folder."""
+    """The compiled libraries in the cache folder, and the clairvoyant bounds' solutions
+    (``bound-*.npz``, :func:`mrcontrol.bound._solve_cached`)."""
     folder = cache_folder()
-    return sorted(folder.glob("*.so")) if folder.is_dir() else []
+    return sorted([*folder.glob("*.so"), *folder.glob("bound-*.npz")]) if folder.is_dir() else []
 
 
 def cache_info() -> dict:
@@ -203,13 +204,13 @@ def cache_info() -> dict:
 
 
 def clear_cache() -> int:
-    """Empty the cache folder; returns how many compiled entries it held."""
+    """Empty the cache folder; returns how many entries (compiled loops, bounds' solutions) it held."""
     folder = cache_folder()
     count = len(cache_entries())
     if folder.is_dir():
         for path in folder.iterdir():
             if path.is_dir():
                 shutil.rmtree(path, ignore_errors=True)
-            elif path.suffix in (".so", ".json", ".lock", ".part"):
+            elif path.suffix in (".so", ".json", ".lock", ".part", ".npz"):
                 path.unlink(missing_ok=True)
     return count

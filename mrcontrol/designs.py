@@ -298,7 +298,9 @@ class Study:
             warnings: list[str] = []
             roads: dict = {}
             runs: dict[str, Response] = {}
-            for design in self.designs_on(name):
+            present = self.designs_on(name)
+            # the baseline first: a baseline that does not move is said before the other designs run
+            for design in sorted(present, key=lambda design: design != self.baseline):
                 response = runs[design] = self.run(scenario, design, loops, roads)
                 done += 1
                 if progress is not None:
@@ -329,20 +331,18 @@ class Study:
                                         for s in self.comfort}
                 except UserError as error:
                     raise UserError(f"{where}: {error}") from None
+                if design == self.baseline:
+                    self._check_baseline(scenario, scored[design], warnings)
             baseline = scored[self.baseline]
-            still = [s for s in self.signals if any(baseline[s][index] == 0 for index in baseline[s])]
-            if still:
-                raise UserError(f"{self.file}: scenario '{name}': the baseline '{self.baseline}' leaves "
-                                f"'{still[0]}' at zero over the run ({scenario.duration:g} s), so no ratio to it "
-                                f"exists; " + next((w.split(": ", 1)[1] for w in warnings if ": road: " in w),
-                                                   "does the run end before the road reaches the car?"))
+            runs = {design: runs[design] for design in present}   # the file's order
             entries = []
             # where the study has a clairvoyant bound: each design's objective and the fraction of
             # the achievable improvement it reaches (mrcontrol.bound.achieved_fractions)
             from .bound import achieved_fractions
 
             fractions = achieved_fractions(self, runs)
-            for design, indices in scored.items():
+            for design in present:
+                indices = scored[design]
                 ratios = index_ratios(indices, baseline)
                 settling, dampers = self._response_figures(design, scenario, runs[design])
                 results_of = {s: SignalResult(s, Indices.from_json(indices[s]), Indices.from_json(ratios[s]),
@@ -350,6 +350,15 @@ class Study:
                 entries.append(DesignResult(design, results_of, comforts[design], dampers, fractions.get(design)))
             results.append(ScenarioResult(name, tuple(entries), tuple(warnings)))
         return Evaluation(str(self.file), self.baseline, tuple(results))
+
+    def _check_baseline(self, scenario: Scenario, baseline: dict, warnings: list[str]) -> None:
+        """A baseline that leaves a scored signal at zero leaves no ratio to it: say why."""
+        still = [s for s in self.signals if any(baseline[s][index] == 0 for index in baseline[s])]
+        if still:
+            raise UserError(f"{self.file}: scenario '{scenario.name}': the baseline '{self.baseline}' leaves "
+                            f"'{still[0]}' at zero over the run ({scenario.duration:g} s), so no ratio to it "
+                            f"exists; " + next((w.split(": ", 1)[1] for w in warnings if ": road: " in w),
+                                               "does the run end before the road reaches the car?"))
 
     def _response_figures(self, design: str, scenario: Scenario,
                           response: Response) -> tuple[dict[str, float], dict[str, DamperFigures]]:

@@ -11,7 +11,8 @@ Examples
 --------
 >>> from types import SimpleNamespace
 >>> study = SimpleNamespace(file="study.toml", scenarios={"paved": None}, designs={"passive": None, "LQG": None},
-...                         signals=("q_C",), comfort=(), baseline="passive")
+...                         signals=("q_C",), comfort=(), baseline="passive",
+...                         designs_on=lambda scenario: ("passive", "LQG"))
 >>> table = {"ratios": {"paved": {"LQG": {"q_C": {"ratios": [0.54, 0.52, float("nan")], "note": "why"}}}}}
 >>> [(f.index, f.value, f.note) for f in read_published(table, study).figures]
 [('rms', 0.54, 'why'), ('max', 0.52, 'why')]

@@ -196,3 +196,32 @@ def test_periodic_needs_multiple_shooting():
     time, road = iso_road(loop, 0.01)
     with pytest.raises(UserError, match="shooting = 'multiple'"):
         solve_bound(loop, time, road, RIDE, periodic=True, shooting="single")
+
+
+def test_a_bound_asked_again_is_read_back(monkeypatch, tmp_path):
+    # the design-file path (Study.run) keeps each solution in the cache folder under a digest of what it
+    # follows from: the same bound again is not solved; another road (seed) is; a corrupt entry is solved again
+    from mrcontrol import bound
+
+    monkeypatch.setenv("MRCONTROL_CACHE_DIR", str(tmp_path))
+    solved = []
+    original = bound.solve_bound
+
+    def counting(*args, **kwargs):
+        solved.append(1)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(bound, "solve_bound", counting)
+    study = load_study(ROOT / "designs/savaresi2010.toml").with_overrides(duration=0.2, compile=False)
+    scenario = study.scenarios["iso_c_20"]
+    first = study.run(scenario, "clairvoyant")
+    again = study.run(scenario, "clairvoyant")
+    assert len(solved) == 1
+    assert np.array_equal(first["command"], again["command"])
+    entries = sorted(tmp_path.glob("bound-*.npz"))
+    assert len(entries) == 1
+    study.run(dataclasses.replace(scenario, seed=scenario.seed + 1), "clairvoyant")
+    assert len(solved) == 2 and len(list(tmp_path.glob("bound-*.npz"))) == 2
+    entries[0].write_bytes(b"truncated")
+    assert np.array_equal(study.run(scenario, "clairvoyant")["command"], first["command"])
+    assert len(solved) == 3

@@ -291,6 +291,33 @@ def test_each_closed_loop_built_once_across_seeds(monkeypatch):
     assert len(built) == 2                                  # passive and skyhook, once each
 
 
+def test_a_clairvoyant_bound_runs_on_the_nominal_road_only(monkeypatch, tmp_path):
+    # designs/savaresi2010.toml's bound, 0.3 s, 3 realisations: one solve (the nominal road), its fractions
+    # in the score tables; the causal designs' spread over the 3 roads, none for the bound (an empty cache
+    # folder: no solution of an earlier run)
+    from mrcontrol import bound
+
+    monkeypatch.setenv("MRCONTROL_CACHE_DIR", str(tmp_path))
+
+    solved = []
+    original = bound.solve_bound
+
+    def counting(*args, **kwargs):
+        solved.append(1)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(bound, "solve_bound", counting)
+    study = load_study(REPO / "designs" / "savaresi2010.toml").with_overrides(duration=0.3, compile=False)
+    built = build_report(study, realisations=3, scenarios=["iso_c_20"], executor=SerialExecutor())
+    assert len(solved) == 1
+    nominal = built.evaluation.scenarios[0]
+    assert nominal.design("clairvoyant").bound.achieved_fraction == 1.0
+    spread_designs = {s.design for s in built.spread}
+    assert "clairvoyant" not in spread_designs and "skyhook" in spread_designs
+    assert all(len(s.values) == 3 for s in built.spread)
+    assert "solved on the nominal road only" in to_markdown(built.blocks())
+
+
 # -- published against reproduced: the arithmetic ---------------------------------------------
 def entry(name: str, values: dict[str, float], a_w: dict[str, float] | None = None) -> ScenarioResult:
     """A scenario of Study.evaluate() with one signal 'x' whose rms per design is ``values``."""

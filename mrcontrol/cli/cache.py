@@ -22,7 +22,7 @@ def run(args) -> int:
 
     if args.action == "clear":
         count = clear_cache()
-        print(f"removed {count} compiled loop(s) from {cache_info()['folder']}")
+        print(f"removed {count} entries (compiled loops, clairvoyant bounds' solutions) from {cache_info()['folder']}")
         return 0
     info = {**cache_info(), "compiler": " ".join(compiler_command() or []) or None}
     if args.json:
