@@ -872,12 +872,15 @@ def gain_responder(study):
     replayed from rest over the benchmark's settling time and window, each sample taking the
     command of its phase in the period, so that the gain is measured as every design's. The period
     rounded to whole samples puts the periodic constraint up to half a sample off the road's phase
-    (1 % of the period at 20 Hz and 1 kHz).
+    (1 % of the period at 20 Hz and 1 kHz). A bound by single shooting is left out (``None``): its
+    start state is not a variable.
     """
     from .frequency import sine_run
 
     def respond(design, scenario, frequency):
         controller = study.designs[design].controller
+        if controller.shooting != "multiple":   # the periodic optimum's start state is a variable
+            return None
         loop = bound_loop(study, design, scenario.model)
         time, disturbances = sine_run(loop, frequency, scenario.speed)
         samples = max(2, int(round(1.0 / (frequency * loop.sample_time))))

@@ -123,7 +123,8 @@ def gain_benchmark(study: Study, scenario: str | None = None, frequencies=None, 
         Hz; default :data:`DEFAULT_FREQUENCIES`.
     responder : callable, optional
         ``responder(design, scenario, frequency) -> Response`` for a ``clairvoyant`` design (the
-        bound on each sine road); without one, such designs are left out.
+        bound on each sine road; ``None`` for a bound it does not solve); without one, such designs
+        are left out.
     progress : callable, optional
         ``progress(done, total)`` after each run (a design at a frequency).
 
@@ -153,9 +154,10 @@ def gain_benchmark(study: Study, scenario: str | None = None, frequencies=None, 
         gains: dict[str, list[float]] = {s: [] for s in signals}
         for frequency in frequencies:
             if study.designs[design].controller.name == "clairvoyant":
-                if responder is None:
+                found = None if responder is None else responder(design, chosen, frequency)
+                if found is None:   # a bound the responder does not solve is left out
                     break
-                response = responder(design, chosen, frequency)
+                response = found
             else:
                 loop = study.closed_loop(design, chosen.model, cache)
                 response = loop.simulate(*sine_run(loop, frequency, chosen.speed))

@@ -291,22 +291,12 @@ def test_each_closed_loop_built_once_across_seeds(monkeypatch):
     assert len(built) == 2                                  # passive and skyhook, once each
 
 
-def test_a_clairvoyant_bound_runs_on_the_nominal_road_only(monkeypatch, tmp_path):
+def test_a_clairvoyant_bound_runs_on_the_nominal_road_only(monkeypatch, tmp_path, solve_counter):
     # designs/savaresi2010.toml's bound, 0.3 s, 3 realisations: one solve (the nominal road), its fractions
     # in the score tables; the causal designs' spread over the 3 roads, none for the bound (an empty cache
     # folder: no solution of an earlier run)
-    from mrcontrol import bound
-
     monkeypatch.setenv("MRCONTROL_CACHE_DIR", str(tmp_path))
-
-    solved = []
-    original = bound.solve_bound
-
-    def counting(*args, **kwargs):
-        solved.append(1)
-        return original(*args, **kwargs)
-
-    monkeypatch.setattr(bound, "solve_bound", counting)
+    solved = solve_counter
     study = load_study(REPO / "designs" / "savaresi2010.toml").with_overrides(duration=0.3, compile=False)
     built = build_report(study, realisations=3, scenarios=["iso_c_20"], executor=SerialExecutor())
     assert len(solved) == 1
