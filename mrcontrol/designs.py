@@ -506,8 +506,7 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
         own_substeps = table.integer("substeps") if "substeps" in table else substeps
         runs_on = table.strings("scenarios") if "scenarios" in table else None
         designs[name] = Design(name, REGISTRY[controller].from_section(table), actuation, force_map,
-                               1.0 / rate, design_model, keep_passive, own_substeps,
-                               None if runs_on is None else tuple(runs_on))
+                               1.0 / rate, design_model, keep_passive, own_substeps, runs_on)
         table.done()
 
     scenarios = {}

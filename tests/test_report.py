@@ -319,6 +319,19 @@ def entry(name: str, values: dict[str, float], a_w: dict[str, float] | None = No
     return ScenarioResult(name, tuple(design(d, rms) for d, rms in values.items()))
 
 
+def test_a_figure_of_a_design_on_the_nominal_road_only_is_reproduced_there():
+    # a clairvoyant bound runs on realisation 0 only: a published figure of it (or relative to it) is
+    # reproduced from the realisations that ran it, not refused by the others
+    runs = {"road": [entry("road", {"passive": 2.0, "bound": 1.0}), entry("road", {"passive": 4.0}),
+                     entry("road", {"passive": 3.0})]}
+    of_bound = compare(PublishedFigure("f", 0.5, "road", "bound", "x", "rms", 0.1, reference=("road", "passive")),
+                       runs)
+    assert of_bound.realisations == pytest.approx((0.5,)) and of_bound.agrees
+    to_bound = compare(PublishedFigure("g", 2.0, "road", "passive", "x", "rms", 0.1, reference=("road", "bound")),
+                       runs)
+    assert to_bound.realisations == pytest.approx((2.0,))
+
+
 def test_ratio_difference_tolerance_and_side_of_one():
     runs = {"road": [entry("road", {"passive": 2.0, "A": 1.2, "B": 2.1, "C": 1.8}),
                      entry("road", {"passive": 2.0, "A": 1.0, "B": 2.3, "C": 1.6})]}

@@ -46,6 +46,10 @@ def index_value(entry: ScenarioResult, design: str, signal: str, index: str) -> 
     return float(getattr(figures, index))
 
 
+def _ran(entry: ScenarioResult, design: str) -> bool:
+    return any(scored.name == design for scored in entry.designs)
+
+
 def reproduce(figure: PublishedFigure, runs: dict[str, list[ScenarioResult]]) -> tuple[float, ...]:
     """The reproduction of ``figure`` in each realisation.
 
@@ -58,11 +62,17 @@ def reproduce(figure: PublishedFigure, runs: dict[str, list[ScenarioResult]]) ->
     """
     found = []
     for k, entry in enumerate(runs[figure.scenario]):
-        value = index_value(entry, figure.design, figure.signal, figure.index)
+        reference = None
         if figure.reference is not None:
             scenario, design = figure.reference
             # a scenario without randomness runs once: its one realisation stands for every seed
             reference = runs[scenario][min(k, len(runs[scenario]) - 1)]
+            if not _ran(reference, design):
+                continue   # a clairvoyant bound runs on the nominal road only
+        if not _ran(entry, figure.design):
+            continue
+        value = index_value(entry, figure.design, figure.signal, figure.index)
+        if reference is not None:
             value = value / index_value(reference, design, figure.signal, figure.index)
         found.append(value)
     return tuple(found)
@@ -189,7 +199,7 @@ def spread_of(study: Study, runs: dict[str, list[ScenarioResult]], seeds: dict[s
         for design in (entry.name for entry in entries[0].designs):
             if design == study.baseline:
                 continue
-            if not all(any(d.name == design for d in entry.designs) for entry in entries):
+            if not all(_ran(entry, design) for entry in entries):
                 continue   # a clairvoyant bound runs on the nominal road only: it has no spread
             wanted = [(s, i) for s in study.signals for i in SIGNAL_INDICES]
             wanted += [(s, i) for s in study.comfort for i in COMFORT_RATIOS]
