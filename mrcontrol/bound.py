@@ -905,14 +905,17 @@ def gain_responder(study):
 
 def bound_of(study, design: str, present=None) -> str | None:
     """The clairvoyant design that ``design`` is measured against: the bound of the same actuation
-    (and ``keep_passive``), else the study's first bound; ``None`` without one. ``present``: the
-    designs run on the scenario (a bound may run on some scenarios only), default every one."""
+    (and ``keep_passive``); for the car's own passive dampers, which every bound's actuation can
+    play, else the study's first bound; ``None`` without one (an ideal actuator where the study
+    bounds only MR dampers: a bound of what it does not have would make its fraction a number
+    without meaning). ``present``: the designs run on the scenario (a bound may run on some
+    scenarios only), default every one."""
     bounds = [n for n, d in study.designs.items() if d.controller.name == Clairvoyant.name
               and (present is None or n in present)]
     spec = study.designs[design]
     same = [n for n in bounds if (study.designs[n].actuation, study.designs[n].keep_passive)
             == (spec.actuation, spec.keep_passive)]
-    return (same or bounds or [None])[0]
+    return (same or (bounds if spec.actuation == "passive" else []) or [None])[0]
 
 
 def achieved_fractions(study, responses: dict) -> dict:
@@ -928,7 +931,7 @@ def achieved_fractions(study, responses: dict) -> dict:
     for design, response in responses.items():
         bound = bound_of(study, design, responses)
         if bound is None:
-            return {}
+            continue
         objective = study.designs[bound].controller.objective
         value = objective_value(response, objective)
         baseline = objective_value(responses[study.baseline], objective)

@@ -222,9 +222,10 @@ def test_design_file_runs_with_its_five_designs_and_the_bound():
     assert scenario["name"] == "bump_rigid"
     names = [design["name"] for design in scenario["designs"]]
     assert names == ["passive", "LQG", "VSC", "MR-LQG", "MR-VSC", "bound"]   # the bound on the rigid scenarios
-    fractions = {design["name"]: design["achieved_fraction"] for design in scenario["designs"]}
+    fractions = {design["name"]: design.get("achieved_fraction") for design in scenario["designs"]}
     assert fractions["passive"] == 0.0 and fractions["bound"] == 1.0
     assert all(fractions[name] < 1.0 for name in ("MR-LQG", "MR-VSC"))   # no MR design beats its bound
+    assert fractions["LQG"] is None and fractions["VSC"] is None          # the file bounds no ideal actuator
     for design in scenario["designs"]:
         for signal, ratios in design["relative"].items():
             assert all(np.isfinite(list(ratios.values()))), (design["name"], signal)
