@@ -36,15 +36,25 @@ from mrcontrol.designs import Design, load_study
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def quarter() -> dict:
-    study = load_study(ROOT / "designs/savaresi2010.toml")
+def case(file: str, design: str):
+    """``(study, scenario, loop, time_grid, road, objective)`` of bound ``design`` of ``designs/FILE``
+    on its scenario iso_c_20."""
+    study = load_study(ROOT / "designs" / file)
     scenario = study.scenarios["iso_c_20"]
-    loop = bound_loop(study, "clairvoyant")
+    loop = bound_loop(study, design)
     time_grid, road, _ = study.inputs(scenario, loop)
-    objective = study.designs["clairvoyant"].controller.objective
+    return study, scenario, loop, time_grid, road, study.designs[design].controller.objective
+
+
+def size(loop, time_grid) -> dict:
+    """The NLP's size: samples, states, RK4 sub-steps."""
+    return {"samples": len(time_grid) - 1, "states": int(loop.equations()[0].size1_in(0)), "substeps": loop.substeps}
+
+
+def quarter() -> dict:
+    study, scenario, loop, time_grid, road, objective = case("savaresi2010.toml", "clairvoyant")
     warm = study.run(scenario, "skyhook")["command"][None, :]
-    result = {"samples": len(time_grid) - 1, "states": int(loop.equations()[0].size1_in(0)),
-              "substeps": loop.substeps}
+    result = size(loop, time_grid)
     full = solve_bound(loop, time_grid, road, objective, warm)
     windowed = solve_bound(loop, time_grid, road, objective, warm, window=2.0, overlap=0.5)
     replayed = objective_value(replay(study, "clairvoyant", full.commands, None, time_grid, road), objective)
@@ -58,29 +68,20 @@ def quarter() -> dict:
 
 
 def active() -> dict:
-    study = load_study(ROOT / "designs/controllers_quarter.toml")
-    scenario = study.scenarios["iso_c_20"]
-    loop = bound_loop(study, "bound_active")
-    time_grid, road, _ = study.inputs(scenario, loop)
-    objective = study.designs["bound_active"].controller.objective
+    study, scenario, loop, time_grid, road, objective = case("controllers_quarter.toml", "bound_active")
     response = study.run(scenario, "mpc_active")
     solution = solve_bound(loop, time_grid, road, objective, response["command"][None, :],
                            limits=bound_limits(study, "bound_active", loop))
-    return {"samples": len(time_grid) - 1, "states": int(loop.equations()[0].size1_in(0)), "substeps": loop.substeps,
+    return {**size(loop, time_grid),
             "seconds": solution.seconds, "iterations": solution.iterations, "status": solution.status,
             "objective": solution.objective, "mpc_active_objective": objective_value(response, objective),
             "passive_objective": objective_value(study.run(scenario, "passive"), objective)}
 
 
 def mr(smoothing: float, window: float | None) -> dict:
-    study = load_study(ROOT / "designs/controllers_quarter.toml")
-    scenario = study.scenarios["iso_c_20"]
-    loop = bound_loop(study, "bound_mr")
-    time_grid, road, _ = study.inputs(scenario, loop)
-    objective = study.designs["bound_mr"].controller.objective
+    study, scenario, loop, time_grid, road, objective = case("controllers_quarter.toml", "bound_mr")
     warm = study.run(scenario, "skyhook")["command"][None, :]
-    result = {"samples": len(time_grid) - 1, "states": int(loop.equations()[0].size1_in(0)),
-              "substeps": loop.substeps, "smoothing": smoothing, "window": window or 0.0,
+    result = {**size(loop, time_grid), "smoothing": smoothing, "window": window or 0.0,
               "overlap": window / 4 if window else 0.0}
     for name in ("passive", "skyhook", "skyhook_on_off", "mpc_mr", "mpc_passive"):
         result[f"{name}_objective"] = objective_value(study.run(scenario, name), objective)
@@ -105,9 +106,8 @@ def half(duration: float) -> dict:
     response = study.run(scenario, "MR-LQG")
     warm = np.vstack([response[loop.vehicle.signal(site, "command")] for site in loop.sites])
     solution = solve_bound(loop, time_grid, road, objective, warm, limits=bound_limits(study, "bound", loop))
-    return {"duration": duration, "samples": len(time_grid) - 1, "states": int(loop.equations()[0].size1_in(0)),
-            "substeps": loop.substeps, "seconds": solution.seconds, "iterations": solution.iterations,
-            "status": solution.status, "objective": solution.objective,
+    return {"duration": duration, **size(loop, time_grid), "seconds": solution.seconds,
+            "iterations": solution.iterations, "status": solution.status, "objective": solution.objective,
             "mr_lqg_objective": objective_value(response, objective),
             "passive_objective": objective_value(study.run(scenario, "passive"), objective)}
 

@@ -237,14 +237,9 @@ def _solve_window(loop, start_state, commands, table, parameters, rows, limits, 
     n_blocks = int(blocks[-1]) + 1
     commands = _held(commands, hold)
     guess = _trajectory(advance, start_state, commands[:, blocks], table, parameters)
-    # scaled variables: commands on [0, 1] over a finite range (else in units of the warm start's
-    # largest force, at least 100 N), states in units of their largest value along the warm start
-    low, high = limits
-    finite = np.isfinite(low) & np.isfinite(high)
-    offset = np.where(finite, low, 0.0)
-    typical = np.maximum(np.abs(commands).max(axis=1) if steps else 0.0, 100.0)
-    # (a range collapsed to one value is a fixed command: span 1, v fixed at 0)
-    span = np.where(finite, np.where(high > low, high - low, 1.0), typical)
+    # scaled variables: the commands by _command_scaling, the states in units of their largest
+    # value along the warm start
+    offset, span, v_low, v_high = _command_scaling(commands, limits)
     state_scale = np.maximum(np.abs(guess).max(axis=1), 1e-6)
     opti = ca.Opti()
     xi = opti.variable(len(start_state), steps + 1)
@@ -259,12 +254,12 @@ def _solve_window(loop, start_state, commands, table, parameters, rows, limits, 
     step = advance_map(x[:, :-1], u, ca.DM(table[:, :-1]), ca.DM(table[:, 1:]), p)
     opti.subject_to(xi[:, 1:] == ca.diag(ca.DM(1.0 / state_scale)) @ step)
     for i in range(n_act):
-        if finite[i]:
-            opti.subject_to(opti.bounded(0.0, v[i, :], 1.0 if high[i] > low[i] else 0.0))
-        elif np.isfinite(low[i]):
-            opti.subject_to(v[i, :] >= low[i] / span[i])
-        elif np.isfinite(high[i]):
-            opti.subject_to(v[i, :] <= high[i] / span[i])
+        if np.isfinite(v_low[i]) and np.isfinite(v_high[i]):
+            opti.subject_to(opti.bounded(v_low[i], v[i, :], v_high[i]))
+        elif np.isfinite(v_low[i]):
+            opti.subject_to(v[i, :] >= v_low[i])
+        elif np.isfinite(v_high[i]):
+            opti.subject_to(v[i, :] <= v_high[i])
     recorded = signals_map(x[:, :-1], u, ca.DM(table[:, :-1]), p)
     # the mean over the whole record (not the window): window costs add up to the run's
     cost = sum(weight * ca.sumsqr(recorded[row, :]) for row, weight in rows) / total_steps
@@ -305,6 +300,25 @@ def _held(commands: np.ndarray, hold: int) -> np.ndarray:
     blocks = _blocks(commands.shape[1], hold)
     count = np.bincount(blocks)
     return np.vstack([np.bincount(blocks, row) / count for row in commands])
+
+
+def _command_scaling(commands: np.ndarray, limits) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(offset, span, v_low, v_high)`` of the solvers' scaled command ``u = offset + span v``: ``v``
+    on ``[0, 1]`` over a finite range (a range collapsed to one value: span 1, ``v`` fixed at 0), else
+    in units of the warm start's (``commands``) largest force, at least 100 N, within ``[v_low, v_high]``.
+
+    >>> [a.tolist() for a in _command_scaling(np.array([[5.0], [300.0]]), (np.array([0.0, -np.inf]),
+    ...                                                                    np.array([2.0, 600.0])))]
+    [[0.0, 0.0], [2.0, 300.0], [0.0, -inf], [1.0, 2.0]]
+    """
+    low, high = limits
+    finite = np.isfinite(low) & np.isfinite(high)
+    offset = np.where(finite, low, 0.0)
+    typical = np.maximum(np.abs(commands).max(axis=1) if commands.shape[1] else 0.0, 100.0)
+    span = np.where(finite, np.where(high > low, high - low, 1.0), typical)
+    v_low = np.where(finite, 0.0, np.where(np.isfinite(low), low / span, -np.inf))
+    v_high = np.where(finite, np.where(high > low, 1.0, 0.0), np.where(np.isfinite(high), high / span, np.inf))
+    return offset, span, v_low, v_high
 
 
 def _stage(loop: ClosedLoop, rows, smoothing: float, substeps: int | None, hessian: str):
@@ -377,11 +391,7 @@ def _solve_window_structured(loop, start_state, commands, table, parameters, row
     n_blocks = int(blocks[-1]) + 1
     held = _held(commands, hold)
     guess = _trajectory(_advance(loop), start_state, held[:, blocks], table, parameters)
-    low, high = limits
-    finite = np.isfinite(low) & np.isfinite(high)
-    offset = np.where(finite, low, 0.0)
-    typical = np.maximum(np.abs(commands).max(axis=1), 100.0)
-    span = np.where(finite, np.where(high > low, high - low, 1.0), typical)
+    offset, span, v_low, v_high = _command_scaling(commands, limits)
     state_scale = np.maximum(np.abs(guess).max(axis=1), 1e-6)
     stages = {} if stages is None else stages
     if "functions" not in stages:
@@ -461,8 +471,6 @@ def _solve_window_structured(loop, start_state, commands, table, parameters, row
     ubx[:n_x] = np.tile(np.maximum(state_high, guess.max(axis=1)) / state_scale, steps + 1)
     if not periodic:
         lbx[:n] = ubx[:n] = np.asarray(start_state) / state_scale
-    v_low = np.where(finite, 0.0, np.where(np.isfinite(low), low / span, -np.inf))
-    v_high = np.where(finite, np.where(high > low, 1.0, 0.0), np.where(np.isfinite(high), high / span, np.inf))
     lbx[n_x:], ubx[n_x:] = np.tile(v_low, n_blocks), np.tile(v_high, n_blocks)
     start = np.concatenate([(guess / state_scale[:, None]).ravel(order="F"),
                             ((held - offset[:, None]) / span[:, None]).ravel(order="F")])
@@ -580,16 +588,11 @@ def _solve_window_single(loop, start_state, commands, table, parameters, rows, l
     blocks = _blocks(steps, hold)
     n_blocks = int(blocks[-1]) + 1
     held = _held(commands, hold)
-    low, high = limits
-    finite = np.isfinite(low) & np.isfinite(high)
-    offset = np.where(finite, low, 0.0)
-    span = np.where(finite, np.where(high > low, high - low, 1.0), np.maximum(np.abs(commands).max(axis=1), 100.0))
+    offset, span, v_low, v_high = _command_scaling(commands, limits)
     stages = {} if stages is None else stages
     if "sweep" not in stages:
         stages["sweep"] = _sweep_functions(loop, rows, smoothing, substeps, compile)
     weights = np.array([weight for _, weight in rows]) / total_steps
-    v_low = np.where(finite, 0.0, np.where(np.isfinite(low), low / span, -np.inf))
-    v_high = np.where(finite, np.where(high > low, 1.0, 0.0), np.where(np.isfinite(high), high / span, np.inf))
 
     def commands_of(v):
         return offset[:, None] + span[:, None] * np.reshape(v, (n_act, n_blocks), order="F")[:, blocks]

@@ -322,21 +322,23 @@ def test_simulate_signals_out_writes_what_comfort_reads(tmp_path, capsys):
         capsys, ["simulate", QUARTER, "--signals-out", tmp_path])
 
 
-def test_indices_that_overflow_are_an_error_naming_design_scenario_and_signal(tmp_path, capsys):
-    design = tmp_path / "overflow.toml"
-    design.write_text(Path(QUARTER).read_text().replace('road = { kind = "iso8608", class = "C" }',
-                                                        'road = { kind = "bump", height = 1e200, width = 5.0 }')
+def quarter_on(tmp_path, name: str, road: str) -> Path:
+    """The quarter-car design file with its ISO 8608 road replaced by ``road``, written as ``name``."""
+    design = tmp_path / name
+    design.write_text(Path(QUARTER).read_text().replace('road = { kind = "iso8608", class = "C" }', road)
                       .replace("../models", str(ROOT / "models")))
+    return design
+
+
+def test_indices_that_overflow_are_an_error_naming_design_scenario_and_signal(tmp_path, capsys):
+    design = quarter_on(tmp_path, "overflow.toml", 'road = { kind = "bump", height = 1e200, width = 5.0 }')
     line = one_error_line(capsys, ["simulate", design, "--duration", "1", "--no-compile"])
     assert line.endswith("overflow.toml: design 'passive', scenario 'iso_c_20': rms of 'body_displacement' is inf "
                          "(the run overflowed or diverged); expected physical parameters and inputs in SI units")
 
 
 def test_a_bump_after_the_run_is_said_in_the_error_it_causes(tmp_path, capsys):
-    design = tmp_path / "late.toml"
-    design.write_text(Path(QUARTER).read_text().replace('road = { kind = "iso8608", class = "C" }',
-                                                        'road = { kind = "bump", preset = "seed_001", start = 20.0 }')
-                      .replace("../models", str(ROOT / "models")))
+    design = quarter_on(tmp_path, "late.toml", 'road = { kind = "bump", preset = "seed_001", start = 20.0 }')
     line = one_error_line(capsys, ["simulate", design, "--duration", "1", "--no-compile"])
     assert line.endswith("so no ratio to it exists; road: the bump reaches the first wheel at 20 s, after the end of "
                          "the run (1 s)")
