@@ -377,7 +377,7 @@ def test_the_adjoint_gradient_is_the_finite_difference_one():
 
 def test_single_shooting_reaches_multiple_shootings_optimum_on_the_shen_damper():
     # two independent solvers of one problem: IPOPT with CasADi's exact Hessian on states and commands,
-    # and L-BFGS-B on the commands alone (0.3 s, the hysteresis smoothed in both)
+    # and L-BFGS-B on the commands alone (0.3 s, the hysteresis smoothed in both; measured 6.6e-9 apart)
     loop = ClosedLoop(SOSTHENE, dampers={"wheel": SHEN}, controller=Passive())
     time, road = iso_road(loop, 0.3)
     multiple = solve_bound(loop, time, road, RIDE)
@@ -403,6 +403,7 @@ def test_single_shooting_with_a_collapsed_range_is_the_passive_damper():
 def test_bouc_wen_states_stay_in_their_invariant_range():
     # Lai & Liao's damper driven hard from rest (3 m/s strokes, the paved road's, at 2 V and 0 V): the
     # hysteretic variable h approaches (A / (beta + gamma))^(1/n) and never passes it; psi stays in 0-2 V
+    # (A = 58, beta = 2059020 m^-2, gamma = 136320 m^-2, n = 2, 0-2 V: seed 001 Table 2, lai_liao2002.toml)
     limits = LAI_LIAO.state_limits()
     assert limits[1] == pytest.approx((-(58.0 / (2059020.0 + 136320.0)) ** 0.5, (58.0 / (2059020.0 + 136320.0)) ** 0.5))
     assert limits[0] == (-np.inf, np.inf) and limits[2] == (0.0, 2.0)
