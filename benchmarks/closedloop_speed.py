@@ -21,7 +21,10 @@ throughput and how it scales; and the same batch on one road realisation per wor
 the simulation alone (a road realisation is a large FFT, bound by memory bandwidth,
 and scales worse than the simulation). It also measures the cost of 1, 10 and 100 s of
 road (realisation and simulation, on the default path) and the flexible half car of
-seed 001 (MR-VSC, 5 kHz, 10 sub-steps) against the quarter car per simulated second.
+seed 001 (MR-VSC, 5 kHz, 10 sub-steps), on RK4 and on the exponential integrator
+(``integrator = "exponential"``, docs/closedloop.md), against the quarter car per simulated
+second, the three measured in turn in one run (``flexible_over_quarter`` and
+``flexible_over_quarter_exponential``).
 Run it with ``mrcontrol bench`` (``--json`` for scripts).
 """
 
@@ -274,17 +277,45 @@ def _per_horizon(loop, study, compile: bool, repeats: int) -> dict:
     return found
 
 
-def _flexible_ms_per_second(compile: bool) -> float:
-    """The flexible half car of seed 001 (MR-VSC on the paved road, 5 kHz), ms per simulated second."""
+#: the flexible half car's figures are medians of this many runs of each path, taken in turn
+FLEXIBLE_REPEATS = 5
+
+
+def _flexible_per_second(compile: bool, quarter, quarter_inputs) -> dict:
+    """The flexible half car of seed 001 (MR-VSC on the paved road, 5 kHz, 10 sub-steps) on each integrator
+    against the quarter car, ms per simulated second: a 2-s flexible run on RK4, the same on the exponential
+    integrator (issue 30) and the benchmark's 10-s quarter-car run, in turn (a slow moment of a shared
+    machine falls on all three), medians; the largest index difference between the two integrators."""
     from mrcontrol.study import RunOptions, load_study, road_inputs
 
-    study = load_study(FLEXIBLE).with_overrides(duration=2.0)
-    scenario = study.scenarios["paved_flexible"]
-    loop = study.closed_loop("MR-VSC", scenario.model, options=RunOptions(compile=compile))
-    time_grid = loop.time_grid(scenario.duration)
-    inputs = road_inputs(loop.vehicle, scenario.road, time_grid, scenario.speed, scenario.seed)
-    loop.simulate(time_grid, inputs)
-    return _median_ms(lambda: loop.simulate(time_grid, inputs), 3) / scenario.duration
+    loops, runs = {}, {}
+    for integrator in ("rk4", "exponential"):
+        study = load_study(FLEXIBLE, overrides={"integrator": integrator}).with_overrides(duration=2.0)
+        scenario = study.scenarios["paved_flexible"]
+        loop = study.closed_loop("MR-VSC", scenario.model, options=RunOptions(compile=compile))
+        time_grid = loop.time_grid(scenario.duration)
+        inputs = road_inputs(loop.vehicle, scenario.road, time_grid, scenario.speed, scenario.seed)
+        runs[integrator] = loop.simulate(time_grid, inputs)   # built (or loaded) and run once
+        loops[integrator] = (loop, time_grid, inputs, scenario.duration)
+    quarter_time, quarter_road = quarter_inputs
+    times: dict[str, list[float]] = {"quarter_car": [], "rk4": [], "exponential": []}
+    for _ in range(FLEXIBLE_REPEATS):
+        start = time.perf_counter()
+        quarter.simulate(quarter_time, quarter_road)
+        times["quarter_car"].append((time.perf_counter() - start) / quarter_time[-1])
+        for integrator, (loop, time_grid, inputs, duration) in loops.items():
+            start = time.perf_counter()
+            loop.simulate(time_grid, inputs)
+            times[integrator].append((time.perf_counter() - start) / duration)
+    per_second = {name: 1e3 * statistics.median(values) for name, values in times.items()}
+    dt = loops["rk4"][0].sample_time
+    names = ("driver_acceleration", "seat_base_acceleration", "front_suspension_deflection", "front_tyre_deflection")
+    from mrcontrol.indices import signal_indices
+
+    found = {integrator: signal_indices({n: response[n] for n in names}, dt) for integrator, response in runs.items()}
+    return {"quarter_car": per_second["quarter_car"], "flexible_half_car": per_second["rk4"],
+            "flexible_half_car_exponential": per_second["exponential"],
+            "difference": _worst_difference(found["exponential"], found["rk4"])}
 
 
 def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compile: bool | None = None,
@@ -340,11 +371,15 @@ def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compi
         result["c_difference"] = abs(by_c[1] / ours["body_acceleration"]["rms"] - 1)
         result["default_over_c"] = result["ms_per_run"] / by_c[0]
 
-    _say("1, 10 and 100 s of road; the flexible half car")
+    _say("1, 10 and 100 s of road; the flexible half car on RK4 and on the exponential integrator")
     result["horizons"] = _per_horizon(fast, study, default, repeats)
-    quarter = result["ms_per_run"] / result["duration_s"]
-    result["ms_per_simulated_second"] = {"quarter_car": quarter, "flexible_half_car": _flexible_ms_per_second(default)}
-    result["flexible_over_quarter"] = result["ms_per_simulated_second"]["flexible_half_car"] / quarter
+    flexible = _flexible_per_second(default, fast, (time_grid, inputs))
+    result["ms_per_simulated_second"] = {name: flexible[name] for name in
+                                         ("quarter_car", "flexible_half_car", "flexible_half_car_exponential")}
+    result["flexible_over_quarter"] = flexible["flexible_half_car"] / flexible["quarter_car"]
+    result["flexible_over_quarter_exponential"] = flexible["flexible_half_car_exponential"] / flexible["quarter_car"]
+    result["flexible_exponential_speedup"] = flexible["flexible_half_car"] / flexible["flexible_half_car_exponential"]
+    result["flexible_exponential_difference"] = flexible["difference"]
 
     if reference:
         _say("python-control and scipy (slow)")
@@ -402,6 +437,9 @@ def format_result(result: dict) -> str:
         ("default_over_c", "default path / hand-written C", "x"),
         ("road_realisation_ms", "road realisation (per run)", "ms"),
         ("flexible_over_quarter", "flexible half car / quarter car per simulated s", "x"),
+        ("flexible_over_quarter_exponential", "the same, flexible car on the exponential integrator", "x"),
+        ("flexible_exponential_speedup", "flexible half car, RK4 / exponential", "x"),
+        ("flexible_exponential_difference", "largest index difference, exponential vs RK4", ""),
         ("python_control_ms_per_run", "python-control input_output_response", "ms"),
         ("scipy_ms_per_run", "scipy solve_ivp", "ms"),
         ("speedup_vs_python_control", "speed-up over python-control", "x"),

@@ -51,9 +51,10 @@ from pathlib import Path
 import casadi as ca
 
 from .errors import UserError
+from .execution import say_doing
 
 __all__ = ["CACHE_ENV", "COMPILERS", "COMPILE_ENV", "FLAGS", "cache_contents", "cache_entries", "cache_folder",
-           "cache_info", "clear_cache", "compiled", "compiler_command", "default_compile", "say"]
+           "cache_info", "cached_library", "clear_cache", "compiled", "compiler_command", "default_compile", "say"]
 
 #: Environment variable naming the cache folder.
 CACHE_ENV = "MRCONTROL_CACHE_DIR"
@@ -160,6 +161,55 @@ def _build(code: str, command: list[str], library: Path, sidecar: Path, name: st
     os.replace(temporary, sidecar)
 
 
+def _entry(folder: Path, name: str, code: str, command: list[str]) -> Path:
+    """The library of ``code`` in the cache folder: ``NAME-DIGEST.so`` (its sidecar ``NAME-DIGEST.json``)."""
+    return folder / f"{name}-{_digest(code, command)}.so"
+
+
+def _cached(folder: Path, name: str, code: str, command: list[str]) -> Path:
+    """The library of ``code`` from the cache, compiled first (under a lock) where it is not there or is not
+    whole; raises what the compiler or the folder raise."""
+    library = _entry(folder, name, code, command)
+    sidecar = library.with_suffix(".json")
+    folder.mkdir(parents=True, exist_ok=True)
+    if not _valid(library, sidecar):
+        say_doing(f"compiling {name}, {len(code) / 1e6:.2g} MB of C")   # the progress bar says it meanwhile
+        try:
+            with _locked(library.with_suffix(".lock")):
+                if not _valid(library, sidecar):  # another process may have built it meanwhile
+                    if library.exists() or sidecar.exists():
+                        say(f"cache entry {library.name} is corrupt or incomplete: rebuilding it")
+                    _build(code, command, library, sidecar, name)
+        finally:
+            say_doing("")
+    return library
+
+
+def cached_library(name: str, code: str) -> Path:
+    """The shared library of C source ``code`` (one file, its functions exported: a software-in-the-loop
+    shim around an exported law, :mod:`mrcontrol.study.sil`), kept in the cache as :func:`compiled`'s are
+    (``NAME-DIGEST.so`` with its sidecar: ``mrcontrol cache`` shows and clears it).
+
+    Raises
+    ------
+    UserError
+        Where no C compiler is found, the cache folder cannot be written or the compiler fails: one line.
+    """
+    command = compiler_command()
+    if command is None:
+        raise UserError(f"compiling {name} needs a C compiler: no $CC, and none of {', '.join(COMPILERS)} on PATH")
+    folder = cache_folder()
+    try:
+        return _cached(folder, name, code, command)
+    except subprocess.CalledProcessError as error:
+        detail = [line for line in (error.stderr or "").splitlines() if "error" in line] or \
+            (error.stderr or "").strip().splitlines()
+        raise UserError(f"compiling {name} with {' '.join(command)} failed: "
+                        f"{detail[0].strip() if detail else error}") from None
+    except OSError as error:
+        raise UserError(f"cannot use the cache folder {folder} ({error})") from None
+
+
 def compiled(function: ca.Function) -> ca.Function:
     """``function`` compiled to C and loaded from the cache (compiled first where it is not there).
 
@@ -175,17 +225,10 @@ def compiled(function: ca.Function) -> ca.Function:
     generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
     generator.add(function)
     code = generator.dump()
-    key = _digest(code, command)
     folder = cache_folder()
-    library, sidecar = folder / f"{name}-{key}.so", folder / f"{name}-{key}.json"
+    library = _entry(folder, name, code, command)
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        if not _valid(library, sidecar):
-            with _locked(folder / f"{name}-{key}.lock"):
-                if not _valid(library, sidecar):  # another process may have built it meanwhile
-                    if library.exists() or sidecar.exists():
-                        say(f"cache entry {library.name} is corrupt or incomplete: rebuilding it")
-                    _build(code, command, library, sidecar, name)
+        _cached(folder, name, code, command)
         return ca.external(name, str(library))
     except subprocess.CalledProcessError as error:
         detail = (error.stderr or "").strip().splitlines()

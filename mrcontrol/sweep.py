@@ -187,7 +187,8 @@ def sweep(study: Study, grid, scenarios: Sequence[str] | None = None, *, designs
 def run_tasks(tasks: Sequence[Task], options: RunOptions | None = None) -> list[dict]:
     """Run the tasks of :func:`prepare` on ``options``' executor (see :func:`sweep`); the rows in grid order."""
     options = options or RunOptions()
-    results = execution.run_tasks(run_point, [(task,) for task in tasks], options.executor, options.progress)
+    results = execution.run_tasks(run_point, [(task,) for task in tasks], options.executor, options.progress,
+                                  options.journal)
     return [row for rows in results for row in rows]
 
 

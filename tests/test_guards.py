@@ -299,9 +299,9 @@ def test_allowed_here_lists_every_key_the_reader_knows(tmp_path, capsys):
                       .replace("../models", str(ROOT / "models")))
     line = one_error_line(capsys, ["simulate", design])
     # substeps and compile are read only when present, [sensors], [actuator] and [uncertainty] optional (issue 23):
-    # they are allowed all the same
-    assert line.endswith("unknown key 'substep' (allowed here: actuator, compile, dampers, designs, meta, model, "
-                         "published, report, sample_rate, scenarios, scoring, sensors, substeps, uncertainty)")
+    # they are allowed all the same; integrator (issue 30) has a default
+    assert line.endswith("unknown key 'substep' (allowed here: actuator, compile, dampers, designs, integrator, meta, "
+                         "model, published, report, sample_rate, scenarios, scoring, sensors, substeps, uncertainty)")
 
 
 def test_simulate_signals_out_writes_what_comfort_reads(tmp_path, capsys):

@@ -245,7 +245,8 @@ def test_pareto_of_one_design_over_its_grid():
       "--out", "f.csv"], "designs.skyhook.KEY"),
     (["pareto", QUARTER, "--axes", "a_w,a_w", "--out", "/no/such/f.csv"], "no folder"),
 ])
-def test_bad_input_exits_2_with_one_line(capsys, arguments, words):
+def test_bad_input_exits_2_with_one_line(capsys, arguments, words, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)   # the relative outputs (f.csv) are written nowhere but here
     status, printed, err = run(capsys, *arguments)
     assert status == 2
     assert words in err and err.count("\n") == 1 and "Traceback" not in err

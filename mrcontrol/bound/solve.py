@@ -16,6 +16,7 @@ import numpy as np
 
 from ..closedloop import ClosedLoop
 from ..errors import UserError
+from ..execution import say_doing
 from . import ddp, exact, single, structured
 from .common import Window, shooting_functions, smoothed, step_function, trajectory
 from .problem import HESSIANS, SHOOTINGS, BoundOptions, objective_rows
@@ -103,11 +104,19 @@ def _windows(whole: Window, options: BoundOptions, compile: bool) -> tuple[np.nd
         None, loop.substeps)
     state, states = whole.start_state, None
     stages: dict = {}
+    count = 1 + -(-max(0, steps - length) // keep)   # the windows: each moves on by keep, the last reaches the end
+    number = 0
     while start < steps:
         stop = min(start + length, steps)
+        number += 1
         window = Window(loop, state, whole.commands[:, start:stop], whole.table[:, start:stop + 1],
                         whole.parameters, whole.rows, whole.limits, steps, whole.periodic and options.window is None)
-        values, states, stats = solve_window(window, options, compile, stages)
+        say_doing(f"solving the clairvoyant bound ({steps} steps)" if count == 1 else
+                  f"solving the clairvoyant bound: window {number}/{count}")
+        try:
+            values, states, stats = solve_window(window, options, compile, stages)
+        finally:
+            say_doing("")
         last = stop if stop == steps else min(start + keep, stop)
         commands[:, start:last] = values[:, : last - start]
         if last < steps and (states is None or true_start):

@@ -19,8 +19,9 @@ def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
         "bench", help="speed of the closed-loop evaluator against python-control and scipy",
         description="Wall time per 10-s run of designs/benchmark_quarter_skyhook.toml (built once, median of "
-                    "several runs), the same loop through python-control and scipy, their ratios, and the "
-                    "throughput of a batch of runs over all cores.")
+                    "several runs), the same loop through python-control and scipy, their ratios, the flexible "
+                    "half car of seed 001 per simulated second on RK4 and on the exponential integrator against "
+                    "the quarter car, and the throughput of a batch of runs over all cores.")
     parser.add_argument("--repeats", type=int, default=20, help="runs whose median is reported (default 20)")
     parser.add_argument("--batch", type=int, default=1000, metavar="RUNS",
                         help="runs in the batch over all cores (default 1000; 0 skips it)")

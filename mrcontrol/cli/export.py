@@ -55,7 +55,8 @@ def format_result(result: dict) -> str:
         bound = (f"within {check['tolerance']:g}: " + ("passed" if check["passed"] else "FAILED")
                  if check["tolerance"] is not None else "single precision: reported")
         lines.append(f"  check: {check['compiler']} {check['flags']}: {_difference(check)} ({bound}); "
-                     f"{check['ns_per_step']:.3g} ns per step on this host")
+                     f"{check['ns_per_step']:.3g} ns per step on this host"
+                     + (f", object text {size['text']} B" if "text" in (size := check.get("host_size") or {}) else ""))
     cortex = result.get("cortex_m4f")
     if cortex:
         lines.append(f"  Cortex-M4F (single precision): text {cortex['text']} B, data {cortex['data']} B, "

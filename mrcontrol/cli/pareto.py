@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from . import compile_choice
-from .progress import Progress
+from .guard import add_resume_option, guarded, run_identity
+from .progress import Progress, add_yes_option, ci_limit
 from .sweep import check_output
 from .tune import add_candidate_options
 
@@ -26,6 +27,8 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--out", required=True, metavar="FRONT.csv", help="the CSV to write")
     parser.add_argument("--plot", metavar="FILE.png", help="draw the fronts")
     add_candidate_options(parser)
+    add_resume_option(parser)
+    add_yes_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -39,16 +42,19 @@ def run(args) -> int:
         check_output("--plot", args.plot, figure=True)
     axes = parse_axes(args.axes)
     study = load_study(args.design_file)
-    progress = Progress(0, label="pareto", unit="runs", quiet=args.quiet)
-    with executor_from(args.executor, args.workers) as executor:
-        options = RunOptions(compile=compile_choice(args), duration=args.duration, executor=executor,
-                             progress=progress)
-        points = pareto(study, [a.text for a in axes], args.design, args.parameters, args.scenario,
-                        realisations=args.realisations, options=options, robust=args.robust, quantile=args.quantile)
-    names = [a.text for a in axes]
-    write_csv(points, names, args.out)
-    if args.plot:
-        plot(points, names, args.plot, title=study.meta.name)
+    progress = Progress(0, label="pareto", unit="runs", quiet=args.quiet, limit=ci_limit(args))
+    compiles = RunOptions(compile=compile_choice(args)).compiles(study.compile)
+    with guarded("pareto", args.out, run_identity("pareto", args, study, compiles), args.resume, "runs") as journal:
+        with executor_from(args.executor, args.workers) as executor:
+            options = RunOptions(compile=compile_choice(args), duration=args.duration, executor=executor,
+                                 progress=progress, journal=journal)
+            points = pareto(study, [a.text for a in axes], args.design, args.parameters, args.scenario,
+                            realisations=args.realisations, options=options, robust=args.robust,
+                            quantile=args.quantile)
+        names = [a.text for a in axes]
+        write_csv(points, names, args.out)
+        if args.plot:
+            plot(points, names, args.plot, title=study.meta.name)
     print(f"{len(points)} points ({sum(p.front for p in points)} on their family's front, "
           f"{sum(p.overall for p in points)} on the overall front) written to {args.out}"
           + (f", figure {args.plot}" if args.plot else ""))

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import os
+from contextlib import nullcontext
 
 from . import add_compile_option, add_executor_option, compile_choice, print_json
-from .progress import Progress, add_quiet_option
+from .guard import add_resume_option, guarded, run_identity
+from .progress import Progress, add_quiet_option, add_yes_option, ci_limit
 from .sweep import check_output, duration_type, workers_type
 
 __all__ = ["add_parser", "run"]
@@ -47,6 +49,8 @@ def add_parser(subparsers) -> None:
     add_executor_option(parser)
     add_compile_option(parser)
     add_quiet_option(parser)
+    add_resume_option(parser)
+    add_yes_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -73,14 +77,20 @@ def run(args) -> int:
         study = study.with_instruments(args.instruments)
     if args.ideal:
         study = study.without_instruments()
-    progress = Progress(0, label="robust", unit="car runs", quiet=args.quiet)
-    with executor_from(args.executor, args.workers) as executor:
-        options = RunOptions(compile=compile_choice(args), duration=args.duration, executor=executor,
-                             progress=progress)
-        result = robust(study, args.samples, args.method, args.seed, args.scenario, realisations=args.realisations,
-                        bounds=args.bounds, sobol=args.sobol, designs=args.designs, options=options)
-    if args.out:
-        write_table(result, args.out)
+    if args.resume and not args.out:
+        raise UserError("--resume: give --out FILE: the journal of finished runs is kept beside it")
+    progress = Progress(0, label="robust", unit="car runs", quiet=args.quiet, limit=ci_limit(args))
+    compiles = RunOptions(compile=compile_choice(args)).compiles(study.compile)
+    identity = run_identity("robust", args, study, compiles) if args.out else None
+    with guarded("robust", args.out, identity, args.resume, "car runs") if args.out else nullcontext() as journal:
+        with executor_from(args.executor, args.workers) as executor:
+            options = RunOptions(compile=compile_choice(args), duration=args.duration, executor=executor,
+                                 progress=progress, journal=journal)
+            result = robust(study, args.samples, args.method, args.seed, args.scenario,
+                            realisations=args.realisations, bounds=args.bounds, sobol=args.sobol, designs=args.designs,
+                            options=options)
+        if args.out:
+            write_table(result, args.out)
     if args.json:
         print_json(result.to_json())
     else:

@@ -7,7 +7,7 @@ from .progress import PROGRESS_AFTER, Progress, add_quiet_option
 from ..errors import UserError
 from ..fileio import atomic_write, check_output_file
 
-__all__ = ["add_parser", "format_table", "run", "write_signals"]
+__all__ = ["add_parser", "format_agreement", "format_table", "run", "write_signals"]
 
 
 def write_signals(response, names: list[str], path) -> None:
@@ -63,13 +63,20 @@ def add_parser(subparsers) -> None:
                         help="the design whose run --signals-out writes (default: the first that is not the baseline)")
     parser.add_argument("--signal", action="append", metavar="NAME", dest="signals",
                         help="a signal --signals-out writes (repeatable; default: the scored and comfort signals)")
+    parser.add_argument("--sil", metavar="DIR",
+                        help="software in the loop: every design that DIR holds an export of (mrcontrol export; "
+                             "DIR one export, or a folder of them) runs its exported C in place of its CasADi law; "
+                             "the CasADi laws run too, and how far each index moved is said (--json: key 'sil')")
     add_compile_option(parser)
     add_quiet_option(parser)
     parser.set_defaults(run=run)
 
 
 def run(args) -> int:
+    from dataclasses import replace
+
     from ..study import RunOptions, load_study, pick_scenarios
+    from ..study.sil import agreement, with_exports
 
     if args.signals_out is not None:
         try:
@@ -79,6 +86,8 @@ def run(args) -> int:
     elif args.signals_design is not None or args.signals:
         raise UserError("--signals-design and --signal choose what --signals-out writes; give --signals-out FILE.csv")
     study = load_study(args.design).with_overrides(args.duration, args.seed, args.road_file)
+    if args.sil is not None:
+        study = with_exports(study, args.sil)
     scenarios = pick_scenarios(study, args.scenario)
     responses: dict | None = {} if args.signals_out is not None else None
     if responses is not None:
@@ -89,14 +98,29 @@ def run(args) -> int:
                             f"{study.file}; designs: {', '.join(present)}")
     # a simulation of a few seconds says nothing; a longer one (a clairvoyant bound) its progress
     progress = Progress(0, label="simulate", unit="runs", quiet=args.quiet, after=PROGRESS_AFTER)
-    results = study.evaluate(scenarios, responses=responses,
-                             options=RunOptions(compile=compile_choice(args), progress=progress))
+    options = RunOptions(compile=compile_choice(args), progress=progress)
+    results = study.evaluate(scenarios, responses=responses, options=options)
+    # the designs run from their export (--sil, or their sil key): their CasADi laws run too, to compare
+    agreed = agreement(study, scenarios, replace(options, progress=None), results)
     print_warnings(results)
     if responses is not None:
         write_signals(responses[(scenarios[0], design)], args.signals or list(study.signals + study.comfort),
                       args.signals_out)
     if args.json:
-        print_json(results.to_json())
+        print_json({**results.to_json(), **({"sil": agreed} if agreed else {})})
     else:
         print(format_table(results))
+        if agreed:
+            print(format_agreement(agreed))
     return 0
+
+
+def format_agreement(agreed: dict) -> str:
+    """Each design run from its export (:func:`mrcontrol.study.sil.agreement`): how far its indices moved."""
+    lines = ["software in the loop (each design's exported C in place of its CasADi law):"]
+    for design, found in agreed.items():
+        verdict = (("within" if found["agrees"] else "NOT within") + f" {found['tolerance']:g}"
+                   if found["tolerance"] is not None else "single precision: reported")
+        lines.append(f"{design:<16} {found['precision']} precision, {found['export']}: largest relative move of an "
+                     f"index from the CasADi law's {found['largest_relative']:.3g} ({verdict})")
+    return "\n".join(lines)

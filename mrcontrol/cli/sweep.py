@@ -9,7 +9,8 @@ from dataclasses import replace
 from . import add_compile_option, add_executor_option, compile_choice
 from ..errors import UserError
 from ..indices import COMFORT_NUMBER_NAMES, INDEX_NAMES
-from .progress import Progress, add_quiet_option
+from .guard import add_resume_option, guarded, run_identity
+from .progress import Progress, add_quiet_option, add_yes_option, ci_limit
 
 __all__ = ["PLOT_INDICES", "add_parser", "check_output", "duration_type", "run", "workers_type"]
 
@@ -63,6 +64,8 @@ def add_parser(subparsers) -> None:
     add_executor_option(parser)
     add_compile_option(parser)
     add_quiet_option(parser)
+    add_resume_option(parser)
+    add_yes_option(parser)
     parser.set_defaults(run=run)
 
 
@@ -98,12 +101,14 @@ def run(args) -> int:
         if not wanted:
             raise UserError(f"--plot: {study.file} scores no {'/'.join(indices)} of "
                             f"{', '.join(args.plot_signal or study.signals + study.comfort)}")
-    progress = Progress(len(tasks), quiet=args.quiet)
-    with executor_from(args.executor, min(args.workers, len(tasks))) as executor:
-        rows = run_tasks(tasks, replace(options, executor=executor, progress=progress))
-    write_csv(rows, args.out)
-    if args.plot:
-        plot(rows, parameters, args.plot, indices, title=study.meta.name, signals=args.plot_signal)
+    identity = run_identity("sweep", args, study, options.compiles(study.compile))
+    with guarded("sweep", args.out, identity, args.resume, "points") as journal:
+        progress = Progress(len(tasks), quiet=args.quiet, limit=ci_limit(args))
+        with executor_from(args.executor, min(args.workers, len(tasks))) as executor:
+            rows = run_tasks(tasks, replace(options, executor=executor, progress=progress, journal=journal))
+        write_csv(rows, args.out)
+        if args.plot:
+            plot(rows, parameters, args.plot, indices, title=study.meta.name, signals=args.plot_signal)
     print(f"{len(rows)} rows ({len(tasks)} grid points) written to {args.out}"
           + (f", figure {args.plot}" if args.plot else ""))
     return 0

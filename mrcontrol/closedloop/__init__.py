@@ -6,6 +6,8 @@ One job per module:
   inputs and its runs (:meth:`ClosedLoop.simulate`);
 - :mod:`~mrcontrol.closedloop.equations`: the continuous-time equations and the recorded signals;
 - :mod:`~mrcontrol.closedloop.step`: one controller sample, RK4 sub-steps with the command held;
+- :mod:`~mrcontrol.closedloop.exponential`: the exponential integrator (``integrator = "exponential"``):
+  the linear vehicle exactly, the dampers by RK4;
 - :mod:`~mrcontrol.closedloop.chunks`: a run chunk by chunk, rerun where a chunk needs finer sub-steps;
 - :mod:`~mrcontrol.closedloop.substeps`: how many sub-steps the stiffest element needs, checked along a run;
 - :mod:`~mrcontrol.closedloop.reference`: the tight-tolerance variable-step solve that checks the fast path;
@@ -20,12 +22,12 @@ Examples
 """
 
 from .loop import (
-    ASSUMED_STROKE_VELOCITY, BYTES_PER_SIGNAL_SAMPLE, CHUNK, MAX_SUBSTEPS, MEMORY_ENV, RK4_STABILITY, STABLE_RATE_STEP,
-    STARTS, SUBSTEP_GROWTH, SUBSTEP_TRIES, UNROLLED_SUBSTEPS, UNSTABLE_SAMPLES, ClosedLoop, Response, default_substeps,
-    memory_budget, needed_substeps, rate_checks, rates_along,
+    ASSUMED_STROKE_VELOCITY, BYTES_PER_SIGNAL_SAMPLE, CHUNK, INTEGRATORS, MAX_SUBSTEPS, MEMORY_ENV, RK4_STABILITY,
+    STABLE_RATE_STEP, STARTS, SUBSTEP_GROWTH, SUBSTEP_TRIES, UNROLLED_SUBSTEPS, UNSTABLE_SAMPLES, ClosedLoop, Response,
+    default_substeps, memory_budget, needed_substeps, rate_checks, rates_along,
 )
 
-__all__ = ["ASSUMED_STROKE_VELOCITY", "BYTES_PER_SIGNAL_SAMPLE", "CHUNK", "MAX_SUBSTEPS", "MEMORY_ENV", "RK4_STABILITY",
-           "STABLE_RATE_STEP", "STARTS", "SUBSTEP_GROWTH", "SUBSTEP_TRIES", "UNROLLED_SUBSTEPS", "UNSTABLE_SAMPLES",
-           "ClosedLoop", "Response", "default_substeps", "memory_budget", "needed_substeps", "rate_checks",
-           "rates_along"]
+__all__ = ["ASSUMED_STROKE_VELOCITY", "BYTES_PER_SIGNAL_SAMPLE", "CHUNK", "INTEGRATORS", "MAX_SUBSTEPS", "MEMORY_ENV",
+           "RK4_STABILITY", "STABLE_RATE_STEP", "STARTS", "SUBSTEP_GROWTH", "SUBSTEP_TRIES", "UNROLLED_SUBSTEPS",
+           "UNSTABLE_SAMPLES", "ClosedLoop", "Response", "default_substeps", "memory_budget", "needed_substeps",
+           "rate_checks", "rates_along"]

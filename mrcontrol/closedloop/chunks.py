@@ -30,16 +30,21 @@ import numpy as np
 
 from .. import compiled
 from ..response import Response
-from .step import closed_loop_step
+from .exponential import exponential_data
+from .step import closed_loop_step, exponential_step
 from .substeps import SUBSTEP_TRIES, needed_substeps
 
 if TYPE_CHECKING:  # pragma: no cover - types only: closedloop imports this module
     from .loop import ClosedLoop
 
-__all__ = ["CHUNK", "ChunkRunner"]
+__all__ = ["BLOCK", "CHUNK", "DATA_KEPT", "ChunkRunner"]
 
 #: samples per call of the built loop (longer runs chain calls, carrying the state)
 CHUNK = 2000
+#: the exponential integrator's data (its matrices for one plant and sub-step) kept per loop
+DATA_KEPT = 8
+#: samples of the exponential step written out one after the other, the block a chunk maps over
+BLOCK = 20
 
 
 def _padded(values: np.ndarray, count: int) -> np.ndarray:
@@ -49,6 +54,43 @@ def _padded(values: np.ndarray, count: int) -> np.ndarray:
         return values
     last = values[..., -1:] if values.shape[-1] else np.zeros(values.shape[:-1] + (1,))
     return np.concatenate([values, np.repeat(last, count, axis=-1)], axis=-1)
+
+
+def _block(step: ca.Function, samples: int) -> ca.Function:
+    """``samples`` samples of ``step`` one after the other: ``(state, disturbance_now, disturbance_next, time,
+    noise, parameters, data) -> (last_state, states, signals)``, the parameters and data handed to each by
+    reference."""
+    arguments = [ca.MX.sym(step.name_in(i), step.size1_in(i), 1 if i in (0, 5, 6) else samples) for i in range(7)]
+    state, states, signals = arguments[0], [], []
+    for k in range(samples):
+        state, recorded = step(state, *[argument[:, k] for argument in arguments[1:5]], arguments[5], arguments[6])
+        states.append(state)
+        signals.append(recorded)
+    return ca.Function(f"closed_loop_block{samples}", arguments,
+                       [state, ca.horzcat(*states), ca.horzcat(*signals)],
+                       [step.name_in(i) for i in range(7)], ["last_state", "states", "signals"])
+
+
+def _chained(step: ca.Function, steps: int) -> ca.Function:
+    """``steps`` samples of ``step`` (the exponential one, :func:`~mrcontrol.closedloop.step.exponential_step`),
+    as ``mapaccum`` chains them, but with the parameters and the data (some 2000 numbers on the flexible half
+    car) repeated once a block of :data:`BLOCK` samples, not once a sample: ``mapaccum`` over blocks of a
+    written-out chain."""
+    arguments = [ca.MX.sym(step.name_in(i), step.size1_in(i), 1 if i in (0, 5, 6) else steps) for i in range(7)]
+    width = min(BLOCK, steps)
+    blocks, rest = divmod(steps, width)
+    mapped = _block(step, width).mapaccum("closed_loop_blocks", blocks)
+    done = blocks * width
+    last, states, signals = mapped(arguments[0], *[argument[:, :done] for argument in arguments[1:5]],
+                                   ca.repmat(arguments[5], 1, blocks), ca.repmat(arguments[6], 1, blocks))
+    states, signals = [states], [signals]
+    if rest:   # a run's last, shorter chunk on the virtual machine
+        _, more_states, more_signals = _block(step, rest)(last[:, -1], *[argument[:, done:] for argument in
+                                                                          arguments[1:5]], *arguments[5:])
+        states.append(more_states)
+        signals.append(more_signals)
+    return ca.Function("closed_loop", arguments, [ca.horzcat(*states), ca.horzcat(*signals)],
+                       [step.name_in(i) for i in range(7)], ["states", "signals"])
 
 
 class ChunkRunner:
@@ -66,6 +108,7 @@ class ChunkRunner:
         self._steps: dict[int, ca.Function] = {}
         self._built: dict[tuple[int, int], ca.Function] = {}
         self._buffers: dict[tuple[int, int], tuple] = {}
+        self._data: dict[tuple[bytes, int], np.ndarray] = {}
 
     def function(self, steps: int, substeps: int) -> ca.Function:
         """The loop over ``steps`` samples with ``substeps`` RK4 sub-steps each, built once per length.
@@ -79,17 +122,33 @@ class ChunkRunner:
         if self.loop.compile:
             steps = CHUNK
         if (substeps, steps) not in self._built:
+            exponential = self.loop.integrator == "exponential"
             if substeps not in self._steps:
-                self._steps[substeps] = closed_loop_step(self.loop, substeps)
+                self._steps[substeps] = (exponential_step if exponential else closed_loop_step)(self.loop, substeps)
             step = self._steps[substeps]
-            mapped = step.mapaccum("closed_loop_samples", steps)
-            arguments = [ca.MX.sym(step.name_in(i), step.size1_in(i), 1 if i in (0, 5) else steps) for i in range(6)]
-            # the parameters are the same at every sample: repeated inside, not handed over per sample
-            loop = ca.Function("closed_loop", arguments,
-                               mapped(*arguments[:5], ca.repmat(arguments[5], 1, steps)),
-                               [step.name_in(i) for i in range(6)], ["states", "signals"])
+            if exponential:
+                loop = _chained(step, steps)
+            else:
+                mapped = step.mapaccum("closed_loop_samples", steps)
+                arguments = [ca.MX.sym(step.name_in(i), step.size1_in(i), 1 if i in (0, 5) else steps)
+                             for i in range(6)]
+                # the parameters are the same at every sample: repeated inside, not handed over per sample
+                loop = ca.Function("closed_loop", arguments,
+                                   mapped(*arguments[:5], ca.repmat(arguments[5], 1, steps)),
+                                   [step.name_in(i) for i in range(6)], ["states", "signals"])
             self._built[(substeps, steps)] = compiled.compiled(loop) if self.loop.compile else loop
         return self._built[(substeps, steps)]
+
+    def data(self, values: np.ndarray, substeps: int) -> np.ndarray:
+        """The exponential integrator's data for the plant of parameters ``values`` at ``substeps``
+        (:func:`~mrcontrol.closedloop.exponential.exponential_data`), computed once per run's plant
+        (the last :data:`DATA_KEPT` kept)."""
+        key = (np.ascontiguousarray(values, float).tobytes(), substeps)
+        if key not in self._data:
+            if len(self._data) >= DATA_KEPT:
+                self._data.pop(next(iter(self._data)))
+            self._data[key] = np.ascontiguousarray(exponential_data(self.loop, values, substeps), dtype=float)
+        return self._data[key]
 
     def _buffer(self, steps: int, substeps: int):
         """The function buffer of :meth:`function` (made once: making one costs a millisecond)."""
@@ -108,6 +167,9 @@ class ChunkRunner:
             block = part[:, start: start + length]
             buffer.set_arg(index, block.ravel(order="F").data if block.size else block.data)
         buffer.set_arg(5, values.data)
+        if self.loop.integrator == "exponential":
+            data = self.data(values, substeps)
+            buffer.set_arg(6, data.data)
         buffer.set_res(0, states.ravel(order="F").data)  # views of F-ordered arrays: written in place
         buffer.set_res(1, recorded[:, start: start + length].ravel(order="F").data)
         evaluate()

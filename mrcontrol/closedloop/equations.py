@@ -40,8 +40,8 @@ if TYPE_CHECKING:  # pragma: no cover - types only: closedloop imports this modu
     from .loop import ClosedLoop
     from ..vehicles import Vehicle
 
-__all__ = ["closed_loop_equations", "damper_field", "damper_field_names", "parameter_pattern", "parameter_values",
-           "recorded_signal_names", "with_damper_fields"]
+__all__ = ["closed_loop_equations", "damper_equations", "damper_field", "damper_field_names", "parameter_pattern",
+           "parameter_values", "plant_matrices", "recorded_signal_names", "site_output_rows", "with_damper_fields"]
 
 
 def _sparsity(mask: np.ndarray) -> ca.Sparsity:
@@ -142,6 +142,25 @@ def parameter_values(loop: ClosedLoop, vehicle: Vehicle | None = None, dampers: 
     return np.concatenate([values, np.array(extra, float)])
 
 
+def plant_matrices(loop: ClosedLoop, values: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The plant's ``A``, ``B``, ``C``, ``D`` (dense) that the parameter vector ``values``
+    (:func:`parameter_values`) holds: the inverse of :func:`parameter_values` for the vehicle's part."""
+    plant = loop.plant
+    half = plant.nstates // 2
+    pattern = parameter_pattern(loop)
+    values = np.ravel(np.asarray(values, float))
+    matrices, offset = [], 0
+    for mask in pattern:
+        matrix = np.zeros(mask.shape)
+        count = int(mask.sum())
+        matrix.T[mask.T] = values[offset: offset + count]   # column-major, as parameter_values takes them
+        offset += count
+        matrices.append(matrix)
+    a = np.vstack([np.asarray(plant.A[:half], float), matrices[0]])
+    b = np.vstack([np.zeros((half, plant.ninputs)), matrices[1]])
+    return a, b, matrices[2], matrices[3]
+
+
 def damper_field_names(model) -> tuple[str, ...]:
     """The parameters of damper ``model`` a parameter file sets (its fields with a unit), with those
     of the damper it wraps (a :class:`~mrcontrol.dampers.CommandLag`'s inner one) and the lag's
@@ -202,6 +221,82 @@ def _site_forces(models: list, state: ca.SX, offset: int, strokes: ca.SX, veloci
     return damper_rates, tensions, damper_states
 
 
+def site_output_rows(loop: ClosedLoop) -> tuple[list[int], list[int]]:
+    """The rows of the plant's outputs that are each site's stroke, and each site's stroke velocity."""
+    outputs = list(loop.plant.output_labels)
+    return ([outputs.index(stroke) for _, stroke, _ in loop.sites.values()],
+            [outputs.index(velocity) for _, _, velocity in loop.sites.values()])
+
+
+def _parameter_pieces(loop: ClosedLoop) -> tuple[ca.SX, list[ca.SX]]:
+    """The parameter symbol of the equations and its pieces: the entries of the acceleration rows of
+    ``A``, of ``B``, ``C``, ``D`` (:func:`parameter_pattern`), then the damper parameters (if any)."""
+    counts = [int(mask.sum()) for mask in parameter_pattern(loop)]
+    damper_count = sum(len(names) for names in loop.damper_parameters.values())
+    parameters = ca.SX.sym("parameters", sum(counts) + damper_count)
+    pieces = ca.vertsplit(parameters, list(np.cumsum([0] + counts)) + ([sum(counts) + damper_count]
+                                                                        if damper_count else []))
+    return parameters, pieces
+
+
+def _plant_models(loop: ClosedLoop, pieces: list[ca.SX]) -> tuple[list, list]:
+    """The plant's damper models (those with parameters as inputs take the symbols of ``pieces[4]``) and
+    the force each carries at rest, which the vehicle's static equilibrium holds."""
+    models = list(loop.actuator_models.values())
+    # the vehicle's static equilibrium carries each damper's force at rest (the gas
+    # accumulator's preload of the Bouc-Wen models): the plant sees the force about it
+    static_forces: list = [0.0 if m is None or loop.start == "zero" else float(m.static_force()) for m in models]
+    plant_models: list = list(models)
+    if len(pieces) > 4:   # the plant's dampers with some parameters as inputs (a sampled car's, mrcontrol.study)
+        values = ca.vertsplit(pieces[4])
+        for i, site in enumerate(loop.actuator_models):
+            fed = loop.damper_parameters.get(site, ())
+            if not fed:
+                continue
+            plant_models[i] = with_damper_fields(loop.dampers[site], dict(zip(fed, values[:len(fed)])))
+            values = values[len(fed):]
+            if loop.start != "zero":
+                low = plant_models[i].command_range[0]
+                static_forces[i] = plant_models[i].equations(ca.DM(plant_models[i].initial_state()), 0.0, 0.0,
+                                                             low)[1]
+    return plant_models, static_forces
+
+
+def damper_equations(loop: ClosedLoop) -> ca.Function:
+    """The dampers of the loop on their own, the vehicle's strokes and stroke velocities given.
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        The loop: its sites, actuator models, start and damper parameters.
+
+    Returns
+    -------
+    casadi.Function
+        ``dampers(damper_state, outputs, command, parameters) -> (damper_rates, forces)``: the
+        derivative of every damper's internal state (the states after the vehicle's in
+        :func:`closed_loop_equations`), given ``outputs`` (each site's stroke, then each site's
+        stroke velocity: :func:`site_output_rows`), and the force each site puts on the plant's
+        force input (minus its tension about the static equilibrium), as in
+        :func:`closed_loop_equations`: ``rates = [A x + B u; damper_rates]`` where ``u`` holds
+        ``forces`` at the force inputs.
+    """
+    parameters, pieces = _parameter_pieces(loop)
+    models = list(loop.actuator_models.values())
+    damper_sizes = [0 if m is None else len(m.state_names) for m in models]
+    plant_models, static_forces = _plant_models(loop, pieces)
+    sites = len(models)
+    state = ca.SX.sym("damper_state", sum(damper_sizes))
+    outputs = ca.SX.sym("outputs", 2 * sites)
+    command = ca.SX.sym("command", sites)
+    damper_rates, tensions, _ = _site_forces(plant_models, state, 0, outputs[:sites], outputs[sites:], command,
+                                             damper_sizes, static_forces)
+    forces = ca.vertcat(*[-tension for tension in tensions]) if tensions else ca.SX(0, 1)
+    return ca.Function("dampers", [state, outputs, command, parameters],
+                       [ca.vertcat(*damper_rates) if damper_rates else ca.SX(0, 1), forces],
+                       ["damper_state", "outputs", "command", "parameters"], ["damper_rates", "forces"])
+
+
 def closed_loop_equations(loop: ClosedLoop) -> tuple[ca.Function, ca.Function]:
     """The continuous-time closed loop with the command held, as two CasADi functions.
 
@@ -222,36 +317,16 @@ def closed_loop_equations(loop: ClosedLoop) -> tuple[ca.Function, ca.Function]:
     plant = loop.plant
     n, n_in = plant.nstates, plant.ninputs
     pattern = parameter_pattern(loop)
-    counts = [int(mask.sum()) for mask in pattern]
-    damper_count = sum(len(names) for names in loop.damper_parameters.values())
-    parameters = ca.SX.sym("parameters", sum(counts) + damper_count)
-    pieces = ca.vertsplit(parameters, list(np.cumsum([0] + counts)) + ([sum(counts) + damper_count]
-                                                                        if damper_count else []))
+    parameters, pieces = _parameter_pieces(loop)
     acceleration_rows, b, c, d = (
         ca.SX(_sparsity(mask), piece) for mask, piece in zip(pattern, pieces[:4]))
     a = ca.vertcat(ca.DM(np.asarray(plant.A[: n // 2], float)), acceleration_rows)
     b = ca.vertcat(ca.SX(n // 2, n_in), b)
     outputs = list(plant.output_labels)
-    stroke_rows = [outputs.index(stroke) for _, stroke, _ in loop.sites.values()]
-    velocity_rows = [outputs.index(velocity) for _, _, velocity in loop.sites.values()]
+    stroke_rows, velocity_rows = site_output_rows(loop)
     models = list(loop.actuator_models.values())
     damper_sizes = [0 if m is None else len(m.state_names) for m in models]
-    # the vehicle's static equilibrium carries each damper's force at rest (the gas
-    # accumulator's preload of the Bouc-Wen models): the plant sees the force about it
-    static_forces: list = [0.0 if m is None or loop.start == "zero" else float(m.static_force()) for m in models]
-    plant_models: list = list(models)
-    if damper_count:   # the plant's dampers with some parameters as inputs (a sampled car's, mrcontrol.study)
-        values = ca.vertsplit(pieces[4])
-        for i, site in enumerate(loop.actuator_models):
-            fed = loop.damper_parameters.get(site, ())
-            if not fed:
-                continue
-            plant_models[i] = with_damper_fields(loop.dampers[site], dict(zip(fed, values[:len(fed)])))
-            values = values[len(fed):]
-            if loop.start != "zero":
-                low = plant_models[i].command_range[0]
-                static_forces[i] = plant_models[i].equations(ca.DM(plant_models[i].initial_state()), 0.0, 0.0,
-                                                             low)[1]
+    plant_models, static_forces = _plant_models(loop, pieces)
     disturbance_index = [list(plant.input_labels).index(name) for name in loop.disturbances]
     # a corner without an MR damper or actuator records its passive damper's force
     passive_forces = [outputs.index(loop.vehicle.signal(corner, "passive_force")) for corner in _unsited_corners(loop)]

@@ -51,7 +51,9 @@ from ..controllers.base import BuildContext, ControlLaw, Controller
 from ..controllers.skyhook import Passive
 from ..errors import UserError
 from ..limits import MEMORY_ENV, memory_budget
-from .equations import closed_loop_equations, damper_field_names, parameter_values, recorded_signal_names
+from .equations import (closed_loop_equations, damper_equations, damper_field_names, parameter_values,
+                        recorded_signal_names)
+from .exponential import INTEGRATORS, Layout, exponential_data, modal_basis, modal_states
 from .instruments import Driver, Sensor, random_inputs
 from ..response import Response
 from .step import UNROLLED_SUBSTEPS
@@ -61,7 +63,7 @@ from .substeps import (
 from ..vehicles import Vehicle
 
 __all__ = [
-    "BYTES_PER_SIGNAL_SAMPLE", "MAX_SUBSTEPS", "STARTS", "ClosedLoop", "Response",
+    "BYTES_PER_SIGNAL_SAMPLE", "INTEGRATORS", "MAX_SUBSTEPS", "STARTS", "ClosedLoop", "Response",
     # re-exported: the chunk length and the written-out sub-steps (.chunks, .step), the one memory
     # budget (mrcontrol.limits), the sub-step rules (.substeps)
     "CHUNK", "UNROLLED_SUBSTEPS", "MEMORY_ENV", "memory_budget",
@@ -100,6 +102,30 @@ def _derivative_names(names) -> dict[str, str]:
     return pairs
 
 
+class _DataCallback(ca.Callback):
+    """The exponential step's data from the loop's parameters, in numpy, as a CasADi function."""
+
+    def __init__(self, loop: ClosedLoop, substeps: int, n_parameters: int, n_data: int):
+        ca.Callback.__init__(self)
+        self.loop, self.substeps, self.sizes = loop, substeps, (n_parameters, n_data)
+        self.construct("exponential_data", {})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self.sizes[0], 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self.sizes[1], 1)
+
+    def eval(self, arg):
+        return [ca.DM(exponential_data(self.loop, np.asarray(arg[0], float).ravel(), self.substeps))]
+
+
 class ClosedLoop:
     """A vehicle with its dampers, actuators and controller, ready to simulate.
 
@@ -123,7 +149,9 @@ class ClosedLoop:
         internal dynamics over its working range, ``Damper.fastest_rate``, or the vehicle's
         fastest mode) to have ``rate * h <= 2.5``, inside RK4's stability limit of 2.78 on
         the negative real axis; the tests check that halving the sub-step changes the
-        indices by less than 0.1 % and that a tight solve_ivp agrees within 0.5 %.
+        indices by less than 0.1 % and that a tight solve_ivp agrees within 0.5 %. With
+        ``integrator = "exponential"``, the dampers' rates and their coupling alone
+        (:func:`~mrcontrol.closedloop.substeps.default_substeps`).
     compile : bool, optional
         Generate C code for the loop and compile it, kept in the on-disk cache of
         :mod:`mrcontrol.compiled` (faster; the first build of a loop compiles). Default
@@ -153,6 +181,12 @@ class ClosedLoop:
         are inputs of the loop, after the vehicle's matrices (:meth:`parameters`): the plant's
         damper takes them, the law keeps the nominal damper it was designed on, so that one
         built loop runs every sampled damper (mrcontrol.study's ``[uncertainty]``).
+    integrator : {"rk4", "exponential"}
+        How a sample is integrated: ``"rk4"`` (the default, and the reference), ``substeps`` RK4
+        sub-steps of the whole loop; ``"exponential"``, the linear vehicle advanced exactly (its
+        matrix exponential) and the dampers' states by RK4 over ``substeps`` sub-steps, which
+        then follow the dampers' rates alone (:mod:`mrcontrol.closedloop.exponential`).
+        :meth:`advance` and :meth:`substep` stay RK4 on either (the bound's step, the reference).
     """
 
     #: the continuous-time equations, built once by :meth:`equations`
@@ -163,7 +197,11 @@ class ClosedLoop:
                  sample_time: float = 1e-3, substeps: int | None = None, compile: bool | None = None,
                  design_vehicle: Vehicle | None = None, keep_passive: bool = True, start: str = "equilibrium",
                  sensors: dict[str, Sensor] | None = None, drivers: dict[str, Driver] | None = None,
-                 damper_parameters: dict[str, tuple[str, ...]] | None = None):
+                 damper_parameters: dict[str, tuple[str, ...]] | None = None, integrator: str = "rk4"):
+        if integrator not in INTEGRATORS:
+            raise UserError(f"integrator: expected one of {', '.join(INTEGRATORS)}, got {integrator!r}")
+        #: how a sample is integrated (:data:`~mrcontrol.closedloop.exponential.INTEGRATORS`)
+        self.integrator = integrator
         self.vehicle = vehicle
         self.dampers = dict(dampers or {})
         sites = vehicle.actuator_sites()
@@ -287,6 +325,36 @@ class ClosedLoop:
         """
         return parameter_values(self, vehicle, dampers)
 
+    def damper_function(self) -> ca.Function:
+        """The dampers on their own, the strokes and stroke velocities given, built once
+        (:func:`mrcontrol.closedloop.equations.damper_equations`): ``(damper_state, outputs, command,
+        parameters) -> (damper_rates, forces)``."""
+        if not hasattr(self, "_dampers_function"):
+            self._dampers_function = damper_equations(self)
+        return self._dampers_function
+
+    # -- the exponential integrator (mrcontrol.closedloop.exponential) -------------------------------
+    @property
+    def modal(self) -> bool:
+        """Whether the exponential integrator advances the vehicle in modal coordinates (its nominal
+        plant has a well-conditioned modal basis, :func:`~mrcontrol.closedloop.exponential.modal_basis`)."""
+        if not hasattr(self, "_modal"):
+            self._modal = modal_basis(np.asarray(self.plant.A, float)) is not None
+        return self._modal
+
+    def exponential_layout(self, substeps: int) -> Layout:
+        """Where the exponential step's matrices sit in its data input, at ``substeps`` (built once)."""
+        layouts = self.__dict__.setdefault("_layouts", {})
+        if substeps not in layouts:
+            layouts[substeps] = Layout(self, substeps)
+        return layouts[substeps]
+
+    def exponential_data(self, parameters: np.ndarray | None = None, substeps: int | None = None) -> np.ndarray:
+        """The exponential step's data input for the plant of ``parameters`` (default :meth:`parameters`)
+        at ``substeps`` (default :attr:`substeps`): :func:`~mrcontrol.closedloop.exponential.exponential_data`."""
+        values = self.parameters() if parameters is None else np.ravel(np.asarray(parameters, float))
+        return exponential_data(self, values, substeps or self.substeps)
+
     def equations(self) -> tuple[ca.Function, ca.Function]:
         """The continuous-time closed loop with the command held, as two CasADi functions,
         built once (:func:`mrcontrol.closedloop.equations.closed_loop_equations`).
@@ -334,19 +402,32 @@ class ClosedLoop:
 
     # -- running (mrcontrol.closedloop.chunks) -----------------------------------------------------
     def function(self, steps: int, substeps: int | None = None) -> ca.Function:
-        """The loop over ``steps`` samples with ``substeps`` (default :attr:`substeps`) RK4
-        sub-steps each, built once per length, then reused: ``(state, disturbance_now,
+        """The loop over ``steps`` samples with ``substeps`` (default :attr:`substeps`) sub-steps
+        each, built once per length, then reused: ``(state, disturbance_now,
         disturbance_next, time, noise, parameters) -> (states, signals)`` with one column per
-        sample, but the start state and the parameters, one column for the whole chunk.
+        sample, but the start state and the parameters, one column for the whole chunk (with the
+        exponential integrator, its data are computed from the parameters at each call).
 
         A compiled loop is built for :data:`CHUNK` samples only (and compiled once, or
         loaded from the cache); :meth:`simulate` runs a shorter final chunk through it
         and keeps the samples it asked for (:meth:`mrcontrol.closedloop.chunks.ChunkRunner.function`).
         """
-        return self._runner.function(steps, substeps or self.substeps)
+        substeps = substeps or self.substeps
+        function = self._runner.function(steps, substeps)
+        if self.integrator != "exponential":
+            return function
+        # the exponential step takes its data beside the parameters: computed here from them (numpy, on
+        # CasADi's virtual machine); the runs hand them over themselves (ChunkRunner)
+        data = _DataCallback(self, substeps, function.size1_in(5), function.size1_in(6))
+        arguments = [ca.MX.sym(function.name_in(i), function.sparsity_in(i)) for i in range(6)]
+        wrapped = ca.Function("closed_loop", arguments, function(*arguments, data(arguments[5])),
+                              [function.name_in(i) for i in range(6)], ["states", "signals"])
+        wrapped.callback = data   # kept alive with the function
+        return wrapped
 
     def initial_state(self) -> np.ndarray:
-        """Vehicle at rest in its static equilibrium, dampers at their initial state, commands low."""
+        """Vehicle at rest in its static equilibrium, dampers at their initial state, commands low (then the
+        instruments' states and, with the exponential integrator, the vehicle's in modal coordinates)."""
         parts = [np.zeros(self.plant.nstates)]
         parts += [m.initial_state() for m in self.actuator_models.values() if m is not None]
         parts.append(np.asarray(self.law.initial_state, float))
@@ -356,6 +437,8 @@ class ClosedLoop:
         parts += [np.zeros(sensor.state_size) for sensor in self.sensors.values()]
         parts += [np.full(driver.state_size, self.dampers[site].command_range[0])
                   for site, driver in self.drivers.items()]
+        # the exponential integrator's vehicle state in modal coordinates, last (at rest: zero)
+        parts.append(np.zeros(modal_states(self)))
         return np.concatenate([np.ravel(p) for p in parts])
 
     # -- a run's inputs and response ---------------------------------------------------

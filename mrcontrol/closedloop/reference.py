@@ -37,7 +37,7 @@ def simulate_reference(loop: ClosedLoop, time: np.ndarray, disturbances: dict[st
     start = loop.initial_state()
     state = start[:n_state]
     law_state = start[n_state: n_state + len(law.initial_state)]
-    held = start[n_state + len(law.initial_state):]
+    held = start[n_state + len(law.initial_state):][: rates.size1_in(1)]
     low, high = loop.command_limits()
     index = [loop.signal_names.index(name) for name in law.measurements]
     recorded = []

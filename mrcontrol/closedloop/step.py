@@ -31,12 +31,13 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
+from .exponential import UNROLLED_EXPONENTIAL_SUBSTEPS, modal_states, sample_integration
 from .instruments import RANDOM_PER_SENSOR, driver_update, sensor_update
 
 if TYPE_CHECKING:  # pragma: no cover - types only: closedloop imports this module
     from .loop import ClosedLoop
 
-__all__ = ["UNROLLED_SUBSTEPS", "advance", "closed_loop_step", "instrument_states", "rk4_substep"]
+__all__ = ["UNROLLED_SUBSTEPS", "advance", "closed_loop_step", "exponential_step", "instrument_states", "rk4_substep"]
 
 #: up to this many RK4 sub-steps the step is written out rather than looped: the benchmark's
 #: 5 sub-steps 6.6 -> 5.2 ms a 10-s run compiled; more would grow the code and the compile time
@@ -238,5 +239,46 @@ def closed_loop_step(loop: ClosedLoop, substeps: int) -> ca.Function:
                        ["next_state", "signals"])
     if kind is ca.SX and substeps <= UNROLLED_SUBSTEPS:
         # a few sub-steps run faster written out (SX, common subexpressions once) than looped
+        return step.expand("closed_loop_step", {"cse": True})
+    return step
+
+
+def exponential_step(loop: ClosedLoop, substeps: int) -> ca.Function:
+    """One controller sample with the exponential integrator (:mod:`mrcontrol.closedloop.exponential`):
+    measure, update the command and record as :func:`closed_loop_step` does, then advance the vehicle
+    exactly and its dampers by RK4 over ``substeps`` sub-steps.
+
+    Returns
+    -------
+    casadi.Function
+        ``closed_loop_step(state, disturbance_now, disturbance_next, time, noise, parameters, data)
+        -> (next_state, signals)``: :func:`closed_loop_step`'s, with the matrices of
+        :func:`~mrcontrol.closedloop.exponential.exponential_data` as ``data``, and ``state`` followed by
+        the vehicle's state in modal coordinates (:func:`~mrcontrol.closedloop.exponential.modal_states`);
+        written out (SX) up to :data:`~mrcontrol.closedloop.exponential.UNROLLED_EXPONENTIAL_SUBSTEPS`
+        sub-steps.
+    """
+    kind = ca.MX if loop.law.function.is_a("MXFunction") else ca.SX
+    sample = _sample(loop, kind)
+    rates, _ = loop.equations()
+    n_state, n_act = rates.size1_in(0), rates.size1_in(1)
+    n_law, n_disturbance, n_parameters = len(loop.law.initial_state), rates.size1_in(2), rates.size1_in(3)
+    n_noise = len(loop.law.measurements) + RANDOM_PER_SENSOR * len(loop.sensors)
+    n_instruments = instrument_states(loop)
+    integrate = sample_integration(loop, substeps)
+    n_loop, n_modal = n_state + n_law + n_act + n_instruments, modal_states(loop)
+    arguments = [ca.MX.sym("state", n_loop + n_modal),
+                 ca.MX.sym("disturbance_now", n_disturbance),
+                 ca.MX.sym("disturbance_next", n_disturbance), ca.MX.sym("time"),
+                 ca.MX.sym("noise", n_noise), ca.MX.sym("parameters", n_parameters),
+                 ca.MX.sym("data", integrate.size1_in(5))]
+    state, now, following, _, _, values, data = arguments
+    next_law, command, *instruments, recorded = sample(state[:n_loop], *[arguments[i] for i in (1, 3, 4, 5)])
+    advanced = integrate(ca.vertcat(state[:n_state], state[n_loop:]), command, now, following, values, data)
+    step = ca.Function("closed_loop_step", arguments, [ca.vertcat(advanced[:n_state], next_law, command, *instruments,
+                                                                  advanced[n_state:]), recorded],
+                       ["state", "disturbance_now", "disturbance_next", "time", "noise", "parameters", "data"],
+                       ["next_state", "signals"])
+    if kind is ca.SX and substeps <= UNROLLED_EXPONENTIAL_SUBSTEPS:
         return step.expand("closed_loop_step", {"cse": True})
     return step

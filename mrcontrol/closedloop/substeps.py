@@ -19,13 +19,18 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover - types only: closedloop imports this module
     from .loop import ClosedLoop
 
-__all__ = ["ASSUMED_STROKE_VELOCITY", "RK4_STABILITY", "STABLE_RATE_STEP", "SUBSTEP_GROWTH", "SUBSTEP_TRIES",
-           "UNSTABLE_SAMPLES", "default_substeps", "needed_substeps", "rate_checks", "rates_along"]
+__all__ = ["ASSUMED_STROKE_VELOCITY", "COUPLING_STABLE_RATE_STEP", "RK4_STABILITY", "STABLE_RATE_STEP",
+           "SUBSTEP_GROWTH", "SUBSTEP_TRIES", "UNSTABLE_SAMPLES", "default_substeps", "needed_substeps", "rate_checks",
+           "rates_along"]
 
 #: the largest ``rate * h`` the default sub-step allows (RK4 is stable up to 2.78)
 STABLE_RATE_STEP = 2.5
 #: RK4's stability limit on the negative real axis (the root of 1 - x + x^2/2 - x^3/6 + x^4/24 = 1)
 RK4_STABILITY = 2.785
+#: the largest ``rate * h`` of the dampers' coupling with the vehicle the exponential integrator's
+#: first sub-step allows: the coupling is explicit, its amplification on a viscous coupling
+#: ``1 - x + x^2/2`` (Heun's), stable up to 2 (mrcontrol.closedloop.exponential)
+COUPLING_STABLE_RATE_STEP = 1.8
 
 #: the stroke velocity (m/s) a run's first sub-step is chosen for; a run whose dampers then
 #: pass RK4's stability limit along the run is run again with the sub-step that holds it
@@ -57,17 +62,29 @@ def default_substeps(loop: ClosedLoop) -> int:
     fastest element with stroke velocities up to :data:`ASSUMED_STROKE_VELOCITY`: each
     damper's internal dynamics over its working range, and the vehicle with its dampers
     linearised at rest at every command (a stateless damper's smoothed sign is a steep
-    viscous slope there)."""
+    viscous slope there).
+
+    With the exponential integrator (``loop.integrator``) the vehicle's own modes are integrated
+    exactly and do not count: the linearisation less the vehicle's state matrix (the dampers'
+    states and their coupling with the vehicle, which the splitting treats explicitly) is held to
+    ``rate * h <=`` :data:`COUPLING_STABLE_RATE_STEP`."""
     rates = [model.fastest_rate(max_velocity=ASSUMED_STROKE_VELOCITY) for model in loop.dampers.values()]
     rates_function, _ = loop.equations()
     state = ca.SX.sym("state", rates_function.size1_in(0))
     command = ca.SX.sym("command", rates_function.size1_in(1))
     jacobian = ca.Function("jacobian", [state, command], [ca.jacobian(rates_function(
         state, command, np.zeros(rates_function.size1_in(2)), loop.parameters()), state)])
+    exponential = loop.integrator == "exponential"
+    n = loop.plant.nstates
     for corner in loop.command_limits():
         matrix = np.asarray(jacobian(loop.initial_state()[: state.numel()],
                                      np.nan_to_num(corner, posinf=0.0, neginf=0.0)))
-        rates.append(float(np.abs(np.linalg.eigvals(matrix)).max()) if matrix.size else 0.0)
+        if exponential:   # the vehicle is advanced exactly: only the dampers and their coupling count
+            matrix[:n, :n] -= np.asarray(loop.plant.A, float)
+            scale = STABLE_RATE_STEP / COUPLING_STABLE_RATE_STEP
+        else:
+            scale = 1.0
+        rates.append(scale * float(np.abs(np.linalg.eigvals(matrix)).max()) if matrix.size else 0.0)
     return max(1, math.ceil(loop.sample_time * max(rates) / STABLE_RATE_STEP))
 
 

@@ -13,7 +13,9 @@ step, in the order :func:`export_design` takes them:
 - :mod:`~mrcontrol.export.build`: the host check (``-std=c99 -Wall -Wextra -Werror -pedantic``) and the
   Cortex-M4F build;
 - :mod:`~mrcontrol.export.fmu`: the FMI 2.0 co-simulation FMU;
-- :mod:`~mrcontrol.export.writer`: the folder, whole or not at all, and its ``README.md``.
+- :mod:`~mrcontrol.export.writer`: the folder, whole or not at all, and its ``README.md``;
+- :mod:`~mrcontrol.export.figures`: what a design report says of an exported design (step time, code sizes,
+  its C run in the loop: :mod:`mrcontrol.study.sil`).
 
 ``docs/export.md`` goes from a design to an ECU.
 
@@ -29,11 +31,12 @@ Examples
 
 from .build import TOLERANCE, check_law, cortex_m4f_sizes
 from .csource import PRECISIONS, generated_code
+from .figures import export_figures, exportable
 from .fmu import model_description, write_fmu
 from .law import ExportedLaw, Port, c_identifier, exported_law
 from .vectors import DURATION, Vectors, closed_loop_vectors, replay
 from .writer import export_design, fmpy_check
 
 __all__ = ["DURATION", "PRECISIONS", "TOLERANCE", "ExportedLaw", "Port", "Vectors", "c_identifier", "check_law",
-           "closed_loop_vectors", "cortex_m4f_sizes", "export_design", "exported_law", "fmpy_check",
-           "generated_code", "model_description", "replay", "write_fmu"]
+           "closed_loop_vectors", "cortex_m4f_sizes", "export_design", "export_figures", "exportable", "exported_law",
+           "fmpy_check", "generated_code", "model_description", "replay", "write_fmu"]

@@ -24,7 +24,7 @@ from ..compiled import compiler_command
 from ..errors import UserError
 
 __all__ = ["ARM_COMPILER", "CORTEX_M4F", "OPTIMIZATION", "TOLERANCE", "WARNINGS", "Compiler", "arm_compiler",
-           "check_law", "cortex_m4f_sizes", "host_compiler"]
+           "check_law", "cortex_m4f_sizes", "host_compiler", "host_sizes"]
 
 #: every exported file compiles with these: C99, every warning an error
 WARNINGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -85,8 +85,8 @@ def check_law(sources: Path, build: Path, identifier: str, precision: str, compi
     -------
     dict
         ``samples``, ``max_absolute``, ``max_relative`` (and ``sample``, ``output`` where it is),
-        ``ns_per_step`` (the host's time per step), ``compiler``, ``flags``, ``tolerance`` (``None`` in
-        single precision) and ``passed``.
+        ``ns_per_step`` (the host's time per step), ``host_size`` (:func:`host_sizes` of ``NAME.o``),
+        ``compiler``, ``flags``, ``tolerance`` (``None`` in single precision) and ``passed``.
     """
     obj = build / f"{identifier}.o"
     if not obj.exists():
@@ -103,11 +103,26 @@ def check_law(sources: Path, build: Path, identifier: str, precision: str, compi
         raise UserError(f"{identifier}_test failed (exit {result.returncode}): {result.stderr.strip()}")
     figures = json.loads(result.stdout.replace("inf", "Infinity"))  # C's printf of HUGE_VAL (a NaN output)
     figures.pop("sink", None)
+    figures["host_size"] = host_sizes(obj)
     tolerance = TOLERANCE if precision == "double" else None
     figures.update(compiler=" ".join(compiler.command), flags=" ".join(compiler.flags), precision=precision,
                    tolerance=tolerance,
                    passed=bool(tolerance is None or figures["max_relative"] <= tolerance))
     return figures
+
+
+def host_sizes(obj: Path) -> dict:
+    """The text, data and bss bytes of the host's object ``obj`` (``size``, GNU binutils' or the system's), or
+    ``{"skipped": reason}`` where no ``size`` is found or it cannot read the object."""
+    size = shutil.which("size")
+    if size is None:
+        return {"skipped": "size not found on PATH: no host code size"}
+    try:
+        output = subprocess.run([size, str(obj)], capture_output=True, text=True, check=True).stdout.splitlines()
+        text, data, bss = (int(value) for value in output[1].split()[:3])
+    except (OSError, subprocess.CalledProcessError, IndexError, ValueError):
+        return {"skipped": f"{size} could not read {obj.name}: no host code size"}
+    return {"text": text, "data": data, "bss": bss}
 
 
 def cortex_m4f_sizes(source: Path, build: Path, identifier: str) -> dict:

@@ -26,10 +26,8 @@ from __future__ import annotations
 
 import hashlib
 import keyword
-import pickle
 import re
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -38,6 +36,7 @@ from ..closedloop import ClosedLoop
 from ..controllers import ControlLaw
 from ..errors import UserError
 from ..study import RunOptions, Scenario, Study
+from ..study.sil import design_digest
 
 __all__ = ["C_KEYWORDS", "ExportedLaw", "Port", "c_identifier", "design_digest", "exported_law", "first_scenario",
            "signal_unit"]
@@ -153,27 +152,6 @@ class ExportedLaw:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
-def design_digest(study: Study, design: str) -> str:
-    """SHA-256 of what design ``design`` of ``study`` is built from: its table read (controller, actuation,
-    sample time...), the vehicle and damper files named, the overrides, and the bytes of those files."""
-    spec = study.designs[design]
-    files = [study.file, study.model, *study.dampers.values(), *([spec.design_model] if spec.design_model else [])]
-    contents = []
-    for path in files:
-        try:
-            contents.append(Path(path).read_bytes())
-        except OSError:
-            contents.append(b"")
-    try:
-        identity = pickle.dumps((spec, study.model_overrides, study.damper_overrides, study.overrides))
-    except (pickle.PicklingError, TypeError, AttributeError):
-        identity = repr((spec, study.model_overrides, study.damper_overrides, study.overrides)).encode()
-    digest = hashlib.sha256(identity)
-    for content in contents:
-        digest.update(hashlib.sha256(content).digest())
-    return digest.hexdigest()
-
-
 def first_scenario(study: Study, design: str) -> Scenario:
     """The first scenario of the file that ``design`` runs on."""
     for name, scenario in study.scenarios.items():
@@ -236,6 +214,8 @@ def exported_law(study: Study, design: str, store: dict | None = None) -> Export
         For an unknown design, a bound, a design without actuators or a law that calls Python.
     """
     _refuse(study, design)
+    if study.designs[design].sil is not None:   # its CasADi law, not the C it runs in the loop (its sil key)
+        study = study.with_design(replace(study.designs[design], sil=None))
     scenario = first_scenario(study, design)
     loop = study.closed_loop(design, scenario.model, store, scenario.start, RunOptions(compile=False))
     law = loop.law

@@ -165,7 +165,9 @@ def readme_text(law: ExportedLaw, precision: str, vectors: Vectors, result: dict
             if check["tolerance"] is not None else "(single precision: reported, not bounded)"
         lines += [f"- compiled with `{check['compiler']} {check['flags']}` and replayed: largest relative "
                   f"difference {check['max_relative']:.3g}, absolute {check['max_absolute']:.3g} {verdict}; "
-                  f"{check['ns_per_step']:.3g} ns per step on the host that exported it."]
+                  f"{check['ns_per_step']:.3g} ns per step on the host that exported it"
+                  + (f"; its object: text {size['text']} B, data {size['data']} B, bss {size['bss']} B."
+                     if "text" in (size := check.get("host_size") or {}) else ".")]
     else:
         lines += ["- not compiled here: `mrcontrol export ... --check` compiles and replays the vectors."]
     cortex = result.get("cortex_m4f")

@@ -13,6 +13,7 @@ import datetime
 import json
 import math
 import os
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -36,7 +37,7 @@ from .model import COMPARISON_FIGURE, ROBUSTNESS_FIGURE, ModelModes, Report, Rob
 from .runs import run_realisation, signal_units
 from .text import shown
 
-__all__ = ["BUMP_LEAD", "BUMP_TAIL", "build_report", "bump_window", "check_report_folder", "write_report"]
+__all__ = ["BUMP_LEAD", "BUMP_TAIL", "Exporter", "build_report", "bump_window", "check_report_folder", "write_report"]
 
 #: a bump's time history starts this long before the front wheel reaches the bump, s
 BUMP_LEAD = 0.1
@@ -122,8 +123,14 @@ def _realisations(study: Study, counts: dict[str, int], traced: dict, options: R
     return runs, traces
 
 
+#: ``exporter(study, designs, evaluation, options) -> design -> figures``: what :func:`build_report` asks of each
+#: exported design (:func:`mrcontrol.export.export_figures`, handed in by the command line)
+Exporter = Callable[[Study, tuple[str, ...], Evaluation, RunOptions], dict]
+
+
 def build_report(study: Study, realisations: int | None = None, scenarios: list[str] | None = None,
-                 command: str = "", options: RunOptions | None = None) -> Report:
+                 command: str = "", options: RunOptions | None = None, exports: list[str] | None = None,
+                 exporter: Exporter | None = None) -> Report:
     """Run ``study`` and gather its report.
 
     Parameters
@@ -144,6 +151,11 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
         realisations run on (:func:`~mrcontrol.report.runs.run_realisation`; default here, one after
         another; the results do not depend on it) and ``progress(done, total)`` as the runs
         (scenario and realisation) finish.
+    exports : list of str, optional
+        The designs of the section of exported designs (default ``[report] export``; none: no section).
+    exporter : callable, optional
+        How they are exported and measured (:data:`Exporter`: :func:`mrcontrol.export.export_figures`, which
+        the command line hands in); needed where there are designs to export.
 
     Returns
     -------
@@ -159,6 +171,7 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
     published, report_options = study.published, study.report
     count = report_options.realisations_or(realisations)
     names = pick_scenarios(study, scenarios)
+    exported = _exported(study, exports, exporter)
     own, plans, not_drawn = _plans(study, names)
     traced: dict[str, dict[str, tuple[str, ...]]] = {name: {} for name in names}
     for plan in own + plans:
@@ -186,6 +199,7 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
     files, models = _files(study)
     evaluation = Evaluation(str(study.file), study.baseline, tuple(runs[name][0] for name in names))
     robustness = _robustness(study, names, evaluation, run_options) if study.uncertainty else None
+    figures = exporter(study, exported, evaluation, run_options) if exported and exporter is not None else {}
     return Report(
         study=study, command=command,
         date=datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
@@ -193,7 +207,22 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
         published=published, comparisons=tuple(comparisons), not_compared=tuple(not_compared),
         spread=tuple(spread_of(study, runs, seeds)), figures=tuple(plans), not_drawn=tuple(not_drawn),
         traces=traces, units={name: signal_units(study, study.scenarios[name].model) for name in names},
-        robustness=robustness)
+        robustness=robustness, exports=figures)
+
+
+def _exported(study: Study, exports: list[str] | None, exporter: Exporter | None) -> tuple[str, ...]:
+    """The designs the report exports (``exports``, else ``[report] export``), each a causal design of the file
+    (checked before anything runs), and an exporter to measure them."""
+    chosen = tuple(dict.fromkeys(study.report.export if exports is None else exports))
+    causal = [name for name, design in study.designs.items() if not design.runner.is_bound]
+    for name in chosen:
+        if name not in causal:
+            raise UserError(f"{study.file}: no causal design '{name}' to export; causal designs: "
+                            f"{', '.join(causal)}", parameter="exports")
+    if chosen and exporter is None:
+        raise UserError(f"exporting {', '.join(chosen)} needs an exporter: build_report(..., "
+                        "exporter=mrcontrol.export.export_figures)", parameter="exporter")
+    return chosen
 
 
 def _robustness(study: Study, names: list[str], evaluation: Evaluation, options: RunOptions) -> Robustness:

@@ -123,6 +123,9 @@ class Report:
     units: dict[str, dict[str, str]] = field(default_factory=dict, repr=False)
     #: with ``[uncertainty]``: the sampled cars and each one's figures (:func:`mrcontrol.study.robustness.run_cars`)
     robustness: Robustness | None = None
+    #: with ``--export`` or ``[report] export``: design -> what its export measured and how its C ran in the loop
+    #: (:func:`mrcontrol.export.export_figures`)
+    exports: dict[str, dict] = field(default_factory=dict)
 
     @property
     def title(self) -> str:
@@ -172,6 +175,7 @@ class Report:
             "figures": [{"file": f.filename, "title": f.title, "scenario": f.scenario, "kind": f.kind,
                          "signals": list(f.signals), "designs": list(f.designs)} for f in self.figures],
             **({"robustness": self.robustness.to_json()} if self.robustness is not None else {}),
+            **({"exports": self.exports} if self.exports else {}),
         }
 
     def worst(self, count: int = WORST_SHOWN) -> list[int]:
@@ -184,8 +188,8 @@ class Report:
         """The report as blocks (:class:`Heading`, :class:`Paragraph`, :class:`Table`, ...), in order."""
         return (self._head_blocks() + self._summary_blocks() + self._warning_blocks() + self._score_blocks()
                 + self._published_blocks()
-                + self._spread_blocks() + self._robustness_blocks() + self._mode_blocks() + self._figure_blocks()
-                + self._source_blocks())
+                + self._spread_blocks() + self._robustness_blocks() + self._export_blocks() + self._mode_blocks()
+                + self._figure_blocks() + self._source_blocks())
 
     def _unit(self, scenario: str, signal: str) -> str:
         return self.units.get(scenario, {}).get(signal, "")
@@ -410,6 +414,54 @@ class Report:
                              tuple(rows)),
                        Image(ROBUSTNESS_FIGURE.format(scenario=scenario), f"{signal} {index} across the cars")]
         return blocks
+
+    def _export_blocks(self) -> list:
+        """With ``--export`` or ``[report] export``: each exported design's step time, code sizes and its C in the
+        loop against its CasADi law."""
+        if not self.exports:
+            return []
+        blocks: list = [Heading(2, "Exported designs"), Paragraph(
+            "Each design's law exported as C99 by `mrcontrol export --check` (docs/export.md) and measured on the "
+            "machine that made this report: the time per step of the compiled law (its test replaying the "
+            "vectors, -O2), the code size of its object on this host and, where arm-none-eabi-gcc is found, for a "
+            "Cortex-M4F (the single-precision law, text / data / bss bytes). Then the exported C runs in the "
+            "loop in place of the CasADi law (software in the loop) on every scenario of this report, nominal "
+            "road: the largest relative move of any index (rms, max and d_rms of each scored signal, the comfort "
+            "figures) from the CasADi law's, in double precision (within 1e-9 or it fails) and in single.")]
+        rows = []
+        skipped = []
+        for design, found in self.exports.items():
+            if "skipped" in found:
+                skipped.append(f"{design}: {found['skipped']}")
+                continue
+            host, cortex = found.get("host_size") or {}, found.get("cortex_m4f") or {}
+            sil = found.get("sil") or {}
+            rows.append((design, f"{found['inputs']} / {found['outputs']} / {found['state_size']}",
+                         number(found["sample_time"] * 1e3), number((found.get("check") or {}).get("max_relative")),
+                         number(found.get("ns_per_step")), str(host["text"]) if "text" in host else "-",
+                         f"{cortex['text']} / {cortex['data']} / {cortex['bss']}" if "text" in cortex else "-",
+                         self._in_the_loop(sil.get("double") or {}), self._in_the_loop(sil.get("single") or {})))
+        if rows:
+            blocks.append(Table(("design", "in / out / states", "sample time (ms)", "C against its vectors (rel.)",
+                                 "host ns per step", "host text (B)", "Cortex-M4F text / data / bss (B)",
+                                 "in the loop, double: largest move (rel.)",
+                                 "in the loop, single: largest move (rel.)"), tuple(rows)))
+        notes = [f"{design}: Cortex-M4F not built ({found['cortex_m4f']['skipped']})"
+                 for design, found in self.exports.items() if "skipped" in (found.get("cortex_m4f") or {})]
+        notes += [f"{design}, in the loop ({precision}): {moves['skipped']}" for design, found in self.exports.items()
+                  for precision, moves in (found.get("sil") or {}).items() if "skipped" in moves]
+        if skipped or notes:
+            blocks.append(Items(tuple(skipped + notes)))
+        return blocks
+
+    @staticmethod
+    def _in_the_loop(moves: dict) -> str:
+        if "largest_relative" not in moves:
+            return "-"
+        text = number(moves["largest_relative"])
+        if "agrees" in moves:
+            text += " ✓" if moves["agrees"] else " ✗ beyond 1e-9"
+        return text
 
     def _mode_blocks(self) -> list:
         blocks: list = [Heading(2, "Natural frequencies"),

@@ -129,7 +129,7 @@ class Candidates:
                         arguments.append((on(alone, car), design, scenario, offset, self.scope, key, worker))
                         owners.append((number, car, scenario, offset))
         found = dict(zip(owners, execution.run_tasks(score_run, arguments, self.options.executor,
-                                                     self.options.progress)))
+                                                     self.options.progress, self.options.journal)))
         self.baseline_runs.update({tuple(road): run for (owner, *road), run in found.items() if owner == "baseline"})
         found.update({("baseline", *road): run for road, run in self.baseline_runs.items()})
         runs: list[list[dict]] = [[] for _ in candidates]

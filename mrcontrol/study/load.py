@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import params
-from ..closedloop import STARTS
+from ..closedloop import INTEGRATORS, STARTS
 from ..controllers import FORCE_MAPS
 from ..dampers import Damper, load_damper
 from ..params import ParameterError, Section
@@ -135,10 +135,14 @@ def _design(name: str, table: Section, folder: Path, defaults: dict, has_dampers
         raise table.error("keep_passive", "true unless actuation = 'active' (MR dampers always replace "
                                           "the passive ones)", keep_passive)
     substeps = table.integer("substeps") if "substeps" in table else defaults["substeps"]
+    integrator = table.string("integrator", defaults["integrator"], choices=INTEGRATORS)
     runs_on = table.strings("scenarios") if "scenarios" in table else None
     redesign = table.boolean("redesign", False)
+    sil = folder / table.string("sil") if "sil" in table else None   # checked when it runs (study.sil)
+    if sil is not None and kind.runner.is_bound:
+        raise table.error("sil", "no key of a bound (it has no export to run)", str(sil))
     design = Design(name, kind.read(table), actuation, force_map, 1.0 / rate, design_model, keep_passive, substeps,
-                    runs_on, kind.runner, redesign)
+                    runs_on, kind.runner, redesign, sil, integrator=integrator)
     table.done()
     return design
 
@@ -233,7 +237,8 @@ def parse(document: dict, path: Path, overrides: dict | None = None) -> tuple[di
     model = _path(top, "model", folder)
     vehicle_from(model, model_overrides)
     defaults = {"sample_rate": top.positive("sample_rate", "Hz", 1000.0),
-                "substeps": top.integer("substeps") if "substeps" in top else None}
+                "substeps": top.integer("substeps") if "substeps" in top else None,
+                "integrator": top.string("integrator", "rk4", choices=INTEGRATORS)}
     compile_loops = top.boolean("compile") if "compile" in top else None
     dampers, damper_models = _dampers(top, folder, damper_overrides, model, model_overrides)
     designs = {name: _design(name, table, folder, defaults, bool(dampers), model_overrides)

@@ -17,8 +17,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 from ..errors import UserError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..journal import Journal
 
 __all__ = ["RunOptions"]
 
@@ -41,6 +45,9 @@ class RunOptions:
         Processes of a local executor the caller starts (``mrcontrol.execution.executor_from``).
     progress : callable, optional
         ``progress(done, total)`` as runs (or tasks) finish.
+    journal : mrcontrol.journal.Journal, optional
+        Where the finished tasks of each batch are kept, and read back from when a run resumes
+        (:func:`mrcontrol.execution.run_tasks`); none by default.
     """
 
     compile: bool | None = None
@@ -48,6 +55,7 @@ class RunOptions:
     executor: Executor | None = None
     workers: int | None = None
     progress: Callable[[int, int], None] | None = None
+    journal: Journal | None = None
 
     def __post_init__(self):
         if self.duration is not None and not self.duration > 0:
@@ -68,4 +76,4 @@ class RunOptions:
 
     def for_tasks(self) -> RunOptions:
         """The options a task takes to a worker: how each run is made, not where batches go."""
-        return replace(self, executor=None, workers=None, progress=None)
+        return replace(self, executor=None, workers=None, progress=None, journal=None)

@@ -169,6 +169,9 @@ class ReportOptions:
     figures: tuple[FigureRequest, ...] = ()
     #: ``(low, high)`` in Hz: the band the PSD figures draw
     psd_band: tuple[float, float] = PSD_BAND
+    #: the causal designs exported for the report's section of exported designs (its ``export`` key:
+    #: step time, code sizes, software-in-the-loop agreement; ``mrcontrol report --export``)
+    export: tuple[str, ...] = ()
 
     def realisations_or(self, count: int | None) -> int:
         """``count`` road realisations per scenario (within the memory budget), else the file's ``realisations``.
@@ -351,7 +354,7 @@ def _published_frequencies(study: StudyTables, table: Section) -> PublishedFrequ
 
 
 def read_report_options(table: dict[str, Any], study: StudyTables) -> ReportOptions:
-    """The design file's ``[report]`` table (number of realisations, PSD band, extra figures).
+    """The design file's ``[report]`` table (number of realisations, PSD band, extra figures, designs exported).
 
     Parameters
     ----------
@@ -365,6 +368,12 @@ def read_report_options(table: dict[str, Any], study: StudyTables) -> ReportOpti
     band = section.numbers("psd_band", "Hz", PSD_BAND)
     if len(band) != 2 or not 0 < band[0] < band[1]:
         raise section.error("psd_band", "[low, high] in Hz with 0 < low < high", list(band))
+    exported = section.strings("export", ())
+    if exported:   # designs whose law exports (a bound does not: it is not causal)
+        causal = tuple(name for name, design in study.designs.items() if not design.runner.is_bound)
+        for design in exported:
+            if design not in causal:
+                raise section.error("export", f"causal designs of this file ({', '.join(causal)})", design)
     section.done()
     figures = []
     for entry in tables:
@@ -385,4 +394,4 @@ def read_report_options(table: dict[str, Any], study: StudyTables) -> ReportOpti
             raise entry.error("stop", f"a time after start ({start} s)", stop)
         entry.done()
         figures.append(FigureRequest(title, scenario, signals, designs, kind, start, stop))
-    return ReportOptions(realisations, tuple(figures), (float(band[0]), float(band[1])))
+    return ReportOptions(realisations, tuple(figures), (float(band[0]), float(band[1])), tuple(exported))

@@ -111,7 +111,7 @@ def run_cars(study: Study, cars: Sequence[Mapping[str, float]], scenarios: Seque
     offsets = range(max(counts.values()) if counts else 1)
     arguments = [(study, dict(car), offset, tuple(n for n in chosen if offset < counts[n]), scope, worker)
                  for car in cars for offset in offsets]
-    results = execution.run_tasks(run_car, arguments, options.executor, options.progress)
+    results = execution.run_tasks(run_car, arguments, options.executor, options.progress, options.journal)
     per_car = []
     for number in range(len(cars)):
         runs = results[number * len(offsets): (number + 1) * len(offsets)]

@@ -16,10 +16,12 @@ import numpy as np
 from ..closedloop import ClosedLoop
 from ..dampers import Damper
 from ..errors import UserError
+from ..execution import say_doing
 from ..roads.checks import road_warnings
 from ..roads.profile import RoadProfile
 from ..vehicles import Vehicle
 from ..vehicles.modes import SAMPLES_PER_MODE, sampling_bound
+from .sil import sil_controller
 
 if TYPE_CHECKING:  # pragma: no cover - types only
     from .options import RunOptions
@@ -68,7 +70,8 @@ def build_loop(study: Study, spec: Design, model, start: str = "equilibrium", co
     With ``[sensors]`` or ``[actuator]``, the loop has them (``ideal``: not, a bound's loop); with
     uncertain damper parameters (``[uncertainty]``), they are inputs of the loop
     (:attr:`ClosedLoop.damper_parameters`), so that one loop runs every sampled car; a design that
-    :func:`redesigned` is built on the sampled car."""
+    :func:`redesigned` is built on the sampled car; a design with ``sil`` runs its export's C
+    (:func:`mrcontrol.study.sil.sil_controller`, on CasADi's virtual machine)."""
     again = redesigned(study, spec)
     vehicle = study.simulated_vehicle(model) if again else study.vehicle(model)
     design_model = spec.design_model
@@ -89,9 +92,13 @@ def build_loop(study: Study, spec: Design, model, start: str = "equilibrium", co
     if study.instruments and not ideal:
         extra["sensors"] = dict(study.instruments.sensors)
         extra["drivers"] = study.instruments.drivers_on(keys, spec.sample_time)
-    loop = ClosedLoop(vehicle, dampers=dampers, actuators=actuators, controller=spec.controller,
+    controller = spec.controller
+    if spec.sil is not None:   # its exported C in place of its law: a library the loop calls, on the VM
+        controller, compile = sil_controller(study, spec, model), False
+    loop = ClosedLoop(vehicle, dampers=dampers, actuators=actuators, controller=controller,
                       force_map=spec.force_map, sample_time=spec.sample_time, substeps=spec.substeps, compile=compile,
-                      design_vehicle=design_vehicle, keep_passive=spec.keep_passive, start=start, **extra)
+                      design_vehicle=design_vehicle, keep_passive=spec.keep_passive, start=start,
+                      integrator=spec.integrator, **extra)
     missing = [s for s in study.signals + study.comfort if s not in loop.signal_names]
     if missing:
         raise UserError(f"{study.file}: key 'scoring.signals': no signal {missing[0]!r} in model "
@@ -106,9 +113,15 @@ def closed_loop(study: Study, design: str, model, store: LoopStore | None, start
     key: tuple = (design, str(model)) + ((start,) if start != "equilibrium" else ()) + (("vm",) if not compile else ())
     if redesigned(study, study.designs[design]):   # a loop of its own on each sampled car
         key += (("sample", *study.sample),)
+    if study.designs[design].sil is not None:   # its export's C: not the loop of its CasADi law
+        key += (("sil", str(study.designs[design].sil)),)
     if store is not None and key in store:
         return store[key]
-    loop = build_loop(study, study.designs[design], model, start, compile)
+    say_doing(f"building the closed loop of {design}")   # seconds for a large law: the progress bar says it
+    try:
+        loop = build_loop(study, study.designs[design], model, start, compile)
+    finally:
+        say_doing("")
     if store is not None:
         store[key] = loop
     return loop

@@ -6,6 +6,8 @@ A design file (``designs/*.toml``) reads::
     sample_rate = 1000.0                            # Hz, every design's default
     # substeps = 20                                 # RK4 sub-steps per sample (default: from the
     #                                               # fastest element, ClosedLoop; a design may set its own)
+    # integrator = "exponential"                    # the vehicle exactly, the dampers by RK4 (default "rk4";
+    #                                               # a design may set its own; docs/closedloop.md)
     # compile = false                               # run on CasADi's virtual machine (default: compiled
     #                                               # where a C compiler is found, mrcontrol.compiled)
 
@@ -25,6 +27,7 @@ A design file (``designs/*.toml``) reads::
     # force_map = "clipped" | "inverse" | "inverse_lag" | "active"; sample_rate; the controller's own keys
     # scenarios = ["iso_c"]: the scenarios this design runs on (default: every one; not the baseline)
     # redesign = true: designed again on each sampled car of [uncertainty] (default: on the nominal car)
+    # sil = "exports/skyhook": run the C that mrcontrol export wrote there in place of the CasADi law
 
     [scenarios.iso_c]
     road = { kind = "iso8608", class = "C" }        # see mrcontrol.roads.road_from_section
@@ -110,6 +113,13 @@ class Design:
     redesign : bool
         Whether it is designed again on each sampled car of ``[uncertainty]`` (its ``redesign``
         key; default False: designed on the nominal car, run on every sampled one).
+    sil : Path, optional
+        The folder of its export (``mrcontrol export``) whose C runs in the loop in place of its CasADi
+        law (its ``sil`` key, relative to the design file, or ``mrcontrol simulate --sil``;
+        :mod:`mrcontrol.study.sil`); None: its CasADi law runs.
+    integrator : str
+        How its loop integrates a sample (:data:`mrcontrol.closedloop.INTEGRATORS`): ``rk4`` (the
+        default) or ``exponential``; the design's own ``integrator`` key, else the file's.
     """
 
     name: str
@@ -123,6 +133,8 @@ class Design:
     scenarios: tuple[str, ...] | None = None
     runner: Runner = CAUSAL
     redesign: bool = False
+    sil: Path | None = None
+    integrator: str = "rk4"
 
     def __post_init__(self):
         if not self.runner.accepts(self.controller):

@@ -238,6 +238,23 @@ class Study:
         except (pickle.PicklingError, TypeError, AttributeError):
             return str(id(self.designs))
 
+    def fingerprint(self) -> str:
+        """A digest of everything the study's runs read: the study as loaded (its designs, scenarios, dampers,
+        overrides and variants) and the bytes of the vehicle files and road CSV files it names (read when
+        the runs are made). Two studies of one fingerprint run alike (what a run's journal is checked
+        against, :mod:`mrcontrol.journal`); the same in every process."""
+        files = {self.model, *(s.model for s in self.scenarios.values()),
+                 *(d.design_model for d in self.designs.values() if d.design_model is not None),
+                 *(s.road.path for s in self.scenarios.values() if isinstance(s.road, CsvRoad))}
+        digest = hashlib.sha256(pickle.dumps(self, protocol=4))
+        for path in sorted(str(path) for path in files):
+            digest.update(path.encode() + b"\0")
+            try:
+                digest.update(Path(path).read_bytes())
+            except OSError:
+                digest.update(b"unreadable")
+        return digest.hexdigest()
+
 
 def _scenarios_replaced(study: Study, duration, seed, road_file) -> Study:
     changes: dict[str, Any] = {}
