@@ -41,8 +41,8 @@ from .errors import UserError
 from .fileio import atomic_write
 from .limits import TASK_BYTES, check_count
 from .study import RunOptions, Study, pick_scenarios
-from .study.robustness import STATISTICS, headline, run_cars, statistics
-from .study.uncertainty import METHODS, sobol_design, sobol_indices, unit_samples
+from .study.robustness import STATISTICS, headline, most_influential, run_cars, sensitivity, statistics
+from .study.uncertainty import METHODS, sobol_design, unit_samples
 
 __all__ = ["RobustResult", "format_summary", "robust", "rows_of", "write_table"]
 
@@ -91,10 +91,7 @@ class RobustResult:
 
     def most_influential(self, scenario: str, design: str) -> str | None:
         """The uncertain parameter of the highest total Sobol index of ``design``'s headline figure."""
-        table = self.sensitivity.get(scenario, {}).get(design, {})
-        if not table or not any(entry["total"] > 0 for entry in table.values()):
-            return None
-        return max(table, key=lambda key: table[key]["total"])
+        return most_influential(self.sensitivity.get(scenario, {}).get(design, {}))
 
     def headline_values(self, scenario: str, design: str) -> list[float]:
         """The headline figure of ``design`` on each car."""
@@ -181,17 +178,8 @@ def robust(study: Study, samples: int, method: str = "sobol", seed: int = 0, sce
     result = RobustResult(str(study.file), study.baseline, chosen, study.uncertainty.keys, tuple(cars),
                           tuple(figures), method, seed, realisations, headline(study),
                           _summary(study, independent, chosen))
-    sensitivity: dict = {}
-    if sobol:
-        signal, index = result.headline
-        for scenario in chosen:
-            sensitivity[scenario] = {}
-            for design in figures[0][scenario]:
-                values = [car[scenario][design]["indices"][signal][index] for car in figures]
-                first, total = sobol_indices(values, dimension)
-                sensitivity[scenario][design] = {key: {"first": float(f), "total": float(t)}
-                                                 for key, f, t in zip(study.uncertainty.keys, first, total)}
-    return replace(result, sensitivity=sensitivity, seconds=time.monotonic() - started)
+    found = sensitivity(figures, study.uncertainty.keys, result.headline, chosen) if sobol else {}
+    return replace(result, sensitivity=found, seconds=time.monotonic() - started)
 
 
 def rows_of(result: RobustResult) -> list[dict]:

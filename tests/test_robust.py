@@ -433,6 +433,36 @@ def test_a_design_report_with_uncertainty_has_a_robustness_section(tmp_path):
         "report.md").read_text()
 
 
+def test_a_report_with_sensitivity_names_each_designs_most_influential_parameter(tmp_path):
+    """The report's cars are Saltelli's design, as ``robust --sobol`` draws them (seed 0): the same Sobol indices,
+    computed by robust's own run, and the table names the parameter of the highest total index."""
+    from mrcontrol.report import build_report, write_report
+
+    extra = ('[uncertainty]\nsamples = 4\nsensitivity = true\n"model.body.mass" = { uniform = [280.0, 480.0] }\n'
+             '"model.corners.*.tyre_stiffness" = { uniform = [247822.2, 302893.8] }\n')
+    study = load_study(design_file(tmp_path, extra, duration=0.5))
+    report = build_report(study, realisations=1, options=VM)
+    found = report.robustness
+    assert len(found.cars) == 4 * (2 + 2) and found.independent == 8 and len(found.values("iso_c", "skyhook")) == 8
+    reference = robust(study, 4, "sobol", seed=0, sobol=True, options=VM)
+    assert list(reference.cars) == list(found.cars)
+    for key, entry in reference.sensitivity["iso_c"]["skyhook"].items():
+        assert found.sensitivity["iso_c"]["skyhook"][key] == pytest.approx(entry, rel=1e-12, abs=1e-15)
+    top = reference.most_influential("iso_c", "skyhook")
+    assert top is not None and found.most_influential("iso_c", "skyhook") == top
+    out = write_report(report, tmp_path / "report")
+    text = (out / "report.md").read_text()
+    assert "most influential (total Sobol index)" in text and f"`{top}`" in text
+    data = json.loads((out / "results.json").read_text())["robustness"]
+    assert data["most_influential"]["iso_c"]["skyhook"] == top and len(data["values"]["iso_c"]["skyhook"]) == 8
+
+
+def test_sensitivity_must_be_true_or_false(tmp_path):
+    bad = design_file(tmp_path, '[uncertainty]\nsensitivity = "yes"\n"model.body.mass" = { uniform = [280.0, 480.0] }\n')
+    with pytest.raises(ParameterError, match="sensitivity"):
+        load_study(bad)
+
+
 def test_robust_candidates_score_the_mean_or_a_quantile_over_the_cars(tmp_path):
     from mrcontrol.study.candidates import Candidates, sampled_cars
     from mrcontrol.study.objectives import parse_objective

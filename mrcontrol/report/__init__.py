@@ -11,6 +11,8 @@ and the PNG figures. The package, one job per module:
 - :mod:`~mrcontrol.report.compare`: published against reproduced (:class:`Comparison`) and the
   spread over realisations (:class:`Spread`);
 - :mod:`~mrcontrol.report.model`: the :class:`Report` and its sections as blocks;
+- :mod:`~mrcontrol.report.sections`: the robustness section (with each design's Sobol indices) and the
+  exported designs;
 - :mod:`~mrcontrol.report.figures`: the figures, PSDs and the comparison chart;
 - :mod:`~mrcontrol.report.document`: the blocks and their Markdown and HTML;
 - :mod:`~mrcontrol.report.text`: numbers, roads and paths in prose.

@@ -27,14 +27,16 @@ from ..results import Evaluation, ScenarioResult
 from ..roads import Bump
 from ..study import RunOptions, Study, pick_scenarios
 from ..study.published import FIGURE_KINDS
-from ..study.robustness import headline, run_cars
+from ..study.robustness import headline, run_cars, sensitivity
+from ..study.uncertainty import sobol_design
 from ..vehicles import modes
 from . import figures as drawing
 from .compare import compare, spread_of
 from .document import to_html, to_markdown
 from .figures import FigurePlan, slug
-from .model import COMPARISON_FIGURE, ROBUSTNESS_FIGURE, ModelModes, Report, Robustness, SourceFile
+from .model import COMPARISON_FIGURE, ModelModes, Report, SourceFile
 from .runs import run_realisation, signal_units
+from .sections import ROBUSTNESS_FIGURE, Robustness
 from .text import shown
 
 __all__ = ["BUMP_LEAD", "BUMP_TAIL", "Exporter", "build_report", "bump_window", "check_report_folder", "write_report"]
@@ -226,9 +228,15 @@ def _exported(study: Study, exports: list[str] | None, exporter: Exporter | None
 
 
 def _robustness(study: Study, names: list[str], evaluation: Evaluation, options: RunOptions) -> Robustness:
-    """The causal designs on ``[uncertainty] samples`` cars (Sobol' points, seed 0), each scenario's nominal road."""
+    """The causal designs on ``[uncertainty] samples`` cars (Sobol' points, seed 0), each scenario's nominal road;
+    with ``[uncertainty] sensitivity``, on Saltelli's design of ``samples`` base points, and the Sobol indices of
+    each design's headline figure."""
     causal = study.only([name for name, design in study.designs.items() if not design.runner.is_bound])
-    cars = study.uncertainty.cars(study.uncertainty.samples, "sobol", 0)
+    uncertainty = study.uncertainty
+    if uncertainty.sensitivity:
+        cars = uncertainty.values(sobol_design(uncertainty.samples, len(uncertainty.parameters), "sobol", 0))
+    else:
+        cars = uncertainty.cars(uncertainty.samples, "sobol", 0)
     figures = run_cars(causal, cars, names, 1, options)
     signal, index = headline(study)
     nominal: dict[str, dict[str, float]] = {}
@@ -242,7 +250,10 @@ def _robustness(study: Study, names: list[str], evaluation: Evaluation, options:
             else:
                 value = result.signals[signal].ratios.rms
             nominal[entry.name][design] = value
-    return Robustness(tuple(cars), tuple(figures), (signal, index), nominal)
+    if not uncertainty.sensitivity:
+        return Robustness(tuple(cars), tuple(figures), (signal, index), nominal)
+    return Robustness(tuple(cars), tuple(figures), (signal, index), nominal,
+                      sensitivity(figures, uncertainty.keys, (signal, index), names), 2 * uncertainty.samples)
 
 
 def _jsonable(value):

@@ -24,10 +24,11 @@ from .compare import COMFORT_RATIOS, Comparison, Spread
 from .document import Heading, Image, Items, Paragraph, Table
 from .figures import FigurePlan
 from .runs import Trace
+from .sections import Robustness, export_blocks, robustness_blocks
 from .text import describe_road, number, percent, plural, sentence, shown
 
-__all__ = ["COMPARISON_FIGURE", "HEADLINE_INDEX", "ROBUSTNESS_FIGURE", "WORST_SHOWN", "ModelModes", "Report",
-           "Robustness", "SourceFile", "anchor", "derivative_unit"]
+__all__ = ["COMPARISON_FIGURE", "HEADLINE_INDEX", "WORST_SHOWN", "ModelModes", "Report", "SourceFile", "anchor",
+           "derivative_unit"]
 
 #: the file of the chart of published against reproduced figures
 COMPARISON_FIGURE = "published_against_reproduced.png"
@@ -75,29 +76,6 @@ def anchor(number: int) -> str:
     return f"published-{number}"
 
 
-#: the box plots of the robustness section, one per scenario
-ROBUSTNESS_FIGURE = "robustness_{scenario}.png"
-
-
-@dataclass(frozen=True)
-class Robustness:
-    """A report's runs on sampled cars: the cars (key -> value), each car's figures (scenario -> design ->
-    figures), the headline ``(signal, index)`` and the nominal car's headline of each design."""
-
-    cars: tuple[dict, ...]
-    figures: tuple[dict, ...]
-    headline: tuple[str, str]
-    nominal: dict[str, dict[str, float]]
-
-    def values(self, scenario: str, design: str) -> list[float]:
-        signal, index = self.headline
-        return [car[scenario][design]["indices"][signal][index] for car in self.figures]
-
-    def to_json(self) -> dict:
-        return {"headline": f"{self.headline[0]}.{self.headline[1]}", "cars": list(self.cars),
-                "nominal": self.nominal,
-                "values": {scenario: {design: self.values(scenario, design) for design in designs}
-                           for scenario, designs in self.nominal.items()}}
 
 
 @dataclass(frozen=True)
@@ -389,79 +367,11 @@ class Report:
 
     def _robustness_blocks(self) -> list:
         """With ``[uncertainty]``: each design's headline ratio across the sampled cars."""
-        found = self.robustness
-        if found is None:
-            return []
-        import numpy as np
-
-        keys = ", ".join(f"`{p.key}` {p.distribution.describe()}" for p in self.study.uncertainty.parameters)
-        signal, index = found.headline
-        blocks: list = [Heading(2, "Robustness"), Paragraph(
-            f"Every causal design, designed on the nominal car, run on {plural(len(found.cars), 'car')} sampled "
-            f"from the file's [uncertainty] ({keys}; scrambled Sobol' points, seed 0), each car on the nominal road "
-            f"of every scenario with the baseline on the same car; `{signal}` {index.replace('_', ' ')} to the "
-            "baseline. `mrcontrol robust` gives every index, the percentiles and the Sobol indices "
-            "(docs/robustness.md).")]
-        for scenario, designs in found.nominal.items():
-            rows = []
-            for design, nominal in designs.items():
-                values = np.asarray(found.values(scenario, design), float)
-                rows.append((design, number(nominal), number(float(values.mean())),
-                             number(float(np.percentile(values, 95))), number(float(values.max())),
-                             f"{100 * float(np.mean(values < 1.0)):.0f} %"))
-            blocks += [Heading(3, f"Scenario {scenario}"),
-                       Table(("design", "nominal car", "mean", "95th percentile", "worst", "beats the baseline"),
-                             tuple(rows)),
-                       Image(ROBUSTNESS_FIGURE.format(scenario=scenario), f"{signal} {index} across the cars")]
-        return blocks
+        return robustness_blocks(self.robustness, self.study) if self.robustness is not None else []
 
     def _export_blocks(self) -> list:
-        """With ``--export`` or ``[report] export``: each exported design's step time, code sizes and its C in the
-        loop against its CasADi law."""
-        if not self.exports:
-            return []
-        blocks: list = [Heading(2, "Exported designs"), Paragraph(
-            "Each design's law exported as C99 by `mrcontrol export --check` (docs/export.md) and measured on the "
-            "machine that made this report: the time per step of the compiled law (its test replaying the "
-            "vectors, -O2), the code size of its object on this host and, where arm-none-eabi-gcc is found, for a "
-            "Cortex-M4F (the single-precision law, text / data / bss bytes). Then the exported C runs in the "
-            "loop in place of the CasADi law (software in the loop) on every scenario of this report, nominal "
-            "road: the largest relative move of any index (rms, max and d_rms of each scored signal, the comfort "
-            "figures) from the CasADi law's, in double precision (within 1e-9 or it fails) and in single.")]
-        rows = []
-        skipped = []
-        for design, found in self.exports.items():
-            if "skipped" in found:
-                skipped.append(f"{design}: {found['skipped']}")
-                continue
-            host, cortex = found.get("host_size") or {}, found.get("cortex_m4f") or {}
-            sil = found.get("sil") or {}
-            rows.append((design, f"{found['inputs']} / {found['outputs']} / {found['state_size']}",
-                         number(found["sample_time"] * 1e3), number((found.get("check") or {}).get("max_relative")),
-                         number(found.get("ns_per_step")), str(host["text"]) if "text" in host else "-",
-                         f"{cortex['text']} / {cortex['data']} / {cortex['bss']}" if "text" in cortex else "-",
-                         self._in_the_loop(sil.get("double") or {}), self._in_the_loop(sil.get("single") or {})))
-        if rows:
-            blocks.append(Table(("design", "in / out / states", "sample time (ms)", "C against its vectors (rel.)",
-                                 "host ns per step", "host text (B)", "Cortex-M4F text / data / bss (B)",
-                                 "in the loop, double: largest move (rel.)",
-                                 "in the loop, single: largest move (rel.)"), tuple(rows)))
-        notes = [f"{design}: Cortex-M4F not built ({found['cortex_m4f']['skipped']})"
-                 for design, found in self.exports.items() if "skipped" in (found.get("cortex_m4f") or {})]
-        notes += [f"{design}, in the loop ({precision}): {moves['skipped']}" for design, found in self.exports.items()
-                  for precision, moves in (found.get("sil") or {}).items() if "skipped" in moves]
-        if skipped or notes:
-            blocks.append(Items(tuple(skipped + notes)))
-        return blocks
-
-    @staticmethod
-    def _in_the_loop(moves: dict) -> str:
-        if "largest_relative" not in moves:
-            return "-"
-        text = number(moves["largest_relative"])
-        if "agrees" in moves:
-            text += " ✓" if moves["agrees"] else " ✗ beyond 1e-9"
-        return text
+        """With ``--export`` or ``[report] export``: each exported design's figures."""
+        return export_blocks(self.exports)
 
     def _mode_blocks(self) -> list:
         blocks: list = [Heading(2, "Natural frequencies"),

@@ -34,8 +34,10 @@ from .. import execution
 from ..results import Evaluation
 from .options import RunOptions
 from .study import Study
+from .uncertainty import sobol_indices
 
-__all__ = ["STATISTICS", "car_figures", "headline", "run_car", "run_cars", "statistics"]
+__all__ = ["STATISTICS", "car_figures", "headline", "most_influential", "run_car", "run_cars", "sensitivity",
+           "statistics"]
 
 #: what :func:`statistics` gives of each quantity
 STATISTICS = ("mean", "std", "p5", "p95", "worst", "p_beats_baseline")
@@ -45,6 +47,37 @@ def headline(study: Study) -> tuple[str, str]:
     """The headline figure of a study's designs, ``(signal, index)``: the first comfort signal's
     ``a_w_ratio`` where the study scores comfort, else the first scored signal's ``rms_ratio``."""
     return (study.comfort[0], "a_w_ratio") if study.comfort else (study.signals[0], "rms_ratio")
+
+
+def sensitivity(figures: Sequence[dict], keys: Sequence[str], figure: tuple[str, str],
+                scenarios: Sequence[str]) -> dict[str, dict[str, dict[str, dict[str, float]]]]:
+    """The first-order and total Sobol indices of each design's ``figure`` (``(signal, index)``, the
+    :func:`headline`) with respect to each uncertain parameter, from the figures of the cars of
+    Saltelli's design (:func:`~mrcontrol.study.uncertainty.sobol_design`, in its order):
+    scenario -> design -> key -> ``{"first": S_i, "total": ST_i}``."""
+    signal, index = figure
+    found: dict = {}
+    for scenario in scenarios:
+        found[scenario] = {}
+        for design in figures[0][scenario]:
+            values = [car[scenario][design]["indices"][signal][index] for car in figures]
+            first, total = sobol_indices(values, len(keys))
+            found[scenario][design] = {key: {"first": float(f), "total": float(t)}
+                                       for key, f, t in zip(keys, first, total)}
+    return found
+
+
+def most_influential(table: Mapping[str, Mapping[str, float]]) -> str | None:
+    """The key of the highest total Sobol index in ``table`` (key -> ``{"first", "total"}``, one design's
+    :func:`sensitivity`), or None where no parameter moves the figure.
+
+    >>> most_influential({"model.body.mass": {"first": 0.1, "total": 0.2},
+    ...                   "dampers.wheel.alpha_b": {"first": 0.7, "total": 0.8}})
+    'dampers.wheel.alpha_b'
+    """
+    if not table or not any(entry["total"] > 0 for entry in table.values()):
+        return None
+    return max(table, key=lambda key: table[key]["total"])
 
 
 def _figures(evaluation: Evaluation) -> dict[str, dict[str, dict]]:

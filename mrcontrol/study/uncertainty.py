@@ -7,6 +7,8 @@ every corner at the same value; ``dampers.SITE.PARAM``, a parameter of the dampe
 
     [uncertainty]
     samples = 32                                           # sampled cars of a design report (default 32)
+    sensitivity = true                                     # the report's cars: Saltelli's design, for the
+                                                           # Sobol indices (samples (d + 2) cars; default false)
     "model.body.mass" = { uniform = [280.0, 480.0] }       # kg: low, high
     "model.corners.*.tyre_stiffness" = { normal = [275358.0, 27535.8] }    # mean, standard deviation
     "dampers.wheel.alpha_b" = { lognormal = [1723.0, 150.0] }              # mean, standard deviation (> 0)
@@ -162,11 +164,12 @@ class Uncertain:
 
 @dataclass(frozen=True)
 class Uncertainty:
-    """A study's ``[uncertainty]``: its parameters (empty: the file has none) and the sampled cars of a
-    design report."""
+    """A study's ``[uncertainty]``: its parameters (empty: the file has none), the sampled cars of a
+    design report and whether they are Saltelli's design, for each design's Sobol indices (``sensitivity``)."""
 
     parameters: tuple[Uncertain, ...] = ()
     samples: int = SAMPLES
+    sensitivity: bool = False
 
     def __bool__(self) -> bool:
         return bool(self.parameters)
@@ -239,10 +242,11 @@ def read_uncertainty(section: Section | None, model_document: dict, damper_files
         return Uncertainty()
     file = section.file
     samples = section.integer("samples", SAMPLES)
+    sensitivity = section.boolean("sensitivity", False)
     parameters: list[Uncertain] = []
     seen: dict[str, str] = {}
     for key in section.keys():
-        if key == "samples":
+        if key in ("samples", "sensitivity"):
             continue
         where = section.key(key)
         raw = section.data[key]   # every other key is a parameter, each checked below
@@ -293,14 +297,14 @@ def read_uncertainty(section: Section | None, model_document: dict, damper_files
                 found = [Uncertain(key, (key,), Distribution.from_table(raw, file, where))]
         else:
             raise ParameterError(f"{file}: key '{where}': expected a parameter named model.KEY (of the vehicle file) "
-                                 f"or dampers.SITE.PARAMETER, or samples")
+                                 f"or dampers.SITE.PARAMETER, or samples, sensitivity")
         for parameter in found:
             for target in parameter.targets:
                 if target in seen:
                     raise ParameterError(f"{file}: key '{where}': {target} is also set by '{seen[target]}'")
                 seen[target] = where
         parameters += found
-    return Uncertainty(tuple(parameters), samples)
+    return Uncertainty(tuple(parameters), samples, sensitivity)
 
 
 def unit_samples(count: int, dimension: int, method: str = "sobol", seed: int = 0) -> np.ndarray:
