@@ -41,7 +41,7 @@ from .fileio import atomic_write, figure_format
 from .indices import COMFORT_INDEX_NAMES, INDEX_NAMES
 from .limits import TASK_BYTES, check_count
 from .results import Evaluation
-from .study import RunOptions, Study, pick_scenarios
+from .study import RunOptions, Study, pick_designs, pick_scenarios
 from .study.grid import Parameter, as_parameters, expand_name
 from .study.load import model_document
 
@@ -126,9 +126,7 @@ def prepare(study: Study, grid, scenarios: Sequence[str] | None = None, designs:
             raise UserError(f"{name}: expected a name under {', '.join(SWEPT_TABLES)} "
                             f"(a model, damper, design or scenario parameter)", parameter="grid")
     chosen = tuple(pick_scenarios(study, list(scenarios) if scenarios else None))
-    for name in designs or ():
-        if name not in study.designs:
-            raise UserError(f"{study.file}: no design '{name}'; designs: {', '.join(study.designs)}")
+    pick_designs(study, list(designs) if designs else None)   # each name checked
     targets = {p.name: expand_name(p.name, study.document, model_document(str(study.model))) for p in parameters}
     scope, worker = uuid.uuid4().hex, options.for_tasks()
     tasks = []

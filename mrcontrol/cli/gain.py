@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import print_json
+from . import add_design_option, print_json
 from .progress import PROGRESS_AFTER, Progress, add_quiet_option
 from .sweep import check_output
 
@@ -27,6 +27,7 @@ def add_parser(subparsers) -> None:
                         help=f"COUNT log-spaced frequencies from START to STOP, Hz (default {DEFAULT_FREQUENCIES})")
     parser.add_argument("--plot", metavar="FILE.png", help="draw the gains, log-log, one line per design")
     parser.add_argument("--json", action="store_true", help="print JSON")
+    add_design_option(parser)
     add_quiet_option(parser)
     parser.set_defaults(run=run)
 
@@ -48,11 +49,11 @@ def format_gains(result: dict) -> str:
 
 def run(args) -> int:
     from ..frequency import gain_benchmark, parse_frequencies, plot_gains
-    from ..study import RunOptions, load_study
+    from ..study import RunOptions, load_study, pick_designs
 
     if args.plot:
         check_output("--plot", args.plot, figure=True)   # before anything runs
-    study = load_study(args.design)
+    study = pick_designs(load_study(args.design), args.designs)
     frequencies = parse_frequencies(args.frequencies)
     progress = Progress(0, label="gain", unit="runs", quiet=args.quiet, after=PROGRESS_AFTER)
     result = gain_benchmark(study, args.scenario, frequencies, RunOptions(progress=progress))

@@ -7,7 +7,7 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 
-from . import add_compile_option, add_executor_option, compile_choice, print_warnings
+from . import add_compile_option, add_design_option, add_executor_option, compile_choice, print_warnings
 from ..errors import UserError
 from .guard import guarded
 from .progress import Progress, add_quiet_option, add_yes_option, ci_limit
@@ -39,6 +39,7 @@ def add_parser(subparsers) -> None:
                              "[report] export)")
     add_executor_option(parser)
     add_compile_option(parser)
+    add_design_option(parser)
     add_quiet_option(parser)
     add_yes_option(parser)
     parser.set_defaults(run=run)
@@ -61,6 +62,8 @@ def command_line(args) -> str:
         words += ["--realisations", str(args.realisations)]
     for name in args.scenario or []:
         words += ["--scenario", name]
+    for name in getattr(args, "designs", None) or []:
+        words += ["--design", name]
     if args.duration is not None:
         words += ["--duration", f"{args.duration:g}"]
     if args.workers is not None:
@@ -77,13 +80,13 @@ def command_line(args) -> str:
 def run(args) -> int:
     from ..execution import executor_from
     from ..report import build_report, check_report_folder, write_report
-    from ..study import RunOptions, load_study
+    from ..study import RunOptions, load_study, pick_designs
 
     start = time.monotonic()
     check_report_folder(args.out_dir)  # before anything runs
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers: expected a whole number >= 1, got {args.workers}")
-    study = load_study(args.design)
+    study = pick_designs(load_study(args.design), args.designs)
     options = RunOptions(compile=compile_choice(args), duration=args.duration, workers=args.workers,
                          progress=Progress(0, label="report", unit="runs", quiet=args.quiet, limit=ci_limit(args)))
     exports = exported_designs(args, study)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import add_compile_option, compile_choice, print_json, print_warnings
+from . import add_compile_option, add_design_option, compile_choice, print_json, print_warnings
 from .progress import PROGRESS_AFTER, Progress, add_quiet_option
 from ..errors import UserError
 from ..fileio import atomic_write, check_output_file
@@ -68,6 +68,7 @@ def add_parser(subparsers) -> None:
                              "DIR one export, or a folder of them) runs its exported C in place of its CasADi law; "
                              "the CasADi laws run too, and how far each index moved is said (--json: key 'sil')")
     add_compile_option(parser)
+    add_design_option(parser)
     add_quiet_option(parser)
     parser.set_defaults(run=run)
 
@@ -75,7 +76,7 @@ def add_parser(subparsers) -> None:
 def run(args) -> int:
     from dataclasses import replace
 
-    from ..study import RunOptions, load_study, pick_scenarios
+    from ..study import RunOptions, load_study, pick_designs, pick_scenarios
     from ..study.sil import agreement, with_exports
 
     if args.signals_out is not None:
@@ -85,7 +86,8 @@ def run(args) -> int:
             raise UserError(f"--signals-out {error}") from None
     elif args.signals_design is not None or args.signals:
         raise UserError("--signals-design and --signal choose what --signals-out writes; give --signals-out FILE.csv")
-    study = load_study(args.design).with_overrides(args.duration, args.seed, args.road_file)
+    study = pick_designs(load_study(args.design).with_overrides(args.duration, args.seed, args.road_file),
+                         args.designs)
     if args.sil is not None:
         study = with_exports(study, args.sil)
     scenarios = pick_scenarios(study, args.scenario)

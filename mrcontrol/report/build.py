@@ -104,8 +104,12 @@ def _plans(study: Study, names: list[str]) -> tuple[list[FigurePlan], list[Figur
         if request.scenario not in names:
             not_drawn.append((request.title, f"scenario {request.scenario} not run"))
             continue
-        plans.append(FigurePlan(**vars(request), filename=f"figure_{number}_{slug(request.title)}.png",
-                                band=options.psd_band))
+        designs = tuple(d for d in request.designs if d in study.designs)   # --design may leave some out
+        if not designs:
+            not_drawn.append((request.title, f"design {request.designs[0]} not run"))
+            continue
+        plans.append(FigurePlan(**{**vars(request), "designs": designs},
+                                filename=f"figure_{number}_{slug(request.title)}.png", band=options.psd_band))
     return own, plans, not_drawn
 
 
@@ -194,8 +198,11 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
     comparisons, not_compared = [], []
     for figure in published.figures:
         missing = [s for s in figure.scenarios if s not in runs]
+        absent = [d for d in figure.designs if d not in study.designs]   # --design left it out
         if missing:
             not_compared.append((figure, f"scenario {missing[0]} not run"))
+        elif absent:
+            not_compared.append((figure, f"design {absent[0]} not run"))
         else:
             comparisons.append(compare(figure, runs))
     files, models = _files(study)
@@ -215,7 +222,9 @@ def build_report(study: Study, realisations: int | None = None, scenarios: list[
 def _exported(study: Study, exports: list[str] | None, exporter: Exporter | None) -> tuple[str, ...]:
     """The designs the report exports (``exports``, else ``[report] export``), each a causal design of the file
     (checked before anything runs), and an exporter to measure them."""
-    chosen = tuple(dict.fromkeys(study.report.export if exports is None else exports))
+    if exports is None:   # the file's [report] export, but those --design left out
+        exports = [name for name in study.report.export if name in study.designs]
+    chosen = tuple(dict.fromkeys(exports))
     causal = [name for name, design in study.designs.items() if not design.runner.is_bound]
     for name in chosen:
         if name not in causal:

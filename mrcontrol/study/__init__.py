@@ -28,7 +28,7 @@ Examples
 from .options import RunOptions
 from .running import LoopStore, road_inputs
 from .schema import ACTUATIONS, ALL_CORNERS, Design, Scenario
-from .study import Study, load_study, pick_scenarios
+from .study import Study, load_study, pick_designs, pick_scenarios
 
 __all__ = ["ACTUATIONS", "ALL_CORNERS", "Design", "LoopStore", "RunOptions", "Scenario", "Study", "load_study",
-           "pick_scenarios", "road_inputs"]
+           "pick_designs", "pick_scenarios", "road_inputs"]

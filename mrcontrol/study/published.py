@@ -121,6 +121,11 @@ class PublishedFigure:
         """The scenarios its reproduction needs."""
         return (self.scenario,) + ((self.reference[0],) if self.reference else ())
 
+    @property
+    def designs(self) -> tuple[str, ...]:
+        """The designs the figure is reproduced from: its own and its reference's."""
+        return (self.design,) + ((self.reference[1],) if self.reference else ())
+
 
 @dataclass(frozen=True)
 class PublishedFrequencies:

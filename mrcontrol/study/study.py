@@ -38,7 +38,7 @@ from .schema import ALL_CORNERS, Design, Scenario
 from .sensors import Instruments
 from .uncertainty import Uncertainty
 
-__all__ = ["LoopStore", "Study", "load_study", "pick_scenarios"]
+__all__ = ["LoopStore", "Study", "load_study", "pick_designs", "pick_scenarios"]
 
 
 @dataclass(frozen=True)
@@ -321,6 +321,23 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
     """
     path = Path(path)
     return Study.from_document(params.read_toml(path), path, overrides)
+
+
+def pick_designs(study: Study, names: list[str] | None) -> Study:
+    """The study with the designs ``names`` alone (checked against its designs), the baseline and what
+    they require (:meth:`Study.only`); the study itself when ``None``. A bound runs only where it is
+    named (then with its warm start's design): the designs named get no achieved fraction otherwise.
+
+    >>> study = load_study("designs/benchmark_quarter_skyhook.toml")
+    >>> list(pick_designs(study, ["skyhook"]).designs)
+    ['passive', 'skyhook']
+    """
+    if not names:
+        return study
+    for name in names:
+        if name not in study.designs:
+            raise UserError(f"{study.file}: no design '{name}'; designs: {', '.join(study.designs)}")
+    return study.only(names)
 
 
 def pick_scenarios(study: Study, names: list[str] | None) -> list[str]:
