@@ -19,6 +19,13 @@ every grid point that changes only scenario keys (road, speed, seed, duration); 
 change of a model, damper or design key builds that design's loop anew (the loops
 of the other designs are kept).
 
+A grid of design keys alone (``designs.skyhook.*``) runs at each point only the designs it changes,
+with the baseline; the other designs (the clairvoyant bounds among them) run once, in a task of their
+own, and their rows are repeated at every point (:func:`shared_designs`): a run depends on its own
+design, the vehicle, the dampers and the road, and a bound's optimum not on its warm start (its cached
+solution is keyed without it, :mod:`mrcontrol.bound.cache`). The rows are those of a sweep that runs
+every design at every point, in the same order.
+
 Examples
 --------
 >>> rows_of(Evaluation("f.toml", "passive", ()), {"x": 1.0})
@@ -45,8 +52,8 @@ from .study import RunOptions, Study, pick_designs, pick_scenarios
 from .study.grid import Parameter, as_parameters, expand_name
 from .study.load import model_document
 
-__all__ = ["RATIO_INDICES", "SWEPT_TABLES", "Task", "columns", "plot", "prepare", "quantity_names", "rows_of",
-           "run_point", "run_tasks", "sweep", "write_csv"]
+__all__ = ["RATIO_INDICES", "SWEPT_TABLES", "Task", "columns", "grid_points", "plot", "prepare", "quantity_names",
+           "rows_of", "run_point", "run_tasks", "shared_designs", "sweep", "write_csv"]
 
 #: The columns of the ratios of a scored signal's indices (``INDEX_NAMES``) to the baseline design's.
 RATIO_INDICES = tuple(f"{index}_ratio" for index in INDEX_NAMES)
@@ -66,6 +73,8 @@ class Task:
     options: RunOptions
     #: what the workers keep this sweep's loops under
     scope: str
+    #: the task of the designs no grid point changes (run once; its rows repeated at every point)
+    shared: bool = False
 
 
 def run_point(task: Task) -> list[dict]:
@@ -126,10 +135,13 @@ def prepare(study: Study, grid, scenarios: Sequence[str] | None = None, designs:
             raise UserError(f"{name}: expected a name under {', '.join(SWEPT_TABLES)} "
                             f"(a model, damper, design or scenario parameter)", parameter="grid")
     chosen = tuple(pick_scenarios(study, list(scenarios) if scenarios else None))
-    pick_designs(study, list(designs) if designs else None)   # each name checked
+    kept = tuple(pick_designs(study, list(designs) if designs else None).designs)   # each name checked
     targets = {p.name: expand_name(p.name, study.document, model_document(str(study.model))) for p in parameters}
     scope, worker = uuid.uuid4().hex, options.for_tasks()
-    tasks = []
+    changed, fixed = shared_designs(study, [t for found in targets.values() for t in found], kept)
+    tasks = [Task(study, {}, {}, chosen, fixed, worker, scope, shared=True)] if fixed else []
+    if fixed:
+        designs = changed
     for values in itertools.product(*[p.values for p in parameters]):
         point, overrides = {}, {}
         for parameter, value in zip(parameters, values):
@@ -143,6 +155,32 @@ def prepare(study: Study, grid, scenarios: Sequence[str] | None = None, designs:
                             f"{error}", parameter="grid") from None
         tasks.append(Task(study, point, overrides, chosen, tuple(designs) if designs else None, worker, scope))
     return tasks
+
+
+def shared_designs(study: Study, targets: Sequence[str], designs: Sequence[str]) -> tuple[tuple, tuple]:
+    """``(changed, fixed)``: of ``designs`` (those a sweep runs, the baseline among them), those the swept
+    ``targets`` (concrete dotted names) change, with the baseline, and the others, which run once
+    (:func:`run_tasks`). ``fixed`` is empty where a target is not a design's key, or is the baseline's:
+    then every design runs at every point.
+
+    >>> from mrcontrol.study import load_study
+    >>> shared_designs(load_study("designs/savaresi2010.toml"), ["designs.skyhook.c_sky"],
+    ...                ["passive_hard", "skyhook", "groundhook"])
+    (('passive_hard', 'skyhook'), ('passive_hard', 'groundhook'))
+    """
+    if not all(target.startswith("designs.") for target in targets):
+        return tuple(designs), ()
+    swept = {target.split(".")[1] for target in targets}
+    if study.baseline in swept:
+        return tuple(designs), ()
+    changed = tuple(name for name in designs if name in swept or name == study.baseline)
+    fixed = tuple(name for name in designs if name not in swept)
+    return changed, fixed if len(fixed) > 1 else ()   # the baseline alone: nothing to share
+
+
+def grid_points(tasks: Sequence[Task]) -> int:
+    """The grid points of :func:`prepare`'s tasks (its task of the shared designs is not one)."""
+    return sum(not task.shared for task in tasks)
 
 
 def sweep(study: Study, grid, scenarios: Sequence[str] | None = None, *, designs: Sequence[str] | None = None,
@@ -187,7 +225,19 @@ def run_tasks(tasks: Sequence[Task], options: RunOptions | None = None) -> list[
     options = options or RunOptions()
     results = execution.run_tasks(run_point, [(task,) for task in tasks], options.executor, options.progress,
                                   options.journal)
-    return [row for rows in results for row in rows]
+    shared = [rows for task, rows in zip(tasks, results) if task.shared]
+    if not shared:
+        return [row for rows in results for row in rows]
+    order = {name: number for number, name in enumerate(tasks[0].study.designs)}
+    merged = []
+    for task, rows in zip(tasks, results):
+        if task.shared:
+            continue
+        own = {(row["scenario"], row["design"]) for row in rows}
+        found = rows + [{**task.point, **row} for row in shared[0] if (row["scenario"], row["design"]) not in own]
+        scenarios = {name: number for number, name in enumerate(task.scenarios)}
+        merged += sorted(found, key=lambda row: (scenarios[row["scenario"]], order[row["design"]]))
+    return merged
 
 
 # -- output -----------------------------------------------------------------------

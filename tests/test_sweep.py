@@ -296,3 +296,23 @@ def test_workers_die_with_a_parent_killed_by_sigkill(tmp_path):
         time.sleep(0.1)
     assert not [pid for pid in workers if _alive(pid)], "workers outlived their parent by 5 s"
     assert not (tmp_path / "s.csv").exists()
+
+
+def test_a_sweep_of_one_designs_keys_runs_the_others_once_and_gives_every_designs_rows_at_every_point():
+    """savaresi2010's groundhook gain over three points: the groundhook (and the baseline, for its ratios) at each point,
+    every other design (the clairvoyant bound among them) once; the rows equal, in order and to the bit, those of
+    every design scored at every point (Study.evaluate of each point's variant: the definition of a sweep)."""
+    from mrcontrol.sweep import grid_points, prepare, rows_of, run_tasks
+
+    study = load_study(ROOT / "designs/savaresi2010.toml").with_overrides(duration=0.3)
+    options = RunOptions(compile=False)
+    tasks = prepare(study, ["designs.groundhook.c_ground=1000:3000:3"], options=options)
+    assert grid_points(tasks) == 3 and len(tasks) == 4 and tasks[0].shared
+    assert set(tasks[0].designs) == set(study.designs) - {"groundhook"}
+    assert all(task.designs == (study.baseline, "groundhook") for task in tasks[1:])
+    rows = run_tasks(tasks, options)
+    expected = []
+    for value in (1000.0, 2000.0, 3000.0):
+        point = {"designs.groundhook.c_ground": value}
+        expected += rows_of(study.with_values(point).evaluate(None, options=options), point)
+    assert rows == expected

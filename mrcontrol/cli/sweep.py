@@ -85,7 +85,7 @@ def run(args) -> int:
     from ..execution import executor_from
     from ..study import RunOptions, load_study
     from ..study.grid import parse_parameter
-    from ..sweep import plot, prepare, quantity_names, run_tasks, write_csv
+    from ..sweep import grid_points, plot, prepare, quantity_names, run_tasks, write_csv
 
     check_output("--out", args.out)
     if args.plot:
@@ -109,6 +109,6 @@ def run(args) -> int:
         write_csv(rows, args.out)
         if args.plot:
             plot(rows, parameters, args.plot, indices, title=study.meta.name, signals=args.plot_signal)
-    print(f"{len(rows)} rows ({len(tasks)} grid points) written to {args.out}"
+    print(f"{len(rows)} rows ({grid_points(tasks)} grid points) written to {args.out}"
           + (f", figure {args.plot}" if args.plot else ""))
     return 0
