@@ -1,4 +1,5 @@
-"""``mrcontrol export DESIGN.toml --design NAME --out DIR``: a design's controller as portable C for an ECU."""
+"""``mrcontrol export DESIGN.toml --design NAME --out DIR``: a design's controller as portable C for an ECU (and, with
+``--fmu --plant``, the plant it drives as an FMU)."""
 
 from __future__ import annotations
 
@@ -22,16 +23,23 @@ def add_parser(subparsers) -> None:
                     "first 2 s of the design's first scenario), NAME_test.c (replays them) and README.md, into "
                     "DIR, whole or not at all. --check compiles them (-std=c99 -Wall -Wextra -Werror -pedantic) "
                     "and replays the vectors: in double precision within 1e-12 of the evaluator; --fmu adds an "
-                    "FMI 2.0 co-simulation FMU (docs/export.md). Exit 1 when a check fails, 2 on bad input.")
+                    "FMI 2.0 co-simulation FMU, --plant (with --fmu) the plant it drives, the vehicle with its "
+                    "dampers, as a second FMU (docs/export.md). Exit 1 when a check fails, 2 on bad input.")
     parser.add_argument("design_file", metavar="DESIGN.toml", help="design file (TOML)")
     parser.add_argument("--design", required=True, metavar="NAME", help="the design to export (a causal law)")
     parser.add_argument("--out", required=True, metavar="DIR", help="the folder to write (replaced whole)")
     parser.add_argument("--precision", choices=PRECISIONS, default="double",
                         help="NAME_real: double (the default) or single (float, for a single-precision FPU)")
     parser.add_argument("--fmu", action="store_true", help="also write NAME.fmu, an FMI 2.0 co-simulation FMU")
+    parser.add_argument("--plant", action="store_true",
+                        help="with --fmu: also write NAME_plant.fmu, the design's vehicle with its dampers as an FMI "
+                             "2.0 co-simulation FMU (inputs: the road and the commands; outputs: the scored signals "
+                             "and the law's measurements; the evaluator's RK4 in fmi2DoStep), and NAME_road.csv, "
+                             "its road over the vectors' run; with --check, co-simulated with NAME.fmu against the "
+                             "evaluator's indices")
     parser.add_argument("--check", action="store_true",
                         help="compile with the system's C compiler and replay the vectors (the Cortex-M4F build "
-                             "where arm-none-eabi-gcc is found; the FMU validated and co-simulated by FMPy where "
+                             "where arm-none-eabi-gcc is found; the FMUs validated and co-simulated by FMPy where "
                              "it is installed)")
     parser.add_argument("--json", action="store_true", help="print what was written and measured as JSON")
     parser.set_defaults(run=run)
@@ -73,23 +81,47 @@ def format_result(result: dict) -> str:
         elif fmpy:
             line += f"; {fmpy['skipped']}"
         lines.append(line)
+    plant = result.get("plant")
+    if plant:
+        lines.append(_plant_line(plant))
     return "\n".join(lines)
+
+
+def _plant_line(plant: dict) -> str:
+    """The plant FMU's line of :func:`format_result`."""
+    line = (f"  plant FMU: {plant['path']}: {len(plant['inputs'])} inputs, {len(plant['outputs'])} outputs, "
+            f"{plant['state_size']} states, {plant['substeps']} RK4 sub-steps per {plant['sample_time']:g} s")
+    checked = plant.get("fmpy")
+    if checked and "problems" in checked:
+        agreement = checked["cosimulation"]
+        line += (f"; FMPy: {len(checked['problems'])} problem(s) in validation"
+                 + (f" ({checked['problems'][0]})" if checked["problems"] else "")
+                 + f", replayed on the evaluator's commands: {checked['replay']['largest']:.3g} of the peaks, "
+                 f"co-simulated with the controller: indices within {agreement['largest_relative']:.3g} relative: "
+                 + ("passed" if checked["passed"] else "FAILED"))
+    elif checked:
+        line += f"; {checked['skipped']}"
+    return line
 
 
 def run(args) -> int:
     from ..export import export_design
-    from ..export.writer import check_output_folder
+    from ..export.writer import check_output_folder, check_plant_request
     from ..study import load_study
 
     check_output_folder(args.out)   # before anything is read or run
+    check_plant_request(args.plant, args.fmu)
     result = export_design(load_study(args.design_file), args.design, args.out, args.precision, args.fmu,
-                           args.check)
+                           args.check, plant=args.plant)
     if args.json:
         print_json(result)
     else:
         print(format_result(result))
     if not result["passed"]:
-        print(f"mrcontrol export: check failed: {args.out} was written, but its C does not reproduce the "
-              "evaluator's outputs (see README.md there)", file=sys.stderr)
+        plant = (result.get("plant") or {}).get("fmpy") or {}
+        what = "its C does not reproduce the evaluator's outputs" if plant.get("passed", True) else \
+            "its plant FMU does not reproduce the evaluator's run"
+        print(f"mrcontrol export: check failed: {args.out} was written, but {what} (see README.md there)",
+              file=sys.stderr)
         return 1
     return 0

@@ -12,7 +12,11 @@ step, in the order :func:`export_design` takes them:
 - :mod:`~mrcontrol.export.csource`: CasADi's C cut down to the law, ``NAME.h``, ``NAME.c``, ``NAME_test.c``;
 - :mod:`~mrcontrol.export.build`: the host check (``-std=c99 -Wall -Wextra -Werror -pedantic``) and the
   Cortex-M4F build;
-- :mod:`~mrcontrol.export.fmu`: the FMI 2.0 co-simulation FMU;
+- :mod:`~mrcontrol.export.fmu`: the FMI 2.0 co-simulation FMU (and the plant's, ``--plant``);
+- :mod:`~mrcontrol.export.plant`: the plant the law drives, the vehicle with its dampers, as CasADi functions
+  and C (the evaluator's equations and RK4 sub-step);
+- :mod:`~mrcontrol.export.cosimulation`: the plant FMU and the controller FMU co-simulated (FMPy's FMU2Slave)
+  and compared with the evaluator's indices;
 - :mod:`~mrcontrol.export.writer`: the folder, whole or not at all, and its ``README.md``;
 - :mod:`~mrcontrol.export.figures`: what a design report says of an exported design (step time, code sizes,
   its C run in the loop: :mod:`mrcontrol.study.sil`).
@@ -30,13 +34,18 @@ Examples
 """
 
 from .build import TOLERANCE, check_law, cortex_m4f_sizes
+from .cosimulation import (COSIMULATION_TOLERANCE, Cosimulation, cosimulate, cosimulation_agreement, plant_check,
+                           read_road, replay_plant)
 from .csource import PRECISIONS, generated_code
 from .figures import export_figures, exportable
-from .fmu import model_description, write_fmu
+from .fmu import model_description, plant_model_description, write_fmu, write_plant_fmu
 from .law import ExportedLaw, Port, c_identifier, exported_law
+from .plant import ExportedPlant, exported_plant
 from .vectors import DURATION, Vectors, closed_loop_vectors, replay
 from .writer import export_design, fmpy_check
 
-__all__ = ["DURATION", "PRECISIONS", "TOLERANCE", "ExportedLaw", "Port", "Vectors", "c_identifier", "check_law",
-           "closed_loop_vectors", "cortex_m4f_sizes", "export_design", "export_figures", "exportable", "exported_law",
-           "fmpy_check", "generated_code", "model_description", "replay", "write_fmu"]
+__all__ = ["COSIMULATION_TOLERANCE", "DURATION", "PRECISIONS", "TOLERANCE", "Cosimulation", "ExportedLaw",
+           "ExportedPlant", "Port", "Vectors", "c_identifier", "check_law", "closed_loop_vectors", "cortex_m4f_sizes",
+           "cosimulate", "cosimulation_agreement", "export_design", "export_figures", "exportable", "exported_law",
+           "exported_plant", "fmpy_check", "generated_code", "model_description", "plant_check",
+           "plant_model_description", "read_road", "replay", "replay_plant", "write_fmu", "write_plant_fmu"]

@@ -1,4 +1,4 @@
-"""An exported law as an FMI 2.0 co-simulation FMU: ``NAME.fmu``.
+"""An exported law as an FMI 2.0 co-simulation FMU: ``NAME.fmu``; and the plant it drives: ``NAME_plant.fmu``.
 
 The FMU holds ``modelDescription.xml`` (every input, output and parameter with its unit, the units
 defined by their SI base units), ``sources/`` (``NAME.h``, ``NAME.c``, the FMI wrapper ``NAME_fmi2.c``)
@@ -17,6 +17,13 @@ parameters say the sample time and each command's range.
 The FMI types and prototypes are declared in the wrapper (FMI 2.0.1, ``fmi2TypesPlatform "default"``), so
 that it builds with no header beside the exported law's; ``-DMRCONTROL_FMI2_HEADERS`` builds it against the
 standard's own headers (``fmi2Functions.h``) instead, which the tests do with FMPy's copy.
+
+The plant's FMU (``NAME_plant.fmu``, :func:`write_plant_fmu`, ``templates/plant_fmi2.c.in``) wraps the plant of
+:mod:`mrcontrol.export.plant`: its inputs are the disturbances (continuous; linear over a step where the master
+sets their first derivative, ``canInterpolateInputs``) and the commands (discrete, held), its outputs the loop's
+signals computed from its state and inputs when read (each depends at once on the inputs that move it: the
+``ModelStructure``), its Integer parameter ``substeps`` the RK4 sub-steps per sample time that ``fmi2DoStep``
+takes.
 
 Examples
 --------
@@ -40,9 +47,10 @@ from .. import __version__
 from .build import Compiler
 from .csource import c_number, c_template
 from .law import ExportedLaw
+from .plant import ExportedPlant, plant_sources
 
-__all__ = ["FMI_BASE_UNITS", "fmu_guid", "fmu_variables", "model_description", "si_exponents", "write_fmu",
-           "wrapper_text"]
+__all__ = ["FMI_BASE_UNITS", "fmu_guid", "fmu_variables", "model_description", "plant_guid", "plant_model_description",
+           "plant_variables", "plant_wrapper_text", "si_exponents", "wrapper_text", "write_fmu", "write_plant_fmu"]
 
 #: FMI 2.0's base units (BaseUnit's attributes), and the derived SI units written in them
 FMI_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
@@ -115,56 +123,77 @@ def fmu_variables(law: ExportedLaw) -> list[dict]:
     return variables
 
 
-def model_description(law: ExportedLaw, provenance: str, duration: float, precision: str = "double") -> str:
-    """``modelDescription.xml`` of the FMU (module docstring)."""
-    variables = fmu_variables(law)
-    units = sorted({v["unit"] for v in variables if v["unit"]})
-    unit_lines = []
-    for unit in units:
+def _unit_lines(variables: list[dict]) -> list[str]:
+    """``UnitDefinitions`` of the units of ``variables``, each by its SI base units (:func:`si_exponents`)."""
+    lines = []
+    for unit in sorted({v["unit"] for v in variables if v["unit"]}):
         exponents = si_exponents(unit)
         base = "".join(f' {name}="{power}"' for name, power in (exponents or {}).items())
-        unit_lines.append(f"    <Unit name={quoteattr(unit)}>" + (f"<BaseUnit{base}/>" if exponents is not None else "")
-                          + "</Unit>")
-    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
-             f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(law.identifier)}',
-             f'  guid="{fmu_guid(law, precision)}"',
-             f"  description={quoteattr(provenance)}",
-             f'  generationTool="mrcontrol {__version__} (CasADi {ca.__version__})"',
-             '  variableNamingConvention="flat" numberOfEventIndicators="0">',
-             f'  <CoSimulation modelIdentifier={quoteattr(law.identifier)} needsExecutionTool="false"'
-             ' canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false"'
-             ' maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false"'
-             ' canNotUseMemoryManagementFunctions="false" canGetAndSetFMUstate="false" canSerializeFMUstate="false"'
-             ' providesDirectionalDerivative="false">',
-             "    <SourceFiles>",
-             f'      <File name="{law.identifier}.c"/>',
-             f'      <File name="{law.identifier}_fmi2.c"/>',
-             "    </SourceFiles>",
-             "  </CoSimulation>"]
-    if unit_lines:
-        lines += ["  <UnitDefinitions>", *unit_lines, "  </UnitDefinitions>"]
-    lines += [f'  <DefaultExperiment startTime="0.0" stopTime="{duration!r}" stepSize="{law.sample_time!r}"/>',
-              "  <ModelVariables>"]
+        lines.append(f"    <Unit name={quoteattr(unit)}>" + (f"<BaseUnit{base}/>" if exponents is not None else "")
+                     + "</Unit>")
+    return ["  <UnitDefinitions>", *lines, "  </UnitDefinitions>"] if lines else []
+
+
+def _variable_lines(variables: list[dict]) -> list[str]:
+    """``ModelVariables``' entries, the value reference of each its place in ``variables`` (a variable's
+    ``type`` is ``Real`` unless it says ``Integer``)."""
+    lines = []
     for reference, variable in enumerate(variables):
         attributes = (f'name={quoteattr(variable["name"])} valueReference="{reference}"'
                       f' description={quoteattr(variable["description"])} causality="{variable["causality"]}"'
                       f' variability="{variable["variability"]}"')
         if variable["initial"] is not None:
             attributes += f' initial="{variable["initial"]}"'
-        real = (f' unit={quoteattr(variable["unit"])}' if variable["unit"] else "") + \
-            (f' start="{variable["start"]!r}"' if variable["start"] is not None else "")
-        lines += [f"    <!-- {reference + 1} -->", f"    <ScalarVariable {attributes}>", f"      <Real{real}/>",
+        kind = variable.get("type", "Real")
+        value = variable["start"] if kind == "Real" or variable["start"] is None else int(variable["start"])
+        typed = (f' unit={quoteattr(variable["unit"])}' if variable["unit"] else "") + \
+            (f' start="{value!r}"' if value is not None else "")
+        lines += [f"    <!-- {reference + 1} -->", f"    <ScalarVariable {attributes}>", f"      <{kind}{typed}/>",
                   "    </ScalarVariable>"]
-    lines += ["  </ModelVariables>", "  <ModelStructure>"]
-    outputs = [i + 1 for i, v in enumerate(variables) if v["causality"] == "output"]
-    calculated = [i + 1 for i, v in enumerate(variables) if v["causality"] == "calculatedParameter"]
-    # the outputs after a step are the commands computed at its start: no input reaches them at once
-    lines += ["    <Outputs>", *(f'      <Unknown index="{i}" dependencies=""/>' for i in outputs), "    </Outputs>"]
-    if calculated:
-        lines += ["    <InitialUnknowns>", *(f'      <Unknown index="{i}" dependencies=""/>' for i in calculated),
+    return lines
+
+
+def _description(identifier: str, guid: str, provenance: str, sources: tuple[str, ...], interpolates: bool,
+                 experiment: tuple[float, float], variables: list[dict], outputs: list[tuple[int, str]],
+                 initial: list[tuple[int, str]]) -> str:
+    """``modelDescription.xml`` of a co-simulation FMU of ``variables``, ``outputs`` and ``initial`` the
+    ``ModelStructure``'s unknowns (1-based index, dependencies), ``experiment`` its stop time and step."""
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(identifier)}',
+             f'  guid="{guid}"',
+             f"  description={quoteattr(provenance)}",
+             f'  generationTool="mrcontrol {__version__} (CasADi {ca.__version__})"',
+             '  variableNamingConvention="flat" numberOfEventIndicators="0">',
+             f'  <CoSimulation modelIdentifier={quoteattr(identifier)} needsExecutionTool="false"'
+             f' canHandleVariableCommunicationStepSize="true" canInterpolateInputs="{str(interpolates).lower()}"'
+             ' maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false"'
+             ' canNotUseMemoryManagementFunctions="false" canGetAndSetFMUstate="false" canSerializeFMUstate="false"'
+             ' providesDirectionalDerivative="false">',
+             "    <SourceFiles>",
+             *(f'      <File name="{source}"/>' for source in sources),
+             "    </SourceFiles>",
+             "  </CoSimulation>",
+             *_unit_lines(variables),
+             f'  <DefaultExperiment startTime="0.0" stopTime="{experiment[0]!r}" stepSize="{experiment[1]!r}"/>',
+             "  <ModelVariables>", *_variable_lines(variables), "  </ModelVariables>", "  <ModelStructure>",
+             "    <Outputs>", *(f'      <Unknown index="{i}" dependencies="{d}"/>' for i, d in outputs),
+             "    </Outputs>"]
+    if initial:
+        lines += ["    <InitialUnknowns>", *(f'      <Unknown index="{i}" dependencies="{d}"/>' for i, d in initial),
                   "    </InitialUnknowns>"]
     lines += ["  </ModelStructure>", "</fmiModelDescription>", ""]
     return "\n".join(lines)
+
+
+def model_description(law: ExportedLaw, provenance: str, duration: float, precision: str = "double") -> str:
+    """``modelDescription.xml`` of the FMU (module docstring)."""
+    variables = fmu_variables(law)
+    # the outputs after a step are the commands computed at its start: no input reaches them at once
+    outputs = [(i + 1, "") for i, v in enumerate(variables) if v["causality"] == "output"]
+    calculated = [(i + 1, "") for i, v in enumerate(variables) if v["causality"] == "calculatedParameter"]
+    return _description(law.identifier, fmu_guid(law, precision), provenance,
+                        (f"{law.identifier}.c", f"{law.identifier}_fmi2.c"), False, (duration, law.sample_time),
+                        variables, outputs, calculated)
 
 
 def _constant_values(law: ExportedLaw, variables: list[dict]) -> list[tuple[int, str]]:
@@ -219,5 +248,95 @@ def write_fmu(folder: Path, build: Path, law: ExportedLaw, compiler: Compiler, p
         archive.writestr("modelDescription.xml", model_description(law, provenance, duration, precision))
         for source in (folder / f"{name}.h", folder / f"{name}.c", wrapper):
             archive.write(source, f"sources/{source.name}")
+        archive.write(library, f"binaries/linux64/{name}.so")
+    return path
+
+
+# -- the plant's FMU (mrcontrol.export.plant) ---------------------------------------------------------------------
+
+
+def plant_guid(plant: ExportedPlant) -> str:
+    """The plant FMU's GUID: a UUID from the digest of what the plant computes (:meth:`ExportedPlant.digest`)."""
+    return "{" + str(uuid.UUID(plant.digest()[:32])) + "}"
+
+
+def plant_variables(plant: ExportedPlant) -> list[dict]:
+    """The plant FMU's variables in value-reference order: the disturbances (continuous inputs, start 0), the
+    commands (discrete inputs, start at each one's low end), the outputs (continuous, calculated), then the
+    parameter ``substeps`` (Integer) and the calculated parameter ``sample_time``."""
+    variables = []
+    for i, port in enumerate(plant.inputs):
+        command = i >= plant.n_disturbances
+        variables.append(dict(name=port.name, causality="input", variability="discrete" if command else "continuous",
+                              initial=None, unit=port.unit,
+                              start=float(plant.command_start[i - plant.n_disturbances]) if command else 0.0,
+                              description=port.description))
+    for port in plant.outputs:
+        variables.append(dict(name=port.name, causality="output", variability="continuous", initial="calculated",
+                              unit=port.unit, start=None, description=port.description))
+    variables.append(dict(name="substeps", type="Integer", causality="parameter", variability="fixed",
+                          initial="exact", unit="", start=plant.substeps,
+                          description="RK4 sub-steps per sample_time (a step of h takes substeps * h / sample_time, "
+                                      "rounded up); settable before initialisation"))
+    variables.append(dict(name="sample_time", causality="calculatedParameter", variability="fixed",
+                          initial="calculated", unit="s", start=None,
+                          description="the design's sample period, in which the sub-steps are counted"))
+    return variables
+
+
+def plant_model_description(plant: ExportedPlant, provenance: str, duration: float) -> str:
+    """``modelDescription.xml`` of the plant FMU: its outputs depend at once on the inputs that move them
+    (:attr:`ExportedPlant.feedthrough`: a damper force on the command, an acceleration on the force and the
+    road), and it interpolates the disturbances linearly where their derivatives are set."""
+    variables = plant_variables(plant)
+    first = len(plant.inputs)
+    dependencies = [" ".join(str(j + 1) for j in inputs) for inputs in plant.feedthrough]
+    outputs = [(first + i + 1, d) for i, d in enumerate(dependencies)]
+    initial = outputs + [(len(variables), "")]
+    name = plant.identifier
+    return _description(name, plant_guid(plant), provenance, (f"{name}.c", f"{name}_outputs.c", f"{name}_fmi2.c"),
+                        True, (duration, plant.sample_time), variables, outputs, initial)
+
+
+def _fmi2_types() -> str:
+    """The FMI 2.0.1 types the controller's wrapper declares (``templates/fmi2_wrapper.c.in``, from
+    ``#ifdef MRCONTROL_FMI2_HEADERS`` to its ``#endif``): the plant's wrapper declares the same."""
+    text = c_template("fmi2_wrapper.c.in").template
+    match = re.search(r"^#ifdef MRCONTROL_FMI2_HEADERS\n.*?^#endif\n", text, re.S | re.M)
+    if match is None:   # pragma: no cover - the template is the package's
+        raise RuntimeError("templates/fmi2_wrapper.c.in declares no FMI 2.0 types")
+    return match.group(0)
+
+
+def plant_wrapper_text(plant: ExportedPlant) -> str:
+    """``NAME_plant_fmi2.c``: the FMI 2.0 co-simulation functions around ``NAME_plant_advance`` and
+    ``NAME_plant_outputs`` (``templates/plant_fmi2.c.in``)."""
+    name = plant.identifier
+    n_out = len(plant.outputs)
+    return c_template("plant_fmi2.c.in").substitute(
+        name=name, upper=name.upper(), fmi2_types=_fmi2_types(), n_disturbance=plant.n_disturbances,
+        n_input=len(plant.inputs), n_out=n_out, last_input=len(plant.inputs) - 1,
+        last_output=len(plant.inputs) + n_out - 1, substeps_reference=len(plant.inputs) + n_out,
+        sample_time_reference=len(plant.inputs) + n_out + 1, guid=plant_guid(plant),
+        start_inputs=", ".join(["0.0"] * plant.n_disturbances + [c_number(v) for v in plant.command_start]))
+
+
+def write_plant_fmu(folder: Path, build: Path, plant: ExportedPlant, compiler: Compiler, provenance: list[str],
+                    duration: float) -> Path:
+    """Write the plant's C (:func:`~mrcontrol.export.plant.plant_sources`) and wrapper in folder ``build``,
+    build ``NAME_plant.so`` from them and write ``folder/NAME_plant.fmu``; returns its path."""
+    name = plant.identifier
+    sources = {**plant_sources(plant, provenance), f"{name}_fmi2.c": plant_wrapper_text(plant)}
+    for file, text in sources.items():
+        (build / file).write_text(text, encoding="utf-8")
+    library = build / f"{name}.so"
+    compiler.run(["-fPIC", "-shared", "-I", str(build), *(str(build / f) for f in sources if f.endswith(".c")), "-lm",
+                  "-o", str(library)], f"the plant FMU's {name}.c", build)
+    path = folder / f"{name}.fmu"
+    description = plant_model_description(plant, f"the vehicle with its dampers of {provenance[0]}", duration)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("modelDescription.xml", description)
+        for file in sources:
+            archive.write(build / file, f"sources/{file}")
         archive.write(library, f"binaries/linux64/{name}.so")
     return path

@@ -29,11 +29,13 @@ from ..fileio import atomic_directory
 from ..study import Study
 from .build import OPTIMIZATION, TOLERANCE, Compiler, check_law, cortex_m4f_sizes, host_compiler
 from .csource import PRECISIONS, GeneratedCode, generated_code, header_text, source_text, test_text
-from .fmu import write_fmu
+from .cosimulation import EvaluatorRun, evaluator_run, plant_check, write_road
+from .fmu import write_fmu, write_plant_fmu
 from .law import ExportedLaw, exported_law
+from .plant import ExportedPlant, exported_plant
 from .vectors import DURATION, Difference, Vectors, closed_loop_vectors, difference, replay, write_vectors
 
-__all__ = ["check_output_folder", "export_design", "fmpy_check", "readme_text"]
+__all__ = ["check_output_folder", "check_plant_request", "export_design", "fmpy_check", "readme_text"]
 
 
 def check_output_folder(path: str | os.PathLike) -> Path:
@@ -152,10 +154,7 @@ def readme_text(law: ExportedLaw, precision: str, vectors: Vectors, result: dict
              f"  cc -std=c99 -Wall -Wextra -Werror -pedantic -O2 {name}.c {name}_test.c -lm -o {name}_test",
              f"  ./{name}_test {name}_vectors.csv",
              "  ```", ""]
-    if result.get("fmu"):
-        lines += [f"- `{name}.fmu`: an FMI 2.0 co-simulation FMU of the law (modelDescription.xml, sources/, "
-                  f"binaries/linux64/{name}.so); `fmi2DoStep(t, h)` takes the samples of `[t, t + h)` with the "
-                  "inputs set for `t`, and the outputs after it are the commands to hold over it.", ""]
+    lines += _fmu_files(name, result)
     lines += ["## Verified", "",
               f"- the CasADi function replayed on the vectors in Python: largest relative difference "
               f"{result['vectors']['replay']['max_relative']:.3g} from the evaluator's outputs."]
@@ -176,18 +175,50 @@ def readme_text(law: ExportedLaw, precision: str, vectors: Vectors, result: dict
                   f"{cortex['data']} B, bss {cortex['bss']} B."]
     elif cortex:
         lines += [f"- Cortex-M4F: {cortex['skipped']}."]
-    fmu = result.get("fmu") or {}
-    cosimulation = fmu.get("fmpy")
+    lines += [*_fmu_verified(result), ""]
+    return "\n".join(lines)
+
+
+def _fmu_files(name: str, result: dict) -> list[str]:
+    """README's lines on the FMUs of the folder (none without ``--fmu``)."""
+    lines = []
+    if result.get("fmu"):
+        lines += [f"- `{name}.fmu`: an FMI 2.0 co-simulation FMU of the law (modelDescription.xml, sources/, "
+                  f"binaries/linux64/{name}.so); `fmi2DoStep(t, h)` takes the samples of `[t, t + h)` with the "
+                  "inputs set for `t`, and the outputs after it are the commands to hold over it.", ""]
+    plant = result.get("plant")
+    if plant:
+        inputs, outputs = (", ".join(f"`{port['name']}`" for port in plant[key]) for key in ("inputs", "outputs"))
+        lines += [f"- `{plant['identifier']}.fmu`: the plant, the vehicle with its dampers, as an FMI 2.0 "
+                  f"co-simulation FMU: inputs {inputs}; outputs {outputs}; {plant['substeps']} RK4 sub-steps per "
+                  f"{plant['sample_time']:g} s inside `fmi2DoStep` (docs/export.md, 'The plant FMU').",
+                  f"- `{Path(plant['road']).name}`: the road of the vectors' run (time, each disturbance), the plant's "
+                  "input: `mrcontrol.export.cosimulate(plant_fmu, controller_fmu, road_csv)` co-simulates the two.", ""]
+    return lines
+
+
+def _fmu_verified(result: dict) -> list[str]:
+    """README's lines on what FMPy found of the FMUs (none where they were not checked)."""
+    lines = []
+    cosimulation = (result.get("fmu") or {}).get("fmpy")
     if cosimulation and "problems" in cosimulation:
         lines += [f"- FMPy: {len(cosimulation['problems'])} problem(s) in validation; co-simulated on the vectors, "
                   f"largest relative difference {cosimulation['difference']['max_relative']:.3g}."]
-    lines.append("")
-    return "\n".join(lines)
+    checked = (result.get("plant") or {}).get("fmpy")
+    if checked and "problems" in checked:
+        agreement = checked["cosimulation"]
+        lines += [f"- the plant FMU: {len(checked['problems'])} problem(s) in FMPy's validation; fed the evaluator's "
+                  f"commands, its outputs differ from the evaluator's signals by {checked['replay']['largest']:.3g} "
+                  f"of their peaks; co-simulated with `{result['identifier']}.fmu` (FMPy's FMU2Slave, "
+                  f"{agreement['samples']} samples) its indices differ from the evaluator's by "
+                  f"{agreement['largest_relative']:.3g} relative at most "
+                  + ("(within 1 %)." if agreement["passed"] else "(NOT within 1 %).")]
+    return lines
 
 
 def export_design(study: Study, design: str, out: str | os.PathLike, precision: str = "double", fmu: bool = False,
                   check: bool = False, duration: float = DURATION, optimization: str = OPTIMIZATION,
-                  timing: float = 0.2) -> dict:
+                  timing: float = 0.2, plant: bool = False) -> dict:
     """Export ``design`` of ``study`` into folder ``out`` (module docstring).
 
     Parameters
@@ -204,6 +235,11 @@ def export_design(study: Study, design: str, out: str | os.PathLike, precision: 
         The host compiler's optimisation flag (the time per step is measured with it).
     timing : float
         s: how long the compiled test times the step.
+    plant : bool
+        Also write ``NAME_plant.fmu``, the vehicle with its dampers as an FMI 2.0 co-simulation FMU, and
+        ``NAME_road.csv``, its road over the vectors' run (needs ``fmu``); with ``check``, FMPy validates it,
+        replays it on the evaluator's commands and co-simulates it with ``NAME.fmu``
+        (:func:`~mrcontrol.export.cosimulation.plant_check`).
 
     Returns
     -------
@@ -211,10 +247,14 @@ def export_design(study: Study, design: str, out: str | os.PathLike, precision: 
         What was written and measured (``mrcontrol export --json``); ``passed`` is False where a check failed.
     """
     out = _checked_arguments(precision, duration, out)
+    check_plant_request(plant, fmu)
     compiler = _compiler_for(check, fmu, optimization)
     store: dict = {}
     law = exported_law(study, design, store)
     vectors = closed_loop_vectors(law, duration, store)
+    run = evaluator_run(law, duration, store) if plant else None   # the plant's sub-steps, parameters and road
+    model = None if run is None else exported_plant(law, run.response.substeps, run.parameters,
+                                                    run.response.derivatives)
     replayed = replay(law, vectors)
     code = generated_code(law.function, precision)
     provenance = _provenance(law, precision, vectors, duration)
@@ -233,6 +273,8 @@ def export_design(study: Study, design: str, out: str | os.PathLike, precision: 
         if fmu:
             assert compiler is not None
             result["fmu"] = _fmu(study, design, out, folder, build, law, vectors, compiler, precision, check)
+        if model is not None and run is not None and compiler is not None:
+            result["plant"] = _plant(out, folder, build, law, model, run, compiler, provenance, duration, check)
         result["passed"] = _verdict(result, replayed)
         result["files"] = sorted(p.name for p in folder.iterdir())
         (folder / "README.md").write_text(readme_text(law, precision, vectors, result), encoding="utf-8")
@@ -247,6 +289,28 @@ def _checked_arguments(precision: str, duration: float, out: str | os.PathLike) 
     if not (isinstance(duration, (int, float)) and duration > 0):
         raise UserError(f"must be positive, got {duration} s", parameter="duration")
     return check_output_folder(out)
+
+
+def check_plant_request(plant: bool, fmu: bool) -> None:
+    """``plant`` asks for the plant FMU: it is written as an FMU only, so ``fmu`` must be asked too (one line)."""
+    if plant and not fmu:
+        raise UserError("the plant is exported as an FMI 2.0 co-simulation FMU only: ask for the FMU too (--fmu)",
+                        parameter="plant")
+
+
+def _plant(out: Path, folder: Path, build: Path, law: ExportedLaw, plant: ExportedPlant, run: EvaluatorRun,
+           compiler: Compiler, provenance: list[str], duration: float, check: bool) -> dict:
+    """``NAME_plant.fmu`` and ``NAME_road.csv`` written and, with ``check``, the plant checked by FMPy
+    (:func:`~mrcontrol.export.cosimulation.plant_check`)."""
+    where = build / "plant"
+    where.mkdir()
+    path = write_plant_fmu(folder, where, plant, compiler, provenance, duration)
+    road = folder / f"{law.identifier}_road.csv"
+    write_road(road, run.time, run.disturbances, {port.name: port.unit for port in plant.inputs})
+    result = {**plant.describe(), "path": str(out / path.name), "road": str(out / road.name), "fmpy": None}
+    if check:
+        result["fmpy"] = plant_check(law, path, folder / f"{law.identifier}.fmu", run)
+    return result
 
 
 def _compiler_for(check: bool, fmu: bool, optimization: str) -> Compiler | None:
@@ -271,7 +335,7 @@ def _summary(study: Study, design: str, out: Path, precision: str, law: Exported
         "design_digest": law.digest(), "law_digest": law.law_digest(),
         "vectors": {"scenario": vectors.scenario, "samples": vectors.samples, "duration": duration,
                     "replay": replayed.to_json(), "notes": list(vectors.notes)},
-        "check": None, "cortex_m4f": None, "fmu": None,
+        "check": None, "cortex_m4f": None, "fmu": None, "plant": None,
     }
 
 
@@ -301,7 +365,8 @@ def _verdict(result: dict, replayed: Difference) -> bool:
     """Whether every check passed; the CasADi function must give the evaluator's outputs on the vectors
     before any C is judged (its ``passed`` set in ``result``)."""
     result["vectors"]["replay"]["passed"] = replayed.max_relative <= TOLERANCE
-    checks = [result["vectors"]["replay"], result["check"], (result["fmu"] or {}).get("fmpy")]
+    checks = [result["vectors"]["replay"], result["check"], (result["fmu"] or {}).get("fmpy"),
+              (result.get("plant") or {}).get("fmpy")]
     return all(c.get("passed", True) for c in checks if c)
 
 
