@@ -458,7 +458,8 @@ def test_a_report_with_sensitivity_names_each_designs_most_influential_parameter
 
 
 def test_sensitivity_must_be_true_or_false(tmp_path):
-    bad = design_file(tmp_path, '[uncertainty]\nsensitivity = "yes"\n"model.body.mass" = { uniform = [280.0, 480.0] }\n')
+    table = '[uncertainty]\nsensitivity = "yes"\n"model.body.mass" = { uniform = [280.0, 480.0] }\n'
+    bad = design_file(tmp_path, table)
     with pytest.raises(ParameterError, match="sensitivity"):
         load_study(bad)
 

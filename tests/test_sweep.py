@@ -299,8 +299,8 @@ def test_workers_die_with_a_parent_killed_by_sigkill(tmp_path):
 
 
 def test_a_sweep_of_one_designs_keys_runs_the_others_once_and_gives_every_designs_rows_at_every_point():
-    """savaresi2010's groundhook gain over three points: the groundhook (and the baseline, for its ratios) at each point,
-    every other design (the clairvoyant bound among them) once; the rows equal, in order and to the bit, those of
+    """savaresi2010's groundhook gain over three points: the groundhook (and the baseline, for its ratios) at each
+    point, every other design (the clairvoyant bound among them) once; the rows equal, in order and to the bit, those of
     every design scored at every point (Study.evaluate of each point's variant: the definition of a sweep)."""
     from mrcontrol.sweep import grid_points, prepare, rows_of, run_tasks
 
