@@ -9,8 +9,14 @@ timeout, and is classed by what came out:
 - ``traceback``, ``runaway`` (killed by the limit or the timeout), ``silent`` (exit 0, no word),
   ``repeated`` (the error printed more than once) or ``other``.
 
+The classes of issue 28 (``cache``, ``workers``, ``outputs``, ``estimates``, ``disk``, ``resume``,
+``locks``, ``dask``, ``leftovers``: ``benchmarks/bad_inputs_28.py``) add cases that act on their run (kill
+it, fill its disk, start a second one) and say their own outcome: ``ok`` where the run did what it should,
+else what went wrong (``left running``, ``different``, ``deleted``, ``half-written``, ...), or ``skipped``
+where this machine cannot try it (a small file system needs root; a lost worker needs Dask).
+
 Run: ``python benchmarks/bad_inputs.py [--only CLASS]``; prints a table of class x outcome
-and the cases that did not give what they should. Takes a few minutes on two cores.
+and the cases that did not give what they should. Takes several minutes on two cores.
 """
 
 from __future__ import annotations
@@ -25,6 +31,9 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from bad_inputs_28 import Context
+from bad_inputs_28 import cases as issue_28_cases
 
 ROOT = Path(__file__).resolve().parents[1]
 QUARTER = "designs/benchmark_quarter_skyhook.toml"
@@ -213,29 +222,31 @@ def main() -> int:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     table: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
     wrong = []
-    for kind, what, argv, expected in cases(folder):
+    context = Context(folder, env, classify, _limit)
+    for kind, what, argv, expected in cases(folder) + issue_28_cases(folder):
         if args.only and kind != args.only:
             continue
-        try:
-            result = subprocess.run([sys.executable, "-m", "mrcontrol", *argv], cwd=folder, env=env,
-                                    capture_output=True, text=True, timeout=120, preexec_fn=_limit,
-                                    stdin=subprocess.DEVNULL)
-        except subprocess.TimeoutExpired:
-            result = None
-        outcome = classify(result, expected)
+        if callable(argv):   # a case of issue 28 that acts on its run: it says its own outcome
+            outcome, tail = argv(context)
+        else:
+            result = context.run(argv, timeout=120, preexec_fn=_limit)
+            outcome = classify(result, expected)
+            tail = "" if result is None else (result.stderr.strip().splitlines() or [""])[-1][:160]
         table[kind][outcome] += 1
         good = outcome == ("ok" if expected == "ok" else "warning" if "error" not in expected else "error") or (
             expected.startswith("error|") and outcome in ("error", "warning"))
-        tail = "" if result is None else (result.stderr.strip().splitlines() or [""])[-1][:160]
-        print(f"{'ok  ' if good else 'BAD '} {kind:<8} {outcome:<9} {what}: {tail}", flush=True)
-        if not good:
+        mark = "skip" if outcome == "skipped" else "ok  " if good else "BAD "
+        print(f"{mark} {kind:<9} {outcome:<12} {what}: {tail}", flush=True)
+        if not good and outcome != "skipped":
             wrong.append(what)
     outcomes = sorted({o for counts in table.values() for o in counts})
     print("\n| class | " + " | ".join(outcomes) + " | total |")
     print("|---|" + "---|" * (len(outcomes) + 1))
     for kind, counts in table.items():
         print(f"| {kind} | " + " | ".join(str(counts[o]) for o in outcomes) + f" | {sum(counts.values())} |")
-    print(f"\n{sum(sum(c.values()) for c in table.values())} bad inputs, {len(wrong)} not as they should be")
+    skipped = sum(counts["skipped"] for counts in table.values())
+    print(f"\n{sum(sum(c.values()) for c in table.values())} bad inputs, {len(wrong)} not as they should be"
+          + (f", {skipped} skipped (this machine cannot try them)" if skipped else ""))
     shutil.rmtree(folder, ignore_errors=True)
     return 1 if wrong else 0
 

@@ -37,6 +37,7 @@ Examples
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import json
 import os
@@ -144,7 +145,8 @@ def _valid(library: Path, sidecar: Path) -> bool:
 
 
 def _build(code: str, command: list[str], library: Path, sidecar: Path, name: str) -> None:
-    """Compile ``code`` into ``library`` (via a temporary name) and write its sidecar."""
+    """Compile ``code`` into ``library`` and write its sidecar, both under temporary names first: only whole
+    files take their names (a full disk leaves neither, and no library without its sidecar)."""
     folder = library.parent
     with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as build:
         source = Path(build) / f"{name}.c"
@@ -152,13 +154,40 @@ def _build(code: str, command: list[str], library: Path, sidecar: Path, name: st
         target = Path(build) / f"{name}.so"
         subprocess.run([*command, *FLAGS, "-shared", "-fPIC", "-o", str(target), str(source), "-lm"],
                        check=True, capture_output=True, text=True)
-        os.replace(target, library)
-    digest = _file_digest(library)
-    handle, temporary = tempfile.mkstemp(dir=folder, prefix=".sidecar-", suffix=".part")
-    with os.fdopen(handle, "w") as stream:
-        json.dump({"sha256": digest, "casadi": ca.__version__, "compiler": command, "flags": FLAGS,
-                   "function": name}, stream)
-    os.replace(temporary, sidecar)
+        digest = _file_digest(target)
+        handle, temporary = tempfile.mkstemp(dir=folder, prefix=".sidecar-", suffix=".part")
+        try:
+            with os.fdopen(handle, "w") as stream:
+                json.dump({"sha256": digest, "casadi": ca.__version__, "compiler": command, "flags": FLAGS,
+                           "function": name}, stream)
+            os.replace(target, library)
+            os.replace(temporary, sidecar)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(temporary)
+            raise
+
+
+def _no_space(folder: Path, stderr: str = "") -> bool:
+    """Whether a build in ``folder`` failed for a full disk: said by the compiler (``stderr``), or no block free."""
+    if os.strerror(errno.ENOSPC) in stderr:
+        return True
+    try:
+        status = os.statvfs(folder)
+    except (OSError, AttributeError):   # pragma: no cover - not POSIX
+        return False
+    return status.f_blocks > 0 and status.f_bfree == 0
+
+
+def _compiler_failure(name: str, folder: Path, error: subprocess.CalledProcessError) -> str:
+    """What went wrong in a compile of ``name`` into ``folder``, in a few words (the first line the compiler says
+    is an error, or the last), a full disk named as such."""
+    text = error.stderr or ""
+    if _no_space(folder, text):
+        return f"cannot write the compiled {name} into the cache folder {folder} ({os.strerror(errno.ENOSPC)})"
+    lines = text.strip().splitlines()
+    detail = next((line.strip() for line in lines if "error" in line), lines[-1].strip() if lines else str(error))
+    return f"compiling {name} failed ({detail})"
 
 
 def _entry(folder: Path, name: str, code: str, command: list[str]) -> Path:
@@ -202,12 +231,9 @@ def cached_library(name: str, code: str) -> Path:
     try:
         return _cached(folder, name, code, command)
     except subprocess.CalledProcessError as error:
-        detail = [line for line in (error.stderr or "").splitlines() if "error" in line] or \
-            (error.stderr or "").strip().splitlines()
-        raise UserError(f"compiling {name} with {' '.join(command)} failed: "
-                        f"{detail[0].strip() if detail else error}") from None
+        raise UserError(f"{_compiler_failure(name, folder, error)} with {' '.join(command)}") from None
     except OSError as error:
-        raise UserError(f"cannot use the cache folder {folder} ({error})") from None
+        raise UserError(f"cannot use the cache folder {folder} ({error.strerror or error})") from None
 
 
 def compiled(function: ca.Function) -> ca.Function:
@@ -231,10 +257,11 @@ def compiled(function: ca.Function) -> ca.Function:
         _cached(folder, name, code, command)
         return ca.external(name, str(library))
     except subprocess.CalledProcessError as error:
-        detail = (error.stderr or "").strip().splitlines()
-        say(f"compiling {name} failed ({detail[-1] if detail else error}): running on the CasADi virtual machine")
+        say(f"{_compiler_failure(name, folder, error)}: running on the CasADi virtual machine")
     except OSError as error:
-        say(f"cannot use the cache folder {folder} ({error}): running on the CasADi virtual machine")
+        what = f"write the compiled {name} into" if error.errno in (errno.ENOSPC, errno.EDQUOT) else "use"
+        say(f"cannot {what} the cache folder {folder} ({error.strerror or error}): running on the CasADi virtual "
+            f"machine")
     except RuntimeError as error:  # casadi.external could not load the library
         say(f"cannot load {library} ({str(error).strip().splitlines()[-1]}): running on the CasADi virtual machine")
     return function

@@ -13,6 +13,7 @@ Examples
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import csv
 import errno
 import io
@@ -37,13 +38,14 @@ _FULL = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
 
 __all__ = ["FIGURE_FORMATS", "atomic_directory", "atomic_write", "check_folder_writable", "check_input_file",
            "check_output_file", "figure_format", "finite_number",
-           "numeric_table", "read_csv_rows", "read_csv_rows_of", "read_numeric_csv", "read_text"]
+           "numeric_table", "read_csv_rows", "read_csv_rows_of", "read_numeric_csv", "read_text", "written_together"]
 
 
 def check_folder_writable(folder: Path, shown: str | os.PathLike) -> None:
     """Refuse, in one line naming ``shown``, a folder in which no file can be made: one that refuses new
     files although it exists (``/proc``), a read-only file system, a full disk. Checked by making (and
-    removing) an empty temporary file there: the permission bits say nothing for root or a read-only mount."""
+    removing) an empty temporary file there (the permission bits say nothing for root or a read-only mount),
+    and by the file system's free blocks (an empty file needs none: a full disk still makes it)."""
     try:
         handle, probe = tempfile.mkstemp(dir=folder, prefix=".mrcontrol-probe-")
     except OSError as error:
@@ -51,6 +53,22 @@ def check_folder_writable(folder: Path, shown: str | os.PathLike) -> None:
     os.close(handle)
     with contextlib.suppress(OSError):
         os.unlink(probe)
+    if _free_bytes(folder) == 0:   # an empty file takes no block: a full disk still makes one
+        raise UserError(f"{shown}: cannot write into {folder} ({os.strerror(errno.ENOSPC)})")
+
+
+def _free_bytes(folder: Path) -> int | None:
+    """The bytes this process may still write on ``folder``'s file system (root: the reserved blocks too),
+    or None where that is not known (no statvfs; a file system that counts no blocks: ramfs, an unbounded
+    tmpfs)."""
+    try:
+        status = os.statvfs(folder)
+    except (OSError, AttributeError):   # pragma: no cover - not POSIX
+        return None
+    if status.f_blocks == 0:
+        return None
+    blocks = status.f_bfree if hasattr(os, "geteuid") and os.geteuid() == 0 else status.f_bavail
+    return blocks * status.f_frsize
 
 
 #: the formats a figure is written in, by its file's suffix
@@ -85,9 +103,18 @@ def check_output_file(path: str | os.PathLike) -> Path:
     if not folder.is_dir():
         raise UserError(f"{path}: no folder {folder} to write it in")
     if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise UserError(f"{path}: cannot be written")
+        raise UserError(f"{path}: cannot be written ({_why_not(folder)})")
     check_folder_writable(folder, path)
     return path
+
+
+def _why_not(folder: Path) -> str:
+    """Why nothing may be written in ``folder``: its file system mounted read-only, or no permission."""
+    try:
+        read_only = bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
+    except (OSError, AttributeError):   # pragma: no cover - not POSIX
+        read_only = False
+    return os.strerror(errno.EROFS) if read_only else os.strerror(errno.EACCES)
 
 
 @contextlib.contextmanager
@@ -111,13 +138,56 @@ def atomic_write(path: str | os.PathLike, mode: str = "w") -> Iterator[IO]:
         with os.fdopen(handle, mode) as stream:
             yield stream
         os.chmod(temporary, 0o666 & ~_umask())   # a file like any other, not mkstemp's 0600
-        os.replace(temporary, path)
+        pending = _TOGETHER.get()
+        if pending is None:
+            os.replace(temporary, path)
+        else:   # in place with the others at the end of written_together()
+            pending.append((temporary, path))
     except BaseException as error:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(temporary)
         if isinstance(error, OSError) and error.errno in _FULL:
             raise UserError(f"{path}: cannot be written ({error.strerror}); nothing was written") from None
         raise
+
+
+#: the files written whole (:func:`atomic_write`) in the :func:`written_together` block running, waiting for its end
+_TOGETHER: contextvars.ContextVar[list[tuple[str, Path]] | None] = contextvars.ContextVar("together", default=None)
+
+
+@contextlib.contextmanager
+def written_together() -> Iterator[None]:
+    """The files :func:`atomic_write` writes in the block appear together at its end, or none of them.
+
+    A command with two outputs (a sweep's CSV and its figure) that meets a full disk on the second leaves
+    neither, not the first alone: each is written to its temporary name, and the names are moved into place
+    only once every file is whole (a rename takes no space).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> with written_together():
+    ...     with atomic_write(folder / "a.csv") as stream:
+    ...         _ = stream.write("a\\n")
+    ...     (folder / "a.csv").exists()
+    False
+    >>> sorted(path.name for path in folder.iterdir())
+    ['a.csv']
+    """
+    pending: list[tuple[str, Path]] = []
+    token = _TOGETHER.set(pending)
+    try:
+        yield
+    except BaseException:
+        for temporary, _ in pending:
+            with contextlib.suppress(OSError):
+                os.unlink(temporary)
+        raise
+    finally:
+        _TOGETHER.reset(token)
+    for temporary, path in pending:
+        os.replace(temporary, path)
 
 
 @contextlib.contextmanager

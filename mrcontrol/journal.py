@@ -103,8 +103,15 @@ class Journal:
             return cls(path, identity, stream, found)
         try:
             stream = open(path, "wb", buffering=0)
-            stream.write(_MAGIC + identity.encode() + b"\n")
         except OSError as error:
+            raise UserError(f"{path}: cannot be written ({error.strerror or error})") from None
+        try:
+            stream.write(_MAGIC + identity.encode() + b"\n")
+        except OSError as error:   # a full disk: no journal without its header is left behind
+            with contextlib.suppress(OSError):
+                stream.close()
+            with contextlib.suppress(OSError):
+                path.unlink()
             raise UserError(f"{path}: cannot be written ({error.strerror or error})") from None
         return cls(path, identity, stream, found)
 

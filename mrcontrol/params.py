@@ -10,7 +10,9 @@ Every file may carry a ``[meta]`` table with ``name``, ``source`` (the citation)
 Modules that own a kind of file (vehicles, dampers, designs) read it through a
 :class:`Section`, which checks each key as it is taken and, at :meth:`Section.done`,
 rejects the keys nobody took. Every error is a :class:`ParameterError` whose
-message names the file, the key and what was expected.
+message names the file, the key and what was expected. A valid number that no road vehicle
+has (a 1e30 kg body, a 1e6 m bump) is said as a warning naming the file and the key
+(:mod:`mrcontrol.sanity`), and the run goes on.
 
 Examples
 --------
@@ -34,6 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from . import sanity
 from .errors import UserError
 
 __all__ = ["UNITS", "Meta", "ParameterError", "Section", "convertible_units", "load", "read_toml", "set_key",
@@ -254,6 +257,7 @@ class Section:
         too_high = maximum is not None and value > maximum
         if too_low or too_high:
             raise self.error(name, expected, raw)
+        sanity.check(self.file, self.key(name), self.data, value, unit)   # valid, but no road vehicle's: said
         return value
 
     def _convert(self, name: str, raw: Any, unit: str, expected: str) -> float:

@@ -11,6 +11,9 @@ point is on its family's front when no point of the family is at least as low on
 axes and lower on one (``front``), and on the overall front when no point of any family is
 (``overall``).
 
+:func:`pareto` returns a :class:`Front`, a list of the points that shows itself (docs/display.md);
+:func:`write_table` writes them as CSV, or as Parquet for a ``.parquet`` path (pyarrow optional).
+
 Examples
 --------
 >>> non_dominated([(1.0, 3.0), (2.0, 2.0), (2.5, 2.5), (3.0, 1.0)])
@@ -19,7 +22,6 @@ Examples
 
 from __future__ import annotations
 
-import csv
 import itertools
 import math
 from collections.abc import Sequence
@@ -36,9 +38,10 @@ from .study import Design, RunOptions, Study, pick_scenarios
 from .study.candidates import Candidates, sampled_cars
 from .study.grid import Parameter, parse_parameter
 from .study.objectives import parse_objective
+from .tables import Table
 
-__all__ = ["FAMILIES", "PASSIVE_FAMILY", "PASSIVE_POINTS", "Point", "non_dominated", "pareto", "parse_axes", "plot",
-           "write_csv"]
+__all__ = ["FAMILIES", "PASSIVE_FAMILY", "PASSIVE_POINTS", "Front", "Point", "front_figure", "front_table",
+           "non_dominated", "pareto", "parse_axes", "plot", "write_csv", "write_table"]
 
 #: controller class -> the gain its family sweeps and the values (CHOICE, docs/tuning.md): gains
 #: from 0 to about twice the critical damping of a car body on its suspension (2 sqrt(k m),
@@ -188,8 +191,9 @@ def pareto(study: Study, axes: str | Sequence[str], design: str | None = None,
 
     Returns
     -------
-    list of Point
-        Every point scored, with its ``front`` and ``overall`` flags.
+    Front
+        A list of every :class:`Point` scored, with its ``front`` and ``overall`` flags, which shows itself
+        (:class:`Front`).
     """
     pair = parse_axes(axes) if isinstance(axes, str) else tuple(parse_objective(a, "axes") for a in axes)
     if len(pair) != 2:
@@ -224,24 +228,83 @@ def pareto(study: Study, axes: str | Sequence[str], design: str | None = None,
         flags = non_dominated([(scored[i].x, scored[i].y) for i in members])
         for i, flag in zip(members, flags):
             scored[i] = replace(scored[i], front=flag, overall=overall[i])
-    return scored
+    return Front(scored, tuple(expression.text for expression in pair), str(study.file))
+
+
+def front_table(points: Sequence[Point], axes: Sequence[str]) -> Table:
+    """The points as a :class:`~mrcontrol.tables.Table` with the CSV's columns: family, design, kind, the values set
+    (``NAME=VALUE;...``, none for a single design), both axes, ``front`` and ``overall`` (1/0)."""
+    rows = tuple((p.family, p.design, p.kind, ";".join(f"{name}={value!r}" for name, value in p.settings) or None,
+                  p.x, p.y, int(p.front), int(p.overall)) for p in points)
+    return Table(("family", "design", "kind", "parameters", *axes, "front", "overall"), rows, keys=2)
 
 
 def write_csv(points: Sequence[Point], axes: Sequence[str], path: str | Path) -> None:
     """One row per point: family, design, kind, the values set, both axes, ``front`` and ``overall`` (1/0)."""
-    with atomic_write(path) as stream:
-        writer = csv.writer(stream, lineterminator="\n")
-        writer.writerow(["family", "design", "kind", "parameters", *axes, "front", "overall"])
-        for p in points:
-            settings = ";".join(f"{name}={value!r}" for name, value in p.settings)
-            writer.writerow([p.family, p.design, p.kind, settings, repr(p.x), repr(p.y), int(p.front), int(p.overall)])
+    front_table(points, axes).write_csv(path)
 
 
-def plot(points: Sequence[Point], axes: Sequence[str], path: str | Path, title: str = "") -> None:
+def write_table(points: Sequence[Point], axes: Sequence[str], path: str | Path) -> None:
+    """:func:`write_csv`, or Parquet for a ``.parquet`` ``path`` (the same columns; needs pyarrow:
+    :func:`mrcontrol.tables.check_table_path` refuses it in one line before a run)."""
+    front_table(points, axes).write(path)
+
+
+class Front(list):
+    """What :func:`pareto` found: a list of :class:`Point`, which shows itself: in Jupyter its table
+    (:meth:`table`: the CSV's), :meth:`plot` the fronts, :meth:`to_pandas`, :meth:`write` (CSV or Parquet).
+
+    Attributes
+    ----------
+    axes : tuple of str
+        The two expressions, x and y.
+    file : str
+        The design file.
+
+    Examples
+    --------
+    >>> front = Front([Point("passive", "passive", (), "baseline", x=1.0, y=1.0, front=True, overall=True),
+    ...                Point("skyhook", "skyhook", (("designs.skyhook.c_sky", 2000.0),), "family", x=0.8, y=1.1,
+    ...                      front=True, overall=True)], ("a_w", "ratio(tyre_deflection.rms)"))
+    >>> front.table().dicts()[1]["parameters"]
+    'designs.skyhook.c_sky=2000.0'
+    >>> len(front.plot().axes)
+    1
+    """
+
+    def __init__(self, points: Sequence[Point] = (), axes: Sequence[str] = ("x", "y"), file: str = ""):
+        super().__init__(points)
+        self.axes = tuple(axes)
+        self.file = file
+
+    def table(self) -> Table:
+        """:func:`front_table`, captioned with the point counts on the fronts."""
+        table = front_table(self, self.axes)
+        caption = (f"{self.file + ': ' if self.file else ''}{len(self)} points, {sum(p.front for p in self)} on their "
+                   f"family's front, {sum(p.overall for p in self)} on the overall front (both axes minimised)")
+        return Table(table.columns, table.rows, table.keys, caption)
+
+    def _repr_html_(self) -> str:
+        return self.table().to_html()
+
+    def to_pandas(self):
+        """The points as a ``pandas.DataFrame`` with the columns of the CSV (needs pandas)."""
+        return front_table(self, self.axes).to_pandas()
+
+    def write(self, path: str | Path) -> None:
+        """:func:`write_table`: CSV, or Parquet for a ``.parquet`` path."""
+        write_table(self, self.axes, path)
+
+    def plot(self, title: str = ""):
+        """The fronts (:func:`front_figure`); returns the ``matplotlib.figure.Figure``."""
+        return front_figure(self, self.axes, title or self.file)
+
+
+def front_figure(points: Sequence[Point], axes: Sequence[str], title: str = ""):
     """The fronts: each family a line through its points (in the order swept), its front
     filled; the passive family dashed (its lowest and highest commands marked), single
     designs as labelled markers; where an active design dwarfs the others, a second panel
-    of the passive and MR designs alone. The format follows the file's suffix."""
+    of the passive and MR designs alone. The ``matplotlib.figure.Figure``."""
     from matplotlib.figure import Figure
 
     semi = [p for p in points if p.actuation != "active"]
@@ -255,6 +318,12 @@ def plot(points: Sequence[Point], axes: Sequence[str], path: str | Path, title: 
     if zoom:
         _draw(panels[1], semi, axes, colors)
         panels[1].set_title("the passive and MR designs (filled: non-dominated within the family)", fontsize=9)
+    return figure
+
+
+def plot(points: Sequence[Point], axes: Sequence[str], path: str | Path, title: str = "") -> None:
+    """:func:`front_figure` written to ``path``; the format follows the file's suffix."""
+    figure = front_figure(points, axes, title)
     suffix = figure_format(path)
     with atomic_write(path, "wb") as stream:
         figure.savefig(stream, format=suffix, dpi=120)

@@ -10,6 +10,11 @@ damper (:class:`DamperFigures`) and, where the study has a clairvoyant bound, th
 before it was typed); :meth:`Evaluation.from_json` reads it back; :meth:`Evaluation.to_pandas`
 is a tidy table.
 
+An :class:`Evaluation` and a :class:`ScenarioResult` show themselves (docs/display.md): in Jupyter as
+the table of designs against the baseline (``_repr_html_``, :meth:`Evaluation.table`: each scored
+signal's rms and its ratio, each comfort signal's a_w and its ratio, the achieved fraction where there
+is a bound), and :meth:`Evaluation.plot` draws each design's ratios as bars.
+
 The names of the indices are those of :mod:`mrcontrol.indices` (``INDEX_NAMES``,
 ``COMFORT_INDEX_NAMES``, ``COMFORT_NUMBER_NAMES``).
 
@@ -24,18 +29,22 @@ Examples
 {'body_acceleration': {'rms': 0.8, 'max': 0.9, 'd_rms': 1.1}}
 >>> Evaluation.from_json(evaluation.to_json()) == evaluation
 True
+>>> evaluation.table().dicts()
+[{'scenario': 'iso_c', 'design': 'skyhook', 'body_acceleration.rms': 1.2, 'body_acceleration.rms_ratio': 0.8}]
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+import html
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
 from .indices import COMFORT_NUMBER_NAMES, INDEX_NAMES
+from .tables import Table, import_pandas, ratio_figure, ratio_table
 
-__all__ = ["BoundFigures", "ComfortFigures", "DamperFigures", "DesignResult", "Evaluation", "Indices", "ScenarioResult",
-           "SignalResult"]
+__all__ = ["TIDY_COLUMNS", "BoundFigures", "ComfortFigures", "DamperFigures", "DesignResult", "Evaluation", "Indices",
+           "ScenarioResult", "SignalResult"]
 
 
 @dataclass(frozen=True)
@@ -219,6 +228,8 @@ class DesignResult:
 class ScenarioResult:
     """Every design on one scenario (the same road realisation for each).
 
+    In Jupyter it shows its table of designs against the baseline (:meth:`table`); :meth:`plot` draws it.
+
     Attributes
     ----------
     name : str
@@ -249,10 +260,94 @@ class ScenarioResult:
         return cls(data["name"], tuple(DesignResult.from_json(d) for d in data["designs"]),
                    tuple(data.get("warnings", ())))
 
+    @property
+    def baseline(self) -> str | None:
+        """The design the ratios are to, as the scenario alone tells it: the first whose every ratio is 1
+        (an :class:`Evaluation` names its own); ``None`` where none is."""
+        for design in self.designs:
+            if design.signals and all(value == 1.0 for s in design.signals.values()
+                                         for value in s.ratios.to_json().values()):
+                return design.name
+        return None
+
+    def table(self, baseline: str | None = None) -> Table:
+        """The designs against ``baseline`` (default :attr:`baseline`), a :class:`~mrcontrol.tables.Table` (as
+        :meth:`Evaluation.table`)."""
+        baseline = baseline or self.baseline
+        return ratio_table(_flat_rows(self), ("scenario", "design"), baseline,
+                           f"scenario {self.name}: ratios to {baseline}")
+
+    def _repr_html_(self) -> str:
+        return self.table().to_html() + _warnings_html(self.warnings)
+
+    def plot(self, baseline: str | None = None, title: str = ""):
+        """Bars of each design's ratios to ``baseline`` (default :attr:`baseline`), a group per signal (the rms
+        of each scored signal, the a_w of each comfort signal); returns the ``matplotlib.figure.Figure``."""
+        baseline = baseline or self.baseline
+        return ratio_figure(self.table(baseline), baseline, title)
+
+    def to_pandas(self):
+        """The scenario's rows of :meth:`Evaluation.to_pandas` (needs pandas)."""
+        pandas = import_pandas("ScenarioResult.to_pandas()")
+        return pandas.DataFrame(_tidy_rows(self), columns=TIDY_COLUMNS)
+
+
+#: the columns of :meth:`Evaluation.to_pandas`
+TIDY_COLUMNS = ["scenario", "design", "signal", "index", "value", "ratio"]
+
+
+def _flat_rows(scenario: ScenarioResult) -> list[dict]:
+    """One row per design, as a sweep's (``<signal>.rms``, ``<signal>.rms_ratio``, ``<comfort signal>.a_w``),
+    with ``achieved_fraction`` where the design has a bound."""
+    rows = []
+    for design in scenario.designs:
+        row: dict = {"scenario": scenario.name, "design": design.name}
+        for signal in design.signals.values():
+            row[f"{signal.name}.rms"] = signal.indices.rms
+            row[f"{signal.name}.rms_ratio"] = signal.ratios.rms
+        for name, figures in design.comfort.items():
+            row[f"{name}.a_w"] = figures.a_w
+        if design.bound is not None:
+            row["achieved_fraction"] = design.bound.achieved_fraction
+        rows.append(row)
+    return rows
+
+
+def _tidy_rows(scenario: ScenarioResult) -> list[dict]:
+    """The rows of :meth:`Evaluation.to_pandas` of one scenario."""
+    rows = []
+    for design in scenario.designs:
+        key = {"scenario": scenario.name, "design": design.name}
+        for signal in design.signals.values():
+            ratios = signal.ratios.to_json()
+            rows += [{**key, "signal": signal.name, "index": index, "value": value, "ratio": ratios[index]}
+                     for index, value in signal.indices.to_json().items()]
+        for name, figures in design.comfort.items():
+            rows += [{**key, "signal": name, "index": index, "value": value, "ratio": None}
+                     for index, value in figures.numbers().items()]
+        for signal in design.signals.values():
+            rows.append({**key, "signal": signal.name, "index": "settling_time",
+                         "value": signal.settling_time, "ratio": None})
+        for site, damper in design.dampers.items():
+            rows += [{**key, "signal": site, "index": index, "value": value, "ratio": None}
+                     for index, value in damper.to_json().items()]
+        if design.bound is not None:
+            rows += [{**key, "signal": None, "index": index, "value": getattr(design.bound, index),
+                      "ratio": None} for index in ("objective", "achieved_fraction")]
+    return rows
+
+
+def _warnings_html(warnings: Iterable[str]) -> str:
+    items = "".join(f"<li>{html.escape(text)}</li>" for text in warnings)
+    return f"\n<p>warnings:</p><ul>{items}</ul>" if items else ""
+
 
 @dataclass(frozen=True)
 class Evaluation:
     """What :meth:`~mrcontrol.designs.Study.evaluate` found.
+
+    In Jupyter it shows its table of designs against the baseline (:meth:`table`) and its warnings;
+    :meth:`plot` draws each design's ratios.
 
     Attributes
     ----------
@@ -295,6 +390,36 @@ class Evaluation:
         """
         return cls(data["file"], data["baseline"], tuple(ScenarioResult.from_json(s) for s in data["scenarios"]))
 
+    def table(self) -> Table:
+        """The designs against the baseline, a :class:`~mrcontrol.tables.Table`: one row per scenario and
+        design, with ``scenario``, ``design``, each scored signal's ``<signal>.rms`` and ``<signal>.rms_ratio``,
+        each comfort signal's ``<signal>.a_w`` and ``<signal>.a_w_ratio`` (to the baseline's a_w on the same
+        road), and ``achieved_fraction`` where the study has a bound (empty where it is undefined).
+
+        Its ``to_pandas()`` is this table as a frame; :meth:`to_pandas` is the tidy form of every figure.
+        """
+        rows = [row for scenario in self.scenarios for row in _flat_rows(scenario)]
+        return ratio_table(rows, ("scenario", "design"), self.baseline, f"{self.file}: ratios to {self.baseline}")
+
+    def _repr_html_(self) -> str:
+        return self.table().to_html() + _warnings_html(self.warnings())
+
+    def plot(self, title: str = ""):
+        """Bars of each design's ratios to the baseline, one panel per scenario and a group of bars per signal (the
+        rms of each scored signal, the a_w of each comfort signal), a dashed line at 1; returns the
+        ``matplotlib.figure.Figure`` (in a notebook it shows itself; ``figure.savefig(path)`` writes it).
+
+        Examples
+        --------
+        >>> signal = SignalResult("x", Indices(1.0, 2.0, 3.0), Indices(0.5, 0.6, 0.7), 0.0)
+        >>> base = SignalResult("x", Indices(2.0, 3.0, 4.0), Indices(1.0, 1.0, 1.0), 0.0)
+        >>> evaluation = Evaluation("f.toml", "passive", (ScenarioResult("road", (
+        ...     DesignResult("passive", {"x": base}), DesignResult("skyhook", {"x": signal}))),))
+        >>> [float(bar.get_height()) for bar in evaluation.plot().axes[0].patches]
+        [0.5]
+        """
+        return ratio_figure(self.table(), self.baseline, title or self.file)
+
     def to_pandas(self):
         """The evaluation in long (tidy) form, as a ``pandas.DataFrame``; needs pandas.
 
@@ -304,28 +429,14 @@ class Evaluation:
         ``settling_time``, ``peak_force``, ``high_command_fraction``, and with a bound
         ``objective`` and ``achieved_fraction`` with no signal), ``value`` and ``ratio``
         (to the baseline, where there is one; else missing). The comfort band (a word) and
-        the weighting are left out: every value is a number.
-        """
-        import pandas
+        the weighting are left out: every value is a number. :meth:`table` is the wide table of
+        designs against the baseline.
 
-        rows = []
-        for scenario in self.scenarios:
-            for design in scenario.designs:
-                key = {"scenario": scenario.name, "design": design.name}
-                for signal in design.signals.values():
-                    ratios = signal.ratios.to_json()
-                    rows += [{**key, "signal": signal.name, "index": index, "value": value, "ratio": ratios[index]}
-                             for index, value in signal.indices.to_json().items()]
-                for name, figures in design.comfort.items():
-                    rows += [{**key, "signal": name, "index": index, "value": value, "ratio": None}
-                             for index, value in figures.numbers().items()]
-                for signal in design.signals.values():
-                    rows.append({**key, "signal": signal.name, "index": "settling_time",
-                                 "value": signal.settling_time, "ratio": None})
-                for site, damper in design.dampers.items():
-                    rows += [{**key, "signal": site, "index": index, "value": value, "ratio": None}
-                             for index, value in damper.to_json().items()]
-                if design.bound is not None:
-                    rows += [{**key, "signal": None, "index": index, "value": getattr(design.bound, index),
-                              "ratio": None} for index in ("objective", "achieved_fraction")]
-        return pandas.DataFrame(rows, columns=["scenario", "design", "signal", "index", "value", "ratio"])
+        Raises
+        ------
+        UserError
+            pandas is not installed.
+        """
+        pandas = import_pandas("Evaluation.to_pandas()")
+        rows = [row for scenario in self.scenarios for row in _tidy_rows(scenario)]
+        return pandas.DataFrame(rows, columns=TIDY_COLUMNS)

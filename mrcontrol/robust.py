@@ -31,18 +31,17 @@ mrcontrol.errors.UserError: designs/benchmark_quarter_skyhook.toml has no [uncer
 
 from __future__ import annotations
 
-import csv
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .errors import UserError
-from .fileio import atomic_write
 from .limits import TASK_BYTES, check_count
 from .study import RunOptions, Study, pick_scenarios
 from .study.robustness import STATISTICS, headline, most_influential, run_cars, sensitivity, statistics
 from .study.uncertainty import METHODS, sobol_design, unit_samples
+from .tables import write_rows
 
 __all__ = ["RobustResult", "format_summary", "robust", "rows_of", "write_table"]
 
@@ -199,27 +198,9 @@ def rows_of(result: RobustResult) -> list[dict]:
 
 
 def write_table(result: RobustResult, path: str | Path) -> None:
-    """:func:`rows_of` as CSV, or as Parquet for a ``.parquet`` path (with pandas and pyarrow: the
-    ``pandas`` extra and ``pip install pyarrow``), written whole or not at all."""
-    rows = rows_of(result)
-    names = list(dict.fromkeys(name for row in rows for name in row))
-    if Path(path).suffix == ".parquet":
-        try:
-            import pandas
-            import pyarrow  # noqa: F401 - pandas writes Parquet through it
-        except ImportError:
-            raise UserError(f"{path}: Parquet needs pandas and pyarrow (pip install 'mrcontrol[pandas]' pyarrow); "
-                            f"write a .csv instead", parameter="out") from None
-        frame = pandas.DataFrame(rows, columns=names)
-        with atomic_write(path, "wb") as stream:
-            frame.to_parquet(stream, index=False)
-        return
-    with atomic_write(path) as stream:
-        writer = csv.writer(stream, lineterminator="\n")
-        writer.writerow(names)
-        for row in rows:
-            writer.writerow([repr(row[name]) if isinstance(row.get(name), float) else row.get(name, "")
-                             for name in names])
+    """:func:`rows_of` as CSV, or as Parquet for a ``.parquet`` path (the same columns; needs pyarrow,
+    :func:`mrcontrol.tables.write_rows`), written whole or not at all."""
+    write_rows(rows_of(result), path)
 
 
 def format_summary(result: RobustResult) -> str:

@@ -11,7 +11,10 @@ read again) and is scored (:meth:`mrcontrol.study.Study.evaluate`): one row per 
 design, with the parameter values, each scored signal's ``rms``, ``max``, ``d_rms``
 and their ratios to the baseline design, and, for the comfort signals, the ISO 2631-1
 ``a_w``, ``vdv``, ``mtvv``, ``crest_factor`` and ``band``. Columns are named
-``<signal>.<index>``, ratios ``<signal>.<index>_ratio``.
+``<signal>.<index>``, ratios ``<signal>.<index>_ratio``. :func:`write_table` writes them as CSV, or as
+Parquet for a ``.parquet`` path (the same columns; pyarrow optional). :func:`sweep` returns them as a
+:class:`SweepResult`, a list that shows itself (docs/display.md): the designs against the baseline at each
+grid point in Jupyter, :meth:`SweepResult.plot`, :meth:`SweepResult.to_pandas`.
 
 Grid points run on any :class:`concurrent.futures.Executor` (one task per point), or
 in this process without one. A closed loop is built once per worker and reused for
@@ -34,7 +37,6 @@ Examples
 
 from __future__ import annotations
 
-import csv
 import itertools
 import math
 import uuid
@@ -48,12 +50,14 @@ from .fileio import atomic_write, figure_format
 from .indices import COMFORT_INDEX_NAMES, INDEX_NAMES
 from .limits import TASK_BYTES, check_count
 from .results import Evaluation
+from .tables import Table, columns_of, ratio_table, write_rows
 from .study import RunOptions, Study, pick_designs, pick_scenarios
 from .study.grid import Parameter, as_parameters, expand_name
 from .study.load import model_document
 
-__all__ = ["RATIO_INDICES", "SWEPT_TABLES", "Task", "columns", "grid_points", "plot", "prepare", "quantity_names",
-           "rows_of", "run_point", "run_tasks", "shared_designs", "sweep", "write_csv"]
+__all__ = ["RATIO_INDICES", "SWEPT_TABLES", "SweepResult", "Task", "columns", "grid_points", "plot", "prepare",
+           "quantity_names", "rows_of", "rows_table", "run_point", "run_tasks", "shared_designs", "sweep",
+           "sweep_figure", "write_csv", "write_table"]
 
 #: The columns of the ratios of a scored signal's indices (``INDEX_NAMES``) to the baseline design's.
 RATIO_INDICES = tuple(f"{index}_ratio" for index in INDEX_NAMES)
@@ -205,8 +209,9 @@ def sweep(study: Study, grid, scenarios: Sequence[str] | None = None, *, designs
 
     Returns
     -------
-    list of dict
-        One row per grid point, scenario and design (see the module docstring).
+    SweepResult
+        A list of dicts: one row per grid point, scenario and design (see the module docstring), which
+        shows itself (:class:`SweepResult`).
 
     Examples
     --------
@@ -215,9 +220,13 @@ def sweep(study: Study, grid, scenarios: Sequence[str] | None = None, *, designs
     ...              {"scenarios.iso_c_20.speed": [10.0, 20.0]}, options=RunOptions(duration=0.2))
     >>> [(row["scenarios.iso_c_20.speed"], row["design"]) for row in rows]
     [(10.0, 'passive'), (10.0, 'skyhook'), (20.0, 'passive'), (20.0, 'skyhook')]
+    >>> rows.table().dicts()[1]["body_acceleration.rms_ratio"] == rows[1]["body_acceleration.rms_ratio"]
+    True
     """
     options = options or RunOptions()
-    return run_tasks(prepare(study, grid, scenarios, designs, options), options)
+    parameters = as_parameters(grid)
+    rows = run_tasks(prepare(study, parameters, scenarios, designs, options), options)
+    return SweepResult(rows, study.baseline, parameters, str(study.file))
 
 
 def run_tasks(tasks: Sequence[Task], options: RunOptions | None = None) -> list[dict]:
@@ -249,39 +258,92 @@ def quantity_names(study) -> list[str]:
 
 
 def columns(rows: Sequence[Mapping]) -> list[str]:
-    """Every column of ``rows``, in the order they first appear."""
-    seen: dict[str, None] = {}
-    for row in rows:
-        seen.update(dict.fromkeys(row))
-    return list(seen)
+    """Every column of ``rows``, in the order they first appear.
+
+    >>> columns([{"a": 1, "b": 2}, {"a": 3, "c": 4}, {"a": 5, "b": 6}])
+    ['a', 'b', 'c']
+    """
+    return columns_of(rows)
+
+
+def rows_table(rows: Sequence[Mapping]) -> Table:
+    """The rows as a :class:`~mrcontrol.tables.Table`: the columns of the CSV (:func:`columns`), ``None`` where a
+    row has no value."""
+    return Table.from_dicts(rows, columns(rows), keys=0)
 
 
 def write_csv(rows: Sequence[Mapping], path: str | Path) -> None:
     """The rows as CSV (floats in their shortest round-trip form), written whole or not at all."""
-    names = columns(rows)
-    with atomic_write(path) as stream:
-        writer = csv.writer(stream, lineterminator="\n")
-        writer.writerow(names)
-        for row in rows:
-            writer.writerow([_text(row.get(name, "")) for name in names])
+    rows_table(rows).write_csv(path)
 
 
-def _text(value) -> str:
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
+def write_table(rows: Sequence[Mapping], path: str | Path) -> None:
+    """The rows as CSV, or as Parquet for a ``.parquet`` ``path`` (the same columns; needs pyarrow: refused in one
+    line without it, :func:`mrcontrol.tables.check_table_path`), written whole or not at all."""
+    write_rows(rows, path)   # the columns of the CSV: columns(rows)
 
 
-def plot(rows: Sequence[Mapping], parameters: Sequence[Parameter], path: str | Path,
-         indices: Sequence[str] = ("rms", "a_w"), title: str = "",
-         signals: Sequence[str] | None = None) -> None:
-    """Each scored quantity against the first parameter: one line per design and scenario.
+class SweepResult(list):
+    """The rows of :func:`sweep`: a list of dicts (one per grid point, scenario and design, as the CSV's), which
+    shows itself: in Jupyter the table of designs against the baseline (:meth:`table`), :meth:`plot` the ratios
+    against the first parameter, :meth:`to_pandas` the CSV's table, :meth:`write` the CSV or Parquet file.
+
+    Attributes
+    ----------
+    baseline : str or None
+        The design the ratios are to.
+    parameters : tuple of Parameter
+        The swept parameters (their ``column`` start each row).
+    file : str
+        The design file.
+    """
+
+    def __init__(self, rows: Sequence[Mapping] = (), baseline: str | None = None,
+                 parameters: Sequence[Parameter] = (), file: str = ""):
+        super().__init__(rows)
+        self.baseline = baseline
+        self.parameters = tuple(parameters)
+        self.file = file
+
+    def table(self) -> Table:
+        """The designs against the baseline (:func:`mrcontrol.tables.ratio_table`): per row the parameters, the
+        scenario and the design, each scored signal's rms and its ratio, each comfort signal's a_w and its ratio
+        (to the baseline's at the same grid point, on the same scenario)."""
+        keys = [p.column for p in self.parameters] + ["scenario", "design"]
+        return ratio_table(self, keys, self.baseline, f"{self.file}: ratios to {self.baseline}".lstrip(": "))
+
+    def _repr_html_(self) -> str:
+        return self.table().to_html()
+
+    def to_pandas(self):
+        """The rows as a ``pandas.DataFrame`` with the columns of the CSV (needs pandas)."""
+        return rows_table(self).to_pandas()
+
+    def write(self, path: str | Path) -> None:
+        """:func:`write_table`: CSV, or Parquet for a ``.parquet`` path."""
+        write_table(self, path)
+
+    def plot(self, indices: Sequence[str] = ("rms_ratio", "a_w_ratio"), signals: Sequence[str] | None = None,
+             title: str = ""):
+        """Each quantity of ``indices`` (``rms``, ``max``, ``d_rms``, their ``_ratio``, ``a_w``, ``a_w_ratio``,
+        ``vdv``, ...) against the first parameter, one line per design and scenario (:func:`sweep_figure`);
+        returns the ``matplotlib.figure.Figure``."""
+        if not self.parameters:
+            raise UserError("a sweep's rows without their parameters: nothing to draw against", parameter="rows")
+        found = [{**row, **{name: value for name, value in entry.items() if name.endswith(".a_w_ratio")}}
+                 for row, entry in zip(self, self.table().dicts())]
+        return sweep_figure(found, self.parameters, indices, title or self.file, signals)
+
+
+def sweep_figure(rows: Sequence[Mapping], parameters: Sequence[Parameter], indices: Sequence[str] = ("rms", "a_w"),
+                 title: str = "", signals: Sequence[str] | None = None):
+    """Each scored quantity against the first parameter: one line per design and scenario; the
+    ``matplotlib.figure.Figure``.
 
     ``indices`` picks the quantities: every column ``<signal>.<index>`` with ``index`` in
     it (``rms``, ``max``, ``d_rms``, their ``_ratio``, ``a_w``, ``vdv``, ``mtvv``,
     ``crest_factor``), of the ``signals`` given (default: all). With several parameters,
-    the others' values join the line labels. The figure's format follows the file's
-    suffix (png, pdf, svg).
+    the others' values join the line labels.
     """
     from matplotlib.figure import Figure
 
@@ -319,6 +381,14 @@ def plot(rows: Sequence[Mapping], parameters: Sequence[Parameter], path: str | P
     axes[0].legend(fontsize=7)
     if title:
         figure.suptitle(title, fontsize=10)
+    return figure
+
+
+def plot(rows: Sequence[Mapping], parameters: Sequence[Parameter], path: str | Path,
+         indices: Sequence[str] = ("rms", "a_w"), title: str = "",
+         signals: Sequence[str] | None = None) -> None:
+    """:func:`sweep_figure` written to ``path``, its format following the file's suffix (png, pdf, svg)."""
+    figure = sweep_figure(rows, parameters, indices, title, signals)
     suffix = figure_format(path)
     with atomic_write(path, "wb") as stream:
         figure.savefig(stream, format=suffix, dpi=120)

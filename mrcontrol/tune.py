@@ -45,6 +45,7 @@ from .study import RunOptions, Study, load_study, pick_scenarios
 from .study.candidates import Candidates, sampled_cars
 from .study.kinds import KINDS
 from .study.objectives import Constraint, Expression, parse_constraint, parse_objective
+from .tables import Table
 
 __all__ = ["EVALUATIONS", "PENALTY", "Bound", "TuneResult", "parse_bound", "tune", "tuned_file"]
 
@@ -107,7 +108,41 @@ def parse_bound(spec: str, design: str) -> Bound:
 # -- tuning ------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class TuneResult:
-    """What :func:`tune` found (:meth:`to_json`: the JSON of ``mrcontrol tune --json``)."""
+    """What :func:`tune` found (:meth:`to_json`: the JSON of ``mrcontrol tune --json``).
+
+    It shows itself: in Jupyter the best point and the candidates scored (``_repr_html_``), :meth:`table` and
+    :meth:`to_pandas` the candidates, :meth:`plot` the search.
+
+    Attributes
+    ----------
+    design : str
+    parameters : dict
+        Dotted name -> the best value.
+    objective : float
+        Its value there.
+    constraints : dict
+        Each constraint's expression -> its value there.
+    evaluations : int
+        The candidates scored.
+    seconds : float
+    objective_text : str
+        The objective's expression.
+    feasible : bool
+        Whether the best point meets every constraint.
+    candidates : tuple of dict
+        Every candidate scored, in the order scored: each parameter's value, ``objective``, each constraint's
+        value and ``feasible`` (not compared: two equal results may have searched apart).
+
+    Examples
+    --------
+    >>> result = TuneResult("skyhook", {"designs.skyhook.c_sky": 2000.0}, 0.5, {}, 2, 1.0, "a_w", True,
+    ...                     ({"designs.skyhook.c_sky": 1000.0, "objective": 0.7, "feasible": True},
+    ...                      {"designs.skyhook.c_sky": 2000.0, "objective": 0.5, "feasible": True}))
+    >>> result.table().column("objective")
+    [0.7, 0.5]
+    >>> len(result.plot().axes)
+    2
+    """
 
     design: str
     parameters: dict
@@ -117,10 +152,66 @@ class TuneResult:
     seconds: float
     objective_text: str = ""
     feasible: bool = True
+    candidates: tuple[dict, ...] = field(default=(), compare=False, repr=False)
 
     def to_json(self) -> dict:
         return {"design": self.design, "parameters": dict(self.parameters), "objective": self.objective,
                 "constraints": dict(self.constraints), "evaluations": self.evaluations, "seconds": self.seconds}
+
+    def table(self) -> Table:
+        """The candidates scored, a :class:`~mrcontrol.tables.Table`: ``candidate`` (1, 2, ... in the order
+        scored), each parameter, ``objective``, each constraint's expression and ``feasible``."""
+        columns = ["candidate", *self.parameters, "objective", *self.constraints, "feasible"]
+        rows = [{"candidate": number, **entry} for number, entry in enumerate(self.candidates, 1)]
+        return Table.from_dicts(rows, columns, keys=1,
+                                caption=f"{self.design}: the candidates scored, objective {self.objective_text}")
+
+    def to_pandas(self):
+        """:meth:`table` as a ``pandas.DataFrame`` (needs pandas)."""
+        return self.table().to_pandas()
+
+    def _repr_html_(self) -> str:
+        best = [(name, value) for name, value in self.parameters.items()]
+        best += [(f"objective {self.objective_text}".strip(), self.objective)]
+        best += [(f"constraint {text}", value) for text, value in self.constraints.items()]
+        best += [("feasible", self.feasible), ("evaluations", self.evaluations), ("seconds", self.seconds)]
+        summary = Table(("tuned", "value"), tuple(best), keys=1, caption=f"{self.design} tuned")
+        return summary.to_html() + ("\n" + self.table().to_html() if self.candidates else "")
+
+    def plot(self, title: str = ""):
+        """The search: each candidate's objective in the order scored (infeasible ones crossed) with the best
+        feasible so far, and the objective against each parameter (the best starred); returns the
+        ``matplotlib.figure.Figure``."""
+        from matplotlib.figure import Figure
+
+        from .plotting import line_styles
+
+        names = list(self.parameters)
+        figure = Figure(figsize=(4.0 * (1 + len(names)), 3.4), layout="constrained")
+        axes = figure.subplots(1, 1 + len(names), squeeze=False)[0]
+        style = line_styles(2)
+        objective = [entry["objective"] for entry in self.candidates]
+        feasible = [bool(entry["feasible"]) for entry in self.candidates]
+        order = range(1, len(objective) + 1)
+        for axis, x in zip(axes, [list(order)] + [[entry[n] for entry in self.candidates] for n in names]):
+            axis.plot([v for v, ok in zip(x, feasible) if ok], [v for v, ok in zip(objective, feasible) if ok],
+                      "o", markersize=3, color=style[0]["color"], label="feasible")
+            axis.plot([v for v, ok in zip(x, feasible) if not ok], [v for v, ok in zip(objective, feasible) if not ok],
+                      "x", markersize=4, color=style[1]["color"], label="infeasible")
+            axis.set_ylabel(self.objective_text or "objective", fontsize=8)
+            axis.grid(True, alpha=0.3)
+        best, lowest = [], math.inf
+        for value, ok in zip(objective, feasible):
+            lowest = min(lowest, value) if ok and math.isfinite(value) else lowest
+            best.append(lowest if math.isfinite(lowest) else math.nan)
+        axes[0].step(list(order), best, where="post", color="k", linewidth=1, label="best feasible so far")
+        axes[0].set_xlabel("candidate (in the order scored)")
+        axes[0].legend(fontsize=7)
+        for axis, name in zip(axes[1:], names):
+            axis.plot([self.parameters[name]], [self.objective], "*", markersize=10, color="k", label="best")
+            axis.set_xlabel(name, fontsize=8)
+        figure.suptitle(title or f"{self.design} tuned", fontsize=10)
+        return figure
 
 
 def _ranges(study: Study, design: str, bounds: Sequence[Bound | str]) -> list[Bound]:
@@ -190,6 +281,12 @@ class _Scores:
         point = self.key(x)
         self.score([point])
         return self.memo[point][0]
+
+    def scored(self) -> tuple[dict, ...]:
+        """Every point scored, in the order scored: :attr:`TuneResult.candidates`."""
+        return tuple({**dict(zip([b.name for b in self.ranges], point)), "objective": figures["objective"],
+                      **figures["constraints"], "feasible": figures["feasible"]}
+                     for point, (_, figures) in self.memo.items())
 
     def batch(self, func, xs) -> list[float]:
         """differential_evolution's ``workers``: one batch per generation."""
@@ -313,7 +410,7 @@ def tune(study: Study, design: str, bounds: Sequence[Bound | str], objective: st
     score_of = scores.memo[best][1]
     return TuneResult(design, {b.name: v for b, v in zip(ranges, best)}, score_of["objective"],
                       score_of["constraints"], len(scores.memo), time.monotonic() - started, goal.text,
-                      score_of["feasible"])
+                      score_of["feasible"], scores.scored())
 
 
 # -- the tuned design file ----------------------------------------------------------------------------

@@ -337,7 +337,10 @@ def quarter_on(tmp_path, name: str, road: str) -> Path:
 
 def test_indices_that_overflow_are_an_error_naming_design_scenario_and_signal(tmp_path, capsys):
     design = quarter_on(tmp_path, "overflow.toml", 'road = { kind = "bump", height = 1e200, width = 5.0 }')
-    line = one_error_line(capsys, ["simulate", design, "--duration", "1", "--no-compile"])
+    assert main(["simulate", str(design), "--duration", "1", "--no-compile"]) == 2
+    err = capsys.readouterr().err
+    warning, line = err.strip().splitlines()   # the bump said absurd as it is read (issue 28), then the error
+    assert "Traceback" not in err and "key 'scenarios.iso_c_20.road.height' = 1e+200 m, beyond +-0.2 m" in warning
     assert line.endswith("overflow.toml: design 'passive', scenario 'iso_c_20': rms of 'body_displacement' is inf "
                          "(the run overflowed or diverged); expected physical parameters and inputs in SI units")
 

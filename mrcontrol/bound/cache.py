@@ -16,6 +16,7 @@ name and renamed into place, so it is whole or absent; one that cannot be read i
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import tempfile
@@ -65,6 +66,11 @@ def _read(path: Path) -> BoundSolution | None:
 
 
 def _write(path: Path, solution: BoundSolution) -> None:
+    """Keep ``solution`` at ``path``, whole or not at all: a cache folder that cannot take it (read-only, a
+    full disk) leaves no part of it, and is said once; the solution stands, unkept."""
+    from ..compiled import say
+
+    temporary = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".bound-", suffix=".part")
@@ -73,8 +79,12 @@ def _write(path: Path, solution: BoundSolution) -> None:
                      iterations=solution.iterations, seconds=solution.seconds,
                      model_objective=solution.model_objective)
         os.replace(temporary, path)
-    except OSError:   # a cache folder that cannot be written: the solution stands, unkept
-        pass
+    except OSError as error:
+        if temporary is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(temporary)
+        say(f"cannot keep a bound's solution in the cache folder {path.parent} ({error.strerror or error}): it "
+            f"is solved again next time")
 
 
 def solve_cached(loop: ClosedLoop, time, disturbances, objective: dict, warm, parameters, limits,

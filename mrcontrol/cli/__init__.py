@@ -11,11 +11,13 @@ instead (:func:`flag_message`), so that each check is written once, in the libra
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import json
 import signal
 import sys
 import threading
+import warnings
 
 from ..errors import UserError
 
@@ -122,19 +124,52 @@ def _terminate(signum, frame):
     raise _Terminated
 
 
+class _SaidWarnings:
+    """A ``warnings.showwarning`` that says a :class:`~mrcontrol.sanity.SanityWarning` as one line,
+    ``mrcontrol COMMAND: warning: ...``, and hands every other warning to the one it replaced."""
+
+    def __init__(self, command: str, previous):
+        self.command, self.previous = command, previous
+
+    def __call__(self, message, category, filename, lineno, file=None, line=None):
+        from ..sanity import SanityWarning
+
+        if issubclass(category, SanityWarning):
+            print(f"mrcontrol {self.command}: warning: {message}", file=sys.stderr, flush=True)
+        else:
+            self.previous(message, category, filename, lineno, file, line)
+
+
+def _disk_full(error: OSError) -> str | None:
+    """The one line of an ``OSError`` of a disk that cannot take more (full, over quota, read-only) that
+    no writer turned into a :class:`~mrcontrol.errors.UserError` itself, else None."""
+    if error.errno not in (errno.ENOSPC, errno.EDQUOT, errno.EROFS):
+        return None
+    where = error.filename or "a file"
+    return f"{where}: cannot be written ({error.strerror or error})"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (130 after Ctrl-C, 143 after SIGTERM)."""
     args = build_parser().parse_args(argv)
     handled = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if handled else None
     try:
-        return args.run(args) or 0
+        with warnings.catch_warnings():
+            warnings.showwarning = _SaidWarnings(args.command, warnings.showwarning)
+            return args.run(args) or 0
     except UserError as error:
         message = flag_message(error, args.command_parsers.get(args.command))
         print(f"mrcontrol {args.command}: error: {message}", file=sys.stderr)
         return 2
     except BrokenPipeError:
         return 0
+    except OSError as error:   # a full disk met where no writer said it (the writers of fileio say it themselves)
+        line = _disk_full(error)
+        if line is None:
+            raise
+        print(f"mrcontrol {args.command}: error: {line}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"mrcontrol {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -15,6 +15,8 @@ import hashlib
 import sys
 from collections.abc import Iterator
 
+from ..errors import UserError
+
 __all__ = ["add_resume_option", "guarded", "run_identity"]
 
 #: the options that do not change what a run computes: where and how it runs, what it prints, where it writes
@@ -44,7 +46,8 @@ def guarded(command: str, out: str, identity: str | None = None, resume: bool = 
 
     On success the journal is removed (the output is written in the block), and on any end before a task
     finished; on an interrupt it stays and one line says how many ``unit`` it keeps and that ``--resume``
-    continues.
+    continues; a user's error after tasks finished (a full disk when the output is written) says so in its
+    own line.
     """
     from ..journal import Journal, journal_path, output_lock
 
@@ -69,5 +72,9 @@ def guarded(command: str, out: str, identity: str | None = None, resume: bool = 
             if not isinstance(error, Exception):
                 print(f"mrcontrol {command}: {journal.kept} finished {unit} kept in {path}; the same command with "
                       f"--resume runs the rest", file=sys.stderr)
+            elif isinstance(error, UserError) and str(path) not in str(error) and "--resume" not in str(error):
+                # (a full disk when the output is written; an error that says the journal already is left as it is)
+                raise UserError(f"{error.problem}; its {journal.kept} finished {unit} are kept in {path}: the same "
+                                f"command with --resume uses them", parameter=error.parameter) from None
             raise
         journal.remove()

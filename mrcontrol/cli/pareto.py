@@ -24,7 +24,8 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--design", metavar="NAME", help="only this design, over the grid of its --param")
     parser.add_argument("--param", dest="parameters", action="append", default=[], metavar="KEY=LOW:HIGH:COUNT",
                         help="with --design: a key of it and its values, as mrcontrol sweep takes them; repeatable")
-    parser.add_argument("--out", required=True, metavar="FRONT.csv", help="the CSV to write")
+    parser.add_argument("--out", required=True, metavar="FRONT.csv",
+                        help="the CSV to write (.parquet: Parquet, the same columns; needs pyarrow)")
     parser.add_argument("--plot", metavar="FILE.png", help="draw the fronts")
     add_candidate_options(parser)
     add_resume_option(parser)
@@ -34,10 +35,11 @@ def add_parser(subparsers) -> None:
 
 def run(args) -> int:
     from ..execution import executor_from
-    from ..pareto import pareto, parse_axes, plot, write_csv
+    from ..fileio import written_together
+    from ..pareto import pareto, parse_axes, plot, write_table
     from ..study import RunOptions, load_study
 
-    check_output("--out", args.out)
+    check_output("--out", args.out, table=True)
     if args.plot:
         check_output("--plot", args.plot, figure=True)
     axes = parse_axes(args.axes)
@@ -52,9 +54,10 @@ def run(args) -> int:
                             realisations=args.realisations, options=options, robust=args.robust,
                             quantile=args.quantile)
         names = [a.text for a in axes]
-        write_csv(points, names, args.out)
-        if args.plot:
-            plot(points, names, args.plot, title=study.meta.name)
+        with written_together():   # the CSV and its figure, or neither (a full disk on the figure)
+            write_table(points, names, args.out)
+            if args.plot:
+                plot(points, names, args.plot, title=study.meta.name)
     print(f"{len(points)} points ({sum(p.front for p in points)} on their family's front, "
           f"{sum(p.overall for p in points)} on the overall front) written to {args.out}"
           + (f", figure {args.plot}" if args.plot else ""))

@@ -19,8 +19,8 @@ import time
 
 from ..errors import UserError
 
-__all__ = ["CI_LIMIT", "ESTIMATE_OVER", "PROGRESS_AFTER", "Progress", "add_quiet_option", "add_yes_option",
-           "ci_limit", "duration_text"]
+__all__ = ["CI_LIMIT", "ESTIMATE_OVER", "PROGRESS_AFTER", "RATE_AFTER", "Progress", "add_quiet_option",
+           "add_yes_option", "ci_limit", "duration_text"]
 
 #: seconds of silence before the progress of a command whose runs are often short (simulate, gain)
 PROGRESS_AFTER = 3.0
@@ -28,6 +28,9 @@ PROGRESS_AFTER = 3.0
 ESTIMATE_OVER = 60.0
 #: under ``CI=true``, a run estimated longer than this, s, is refused without ``--yes``
 CI_LIMIT = 3600.0
+#: the rate of a batch is measured over this long, this long after its first run finished, s (a report's first
+#: hundreds of 100 000 realisations came back at once, and their rate of 0 s each said nothing of its 20 min)
+RATE_AFTER = 1.0
 
 
 def duration_text(seconds: float) -> str:
@@ -90,6 +93,8 @@ class Progress:
         #: first task finished, and whether its estimate was made
         self.base: int | None = None
         self.began = self.first = 0.0
+        #: (when, how many had finished): where the batch's rate is measured from
+        self.mark: tuple[float, int] | None = None
         self.estimated = False
         self.ticker: threading.Thread | None = None
         if self.tty and total and not after and not quiet:
@@ -99,7 +104,7 @@ class Progress:
     def begin(self, done: int, total: int) -> None:
         """A batch of ``total`` tasks starts, ``done`` of them already finished (a journal's)."""
         with self.lock:
-            self.base, self.began, self.first, self.estimated = done, time.monotonic(), 0.0, False
+            self.base, self.began, self.first, self.mark, self.estimated = done, time.monotonic(), 0.0, None, False
             self.doing.clear()
             self.total, self.done = total, done
             self.tenths = done * 10 // max(total, 1)
@@ -145,18 +150,24 @@ class Progress:
 
     def _estimate(self, done: int, total: int) -> None:
         """Once the first runs of the batch have finished: the time the batch takes at their rate, said where
-        it is over :data:`ESTIMATE_OVER`, refused where it is over ``limit``."""
+        it is over :data:`ESTIMATE_OVER`, refused where it is over ``limit``. The rate is measured over
+        :data:`RATE_AFTER` s from :data:`RATE_AFTER` s after the first run finished: a pool gives its first
+        results together (those finished while the tasks were handed out), at no time each."""
         if self.base is None or self.estimated:
             return
         now = time.monotonic()
         ran, runs = done - self.base, total - self.base
         if ran >= 1 and not self.first:
             self.first = now
+        if self.first and self.mark is None and now - self.first >= RATE_AFTER:
+            self.mark = (now, ran)   # the rate is measured from here on, after the first results
         wanted = min(runs, max(3, min(10, runs // 20)))
-        if ran < wanted or runs <= 0:
+        if ran < wanted or runs <= 0 or ran >= runs:
+            return
+        if self.mark is None or now - self.mark[0] < RATE_AFTER or ran == self.mark[1]:
             return
         self.estimated = True
-        each = (now - self.first) / (ran - 1) if ran >= 2 else now - self.began
+        each = (now - self.mark[0]) / (ran - self.mark[1])
         whole = (now - self.began) + each * (total - done)
         if self.limit is not None and whole > self.limit:
             raise UserError(f"{runs} {self.unit} would take about {duration_text(whole)} at the rate of the first "

@@ -42,7 +42,7 @@ def add_parser(subparsers) -> None:
                         help="only this design (repeatable; the baseline always runs, for the ratios)")
     parser.add_argument("--duration", type=duration_type, metavar="S", help="override every scenario's duration, s")
     parser.add_argument("--out", metavar="FILE.csv", help="one row per car, scenario and design (.csv, or .parquet "
-                                                          "with pandas and pyarrow)")
+                                                          "with pyarrow)")
     parser.add_argument("--json", action="store_true", help="print every car's figures and the summary as JSON")
     parser.add_argument("--workers", type=workers_type, default=os.cpu_count() or 1, metavar="N",
                         help="processes (default: the CPU count; 1 runs here)")
@@ -61,15 +61,9 @@ def run(args) -> int:
     from ..study import RunOptions, load_study
 
     if args.out:
-        check_output("--out", args.out)
+        check_output("--out", args.out, table=True)   # a .parquet without pyarrow: said before anything runs
         if not args.out.endswith((".csv", ".parquet")):
             raise UserError(f"--out: expected a .csv or .parquet file, got {args.out}")
-        if args.out.endswith(".parquet"):   # said before anything runs
-            import importlib.util
-
-            if not (importlib.util.find_spec("pandas") and importlib.util.find_spec("pyarrow")):
-                raise UserError(f"--out: {args.out}: Parquet needs pandas and pyarrow (pip install "
-                                f"'mrcontrol[pandas]' pyarrow); write a .csv instead")
     if args.ideal and args.instruments:
         raise UserError("--ideal leaves the sensors and drivers out; --instruments puts others in: give one")
     study = load_study(args.design)

@@ -53,7 +53,8 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--design", dest="designs", action="append", metavar="NAME",
                         help="only this design (repeatable; the baseline always runs, for the ratios)")
     parser.add_argument("--duration", type=duration_type, metavar="S", help="override every scenario's duration, s")
-    parser.add_argument("--out", required=True, metavar="FILE.csv", help="the CSV to write")
+    parser.add_argument("--out", required=True, metavar="FILE.csv",
+                        help="the CSV to write (.parquet: Parquet, the same columns; needs pyarrow)")
     parser.add_argument("--plot", metavar="FILE.png", help="draw each quantity against the first parameter")
     parser.add_argument("--plot-index", dest="indices", action="append", choices=PLOT_INDICES, metavar="INDEX",
                         help=f"the quantities to plot (repeatable; default rms and a_w): {', '.join(PLOT_INDICES)}")
@@ -69,25 +70,30 @@ def add_parser(subparsers) -> None:
     parser.set_defaults(run=run)
 
 
-def check_output(option: str, path: str, figure: bool = False) -> None:
-    """``path`` of ``option`` checked as a file to write (a figure: its suffix a format too), before anything runs."""
+def check_output(option: str, path: str, figure: bool = False, table: bool = False) -> None:
+    """``path`` of ``option`` checked as a file to write (a figure: its suffix a format too; a table: a ``.parquet``
+    one needs pyarrow), before anything runs."""
     from ..fileio import check_output_file, figure_format
+    from ..tables import check_table_path
 
     try:
         check_output_file(path)
         if figure:
             figure_format(path)
+        if table:
+            check_table_path(path, parameter=None)
     except UserError as error:
         raise UserError(f"{option} {error}") from None
 
 
 def run(args) -> int:
     from ..execution import executor_from
+    from ..fileio import written_together
     from ..study import RunOptions, load_study
     from ..study.grid import parse_parameter
-    from ..sweep import grid_points, plot, prepare, quantity_names, run_tasks, write_csv
+    from ..sweep import grid_points, plot, prepare, quantity_names, run_tasks, write_table
 
-    check_output("--out", args.out)
+    check_output("--out", args.out, table=True)
     if args.plot:
         check_output("--plot", args.plot, figure=True)
     parameters = [parse_parameter(spec) for spec in args.grid]
@@ -106,9 +112,10 @@ def run(args) -> int:
         progress = Progress(len(tasks), quiet=args.quiet, limit=ci_limit(args))
         with executor_from(args.executor, min(args.workers, len(tasks))) as executor:
             rows = run_tasks(tasks, replace(options, executor=executor, progress=progress, journal=journal))
-        write_csv(rows, args.out)
-        if args.plot:
-            plot(rows, parameters, args.plot, indices, title=study.meta.name, signals=args.plot_signal)
+        with written_together():   # the CSV and its figure, or neither (a full disk on the figure)
+            write_table(rows, args.out)
+            if args.plot:
+                plot(rows, parameters, args.plot, indices, title=study.meta.name, signals=args.plot_signal)
     print(f"{len(rows)} rows ({grid_points(tasks)} grid points) written to {args.out}"
           + (f", figure {args.plot}" if args.plot else ""))
     return 0
