@@ -139,7 +139,7 @@ def cases(folder: Path) -> list[tuple[str, str, list[str], str]]:
         ("numeric", "vanishing mass (modes)", ["modes", "models/tiny_quarter.toml"], "error"),
         ("numeric", "huge stiffness", ["modes", v("models/sosthene2018_quarter.toml", "stiff_quarter.toml",
                                                   "tyre_stiffness = 275358.0", "tyre_stiffness = 1e308")],
-         "error"),
+         r"warning: .*tyre_stiffness.* above 1e\+07 N/m"),   # valid, no car's: warned (mrcontrol/sanity.py)
         ("numeric", "damper --frequency inf", ["damper", "models/dampers/shen2005.toml", "--amplitude", "0.01",
                                                "--frequency", "inf"], "error"),
         ("numeric", "damper --amplitude 1e300", ["damper", "models/dampers/shen2005.toml", "--amplitude",

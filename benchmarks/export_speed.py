@@ -6,7 +6,10 @@ compiler (``-std=c99 -Wall -Wextra -Werror -pedantic -O2``) replays the vectors 
 difference from the evaluator's outputs is given) and times ``NAME_step`` over them (``--timing`` seconds of
 repeated runs), and the single-precision C is compiled for a Cortex-M4F (``-mcpu=cortex-m4 -mthumb
 -mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2``) where ``arm-none-eabi-gcc`` is found, its text, data and bss read by
-``arm-none-eabi-size``. The cases are the issue's: skyhook (``controllers_quarter``), MR-LQG (``stutz2011``,
+``arm-none-eabi-size``, and the stack ``NAME_step`` takes there: each function's frame (GCC's
+``-fcallgraph-info=su``) summed along the deepest chain of calls below it (the C library's functions counted 0;
+the work arrays of CasADi's code are on it). The cases are the issue's: skyhook (``controllers_quarter``), MR-LQG
+(``stutz2011``,
 rigid) as the file has it (``estimator = "road_known"``: it measures the road and keeps no filter) and with its
 Kalman filter (``estimator = "kalman"``), and the semi-active MPC (``controllers_quarter`` ``mpc_passive``).
 
@@ -22,11 +25,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import tempfile
 import time
 from pathlib import Path
 
 from mrcontrol.export import export_design
+from mrcontrol.export.build import arm_compiler
 from mrcontrol.study import load_study
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,20 +44,46 @@ CASES = {
 }
 
 
+def cortex_m4f_stack(source: Path, identifier: str) -> int | None:
+    """The bytes of stack ``NAME_step`` of the single-precision ``source`` takes on a Cortex-M4F (module
+    docstring), or None where ``arm-none-eabi-gcc`` is not found."""
+    compiler = arm_compiler()
+    if compiler is None:
+        return None
+    build = source.parent / "stack"
+    build.mkdir()
+    compiler.run(["-fcallgraph-info=su", "-c", str(source), "-o", str(build / "law.o")], source.name, build)
+    graph = (build / "law.ci").read_text()
+    nodes = re.findall(r'node: \{ title: "([^"]+)" label: "[^"]*?(\d+) bytes', graph)
+    frames = {title: int(size) for title, size in nodes}
+    calls: dict[str, set[str]] = {}
+    for caller, callee in re.findall(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', graph):
+        calls.setdefault(caller, set()).add(callee)
+
+    def deepest(function: str, seen: frozenset = frozenset()) -> int:
+        below = [deepest(callee, seen | {function}) for callee in calls.get(function, ()) if callee not in seen]
+        return frames.get(function, 0) + max(below, default=0)
+
+    step = next(title for title in frames if title.split(":")[-1] == f"{identifier}_step")
+    return deepest(step)
+
+
 def measure(name: str, timing: float, single: bool) -> dict:
     path, design, overrides, host_target, text_target = CASES[name]
     start = time.perf_counter()
     study = load_study(ROOT / path, overrides)
     with tempfile.TemporaryDirectory() as folder:
         result = export_design(study, design, Path(folder) / "out", check=True, timing=timing)
-        floats = export_design(study, design, Path(folder) / "single", precision="single", check=True,
-                               timing=timing)["check"] if single else None
+        exported = export_design(study, design, Path(folder) / "single", precision="single", check=single,
+                                 timing=timing)
+        floats = exported["check"] if single else None
+        stack = cortex_m4f_stack(Path(folder) / "single" / f"{exported['identifier']}.c", exported["identifier"])
     check, cortex = result["check"], result["cortex_m4f"] or {}
     return {"case": name, "file": path, "design": design, "overrides": overrides, "inputs": len(result["inputs"]),
             "outputs": len(result["outputs"]), "states": result["state_size"],
             "max_relative": check["max_relative"], "passed": check["passed"],
             "ns_per_step": check["ns_per_step"], "host_target_ns": host_target,
-            "text": cortex.get("text"), "data": cortex.get("data"), "bss": cortex.get("bss"),
+            "text": cortex.get("text"), "data": cortex.get("data"), "bss": cortex.get("bss"), "stack": stack,
             "text_target": text_target, "cortex_m4f": cortex.get("skipped", "built"), "calls": cortex.get("calls"),
             "single": None if floats is None else {key: floats[key] for key in (
                 "max_relative", "max_absolute", "max_absolute_by_output", "ns_per_step")},
@@ -62,7 +93,7 @@ def measure(name: str, timing: float, single: bool) -> dict:
 
 def table(rows: list[dict]) -> str:
     lines = ["| case | in / out / states | C vs evaluator (rel.) | host ns / step (target) | Cortex-M4F text B "
-             "(target) | data / bss B |", "|---|---|---|---|---|---|"]
+             "(target) | data / bss B | stack B |", "|---|---|---|---|---|---|---|"]
     for row in rows:
         host = f"{row['ns_per_step']:.4g} (< {row['host_target_ns']:g}) " + \
             ("ok" if row["ns_per_step"] < row["host_target_ns"] else "MISSED")
@@ -71,8 +102,9 @@ def table(rows: list[dict]) -> str:
         else:
             text = f"{row['text']} (< {row['text_target']}) " + ("ok" if row["text"] < row["text_target"] else "MISSED")
             rest = f"{row['data']} / {row['bss']}"
+        stack = "-" if row["stack"] is None else row["stack"]
         lines.append(f"| {row['case']} | {row['inputs']} / {row['outputs']} / {row['states']} | "
-                     f"{row['max_relative']:.3g} | {host} | {text} | {rest} |")
+                     f"{row['max_relative']:.3g} | {host} | {text} | {rest} | {stack} |")
     singles = [row for row in rows if row["single"]]
     if singles:
         lines += ["", "| case (single precision) | largest difference, relative / absolute | by output (absolute) "

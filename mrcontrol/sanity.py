@@ -33,6 +33,11 @@ a bump's ``height``, the       magnitude above   twice the highest road hump UK 
                                sqrt(Hz)          designs/instruments/mems_quarter.toml (ADXL313, 250
                                                  ug/sqrt(Hz) = 2.45e-3 (m/s^2)/sqrt(Hz)); at a 1 kHz
                                                  loop a std of 2.2 a sample, above the noise's bound
+``corners.*.tyre_stiffness``,  above 1e7 N/m     about 30 times the stiffest tyre of the models (351
+``corners.*.suspension_``                        kN/m, seed 003's half car: an axle's two tyres in one;
+``stiffness``                                    one tyre 175-275 kN/m, springs 16-40 kN/m in the five
+                                                 papers): no car's; a spring that stiff puts a mode
+                                                 above any loop's sampling bound
 =============================  ================  ===================================================
 
 A vanishing mass is refused, not warned (its plant is not finite: ``mrcontrol.vehicles``).
@@ -111,6 +116,10 @@ _EU_WEIGHTS = "the heaviest road vehicle the EU admits (Directive 96/53/EC)"
 _HUMPS = "twice the highest road hump UK law allows (100 mm, The Highways (Road Humps) Regulations 1999)"
 
 #: the rules (see the module's table for their sources)
+#: the stiffness rule's reason: about 30 times the models' stiffest tyre (models/darus2009_half_pitch.toml: 351 kN/m,
+#: seed 003's two tyres of an axle in one)
+_STIFFEST = ("about 30 times the stiffest tyre of the models (351 kN/m, seed 003's half car: the two tyres of an "
+             "axle in one); a spring that stiff puts a mode above the sampling bound of any loop here")
 RULES = (
     Rule("body.mass", 44e3, _EU_WEIGHTS, 12.0, "a quarter of the smallest adult driver of the crash-test "
          "standards (Hybrid III 5th-percentile female, 49 kg)"),
@@ -122,6 +131,8 @@ RULES = (
          "roughest road of ISO 8608 (class H, 0.51 m) on a displacement"),
     Rule("sensors.*.noise_density", 0.1, "40 times an automotive MEMS accelerometer's (ADXL313, 2.45e-3 "
          "(m/s^2)/sqrt(Hz)); at 1 kHz a std of 2.2 a sample"),
+    Rule("corners.*.tyre_stiffness", 1e7, _STIFFEST),
+    Rule("corners.*.suspension_stiffness", 1e7, _STIFFEST),
 )
 
 

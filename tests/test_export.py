@@ -519,3 +519,70 @@ def test_the_command_names_an_output_folder_that_is_a_file(tmp_path, capsys):
     status, _, err = run(capsys, QUARTER, "--design", "skyhook", "--out", tmp_path / "sky")
     assert status == 2 and err.strip() == f"mrcontrol export: error: --out: {tmp_path / 'sky'}: is a file; " \
                                           "expected a folder to write the export in"
+
+
+# --- the MPC's outlined law (issue 22, "numbers to reach") ---------------------------------------------
+
+
+@pytest.mark.parametrize(("design", "horizon"), [("mpc_passive", 20), ("mpc_passive", 1), ("mpc_mr", 20),
+                                                 ("mpc_active", 5)])
+def test_the_mpcs_outlined_law_is_the_evaluators_to_the_bit(design, horizon):
+    """The law the export writes (ControlLaw.codegen: the QP's iterations, the band's envelope and the inverse
+    model's intervals called as functions) gives the evaluator's next state, commands and desired forces to
+    the last bit, on the states and measurements of a run and on points far from them; its repeated parts
+    are calls (written once), except for a one-move QP, whose unrolled SX folds products a call would not."""
+    store: dict = {}
+    exported = exported_law(load_study(QUARTER, {f"designs.{design}.horizon": horizon}), design, store)
+    law = exported.law
+    vectors = closed_loop_vectors(exported, duration=0.5, store=store)
+    rng = np.random.default_rng(22)
+    picks = rng.integers(0, vectors.samples, 3000)
+    measured = vectors.inputs[picks].T * rng.lognormal(0.0, 1.0, (vectors.inputs.shape[1], 1)) \
+        * rng.lognormal(0.0, 0.2, (vectors.inputs.shape[1], picks.size))
+    states = vectors.law_states[picks].T * rng.lognormal(0.0, 0.5, (law.initial_state.size, picks.size)) \
+        if law.initial_state.size else np.zeros((0, picks.size))
+    time = np.zeros(picks.size)
+    evaluator = [*law.function.map(picks.size)(states, measured, time), law.desired.map(picks.size)(states, measured,
+                                                                                                     time)]
+    outlined = law.codegen.map(picks.size)(states, measured, time)
+    for expected, got in zip(evaluator, outlined):
+        np.testing.assert_array_equal(np.array(got), np.array(expected))
+    called = {function.name() for function in law.codegen.find_functions()}
+    assert ("mpc_admm_iteration" in called) == (horizon > 1)
+    assert "inverse_interval" in called if design == "mpc_passive" else "inverse_interval" not in called
+    assert law.codegen.n_instructions() < law.function.n_instructions() / (10 if horizon > 1 else 1)
+
+
+@needs_arm
+@needs_compiler
+def test_the_semi_active_mpc_fits_a_cortex_m4f(tmp_path):
+    """mpc_passive as the file has it (horizon 20, 26 ADMM iterations): its single-precision C is under the
+    issue's 48 kB of Cortex-M4F text (it was 361 kB written out), float throughout, and its double-precision C
+    still gives the evaluator's outputs."""
+    result = export(load_study(QUARTER), "mpc_passive", tmp_path / "mpc", check=True)
+    assert result["vectors"]["replay"]["max_relative"] == 0.0
+    assert result["check"]["passed"] and result["check"]["max_relative"] <= TOLERANCE
+    cortex = result["cortex_m4f"]
+    assert cortex["text"] < 48 * 1024 and cortex["data"] == 0 and cortex["bss"] == 0, cortex
+    assert not [call for call in cortex.get("calls", []) if call.startswith("__aeabi_d")]
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "models/dampers").glob("*.toml")), ids=lambda path: path.stem)
+def test_the_outlined_inverse_model_is_the_inverse_model_to_the_bit(path):
+    """Every damper file's inverse model with its intervals called as one function (what an exported MPC
+    writes) gives the inverse model's command to the bit, steady and through a command lag, on random states,
+    strokes, velocities and forces: the differences of the edges' forces are formed where they are
+    expressions (the valve's ``(x + y) - y`` is ``x`` there, not in numbers)."""
+    from mrcontrol.dampers import load_damper
+
+    damper = load_damper(path)
+    rng = np.random.default_rng(22)
+    count, states = 4000, len(damper.state_names)
+    arguments = (rng.standard_normal((states, count)) * 10.0 ** rng.uniform(-4, 0, (states, count)),
+                 rng.standard_normal(count) * 0.02, rng.standard_normal(count) * 10.0 ** rng.uniform(-4, 0.5, count),
+                 rng.standard_normal(count) * 10.0 ** rng.uniform(0, 3.5, count))
+    for lag in (None, 1e-3):
+        inverse, outlined = damper.inverse_model(lag), damper.inverse_model(lag, True)
+        expected = np.array(inverse.map(count)(*arguments))
+        np.testing.assert_array_equal(np.array(outlined.map(count)(*arguments)), expected)
+        assert outlined.n_instructions() <= inverse.n_instructions()

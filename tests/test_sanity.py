@@ -113,3 +113,16 @@ def test_the_bounds_are_where_the_rules_say():
     assert said("scenarios.x.noise", 1.0) == [] and said("scenarios.x.noise", 1.01)
     assert said("sensors.body_acceleration.noise_density", 2.4517e-3) == []
     assert said("body_mass", 1e30) == [] and said("xbody.mass", 1e30) == []   # whole names, not their letters
+
+
+def test_a_tyre_or_spring_stiffer_than_any_cars_is_warned_and_the_models_are_not():
+    """issue 16's case: a 1e308 N/m tyre gave modes of 3e152 Hz without a word (benchmarks/bad_inputs.py)."""
+    def said(dotted, value):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            check("f.toml", dotted, {}, value, "N/m")
+        return [str(w.message) for w in caught]
+
+    assert said("corners.front.tyre_stiffness", 351000.0) == [] and said("corners.rear.tyre_stiffness", 1e7) == []
+    assert "351 kN/m" in said("corners.front.tyre_stiffness", 1e308)[0]
+    assert said("corners.wheel.suspension_stiffness", 1.1e7) and said("corners.wheel.suspension_stiffness", 4e4) == []

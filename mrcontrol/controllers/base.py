@@ -76,6 +76,13 @@ class ControlLaw:
         What the controller designed to make this law (e.g. the reference model of
         ``reference_lqr``, the gains of ``lqg``, the QP of ``mpc``); ``None`` for a law
         written from its parameters alone.
+    codegen : casadi.Function or None
+        The same law as CasADi should write its C code (``mrcontrol export``):
+        ``(state, measurements, t) -> (next_state, command, desired_force)``, the same operations
+        in the same order as :attr:`function` and :attr:`desired`, its repeated part a function
+        called in turn instead of written out each time (the MPC's QP iterations,
+        :meth:`~mrcontrol.controllers.mpc_qp.MPCDesign.solver`); ``None`` where :attr:`function`
+        is written as it is. Not compared by ``==`` (it computes the same).
 
     Examples
     --------
@@ -98,6 +105,7 @@ class ControlLaw:
     desired: ca.Function | None = None
     desired_sites: tuple[str, ...] = ()
     design: object = None
+    codegen: ca.Function | None = None
 
     def __eq__(self, other) -> bool:
         if not isinstance(other, ControlLaw):
@@ -204,12 +212,14 @@ class BuildContext:
         """All measured symbols, in the order of :attr:`measured`."""
         return ca.vertcat(*self._symbols) if self._symbols else ca.SX(0, 1)
 
-    def command_for_force(self, corner: str, desired_force: ca.SX) -> ca.SX:
+    def command_for_force(self, corner: str, desired_force: ca.SX, outlined: bool = False) -> ca.SX:
         """The command that makes the actuator of ``corner`` follow ``desired_force``.
 
         ``desired_force`` is the force in tension (docs/conventions.md). An ideal actuator's
         command is the force on the body, ``-desired_force``; an MR damper's is its
-        command (V or A) by the clipped law ``c_max H[(F_d - F) F]`` or by the inverse model.
+        command (V or A) by the clipped law ``c_max H[(F_d - F) F]`` or by the inverse model;
+        ``outlined``: the same, the inverse model's repeated part a call of one function
+        (:meth:`mrcontrol.dampers.Damper.inverse_model`), for :attr:`ControlLaw.codegen`.
         """
         self.desired[corner] = desired_force
         damper = self.actuators[corner]
@@ -229,7 +239,7 @@ class BuildContext:
             state = self.damper_state(corner)
             stroke, velocity = self.stroke(corner)
             lag_time = self.sample_time if self.force_map == "inverse_lag" else None
-            return damper.inverse_model(lag_time)(state, stroke, velocity, desired_force)
+            return damper.inverse_model(lag_time, outlined)(state, stroke, velocity, desired_force)
         raise UserError(f"force_map must be one of {', '.join(FORCE_MAPS)}, got {self.force_map!r}")
 
     def law(self, name: str, state: ca.SX, time: ca.SX, next_state, commands, initial_state,

@@ -43,6 +43,14 @@ The QP's construction and its unrolled solver are :mod:`~mrcontrol.controllers.m
 band's bounds :mod:`~mrcontrol.controllers.mpc_band`'s and the OSQP callback
 :mod:`~mrcontrol.controllers.mpc_osqp`'s; this module holds the controller and its law.
 
+**Its C code.** With ``solver = "admm"`` the law also carries its outlined form
+(:attr:`~mrcontrol.controllers.ControlLaw.codegen`, what ``mrcontrol export`` writes): the same
+operations in the same order, the same outputs to the bit, but the ADMM iterations after the
+second one function called in turn (``MPCDesign.solver(outlined=True)``), the band's envelope at
+each node of the horizon and the inverse damper model's intervals calls of one function each;
+CasADi then writes each once (the semi-active law of ``designs/controllers_quarter.toml``: 40 kB
+of Cortex-M4F code instead of 361 kB). The law the loop runs is the unrolled one, unchanged.
+
 Examples
 --------
 >>> from mrcontrol.closedloop import ClosedLoop
@@ -59,7 +67,7 @@ Examples
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -208,8 +216,11 @@ class MPC(Controller):
         deviation = states - ca.mtimes(ca.DM(design.equilibrium), roads)
         if not self.passivity and self.solver == "admm":
             forces = design.solver()(deviation)[: design.forces]
-            return self._stateless(context, commands_for_body_forces(context, nominal.corners, ca.vertsplit(forces)),
-                                   design=MPCResult(design))
+            commands = commands_for_body_forces(context, nominal.corners, ca.vertsplit(forces))
+            outlined_forces = design.solver(outlined=True)(deviation)[: design.forces]
+            outlined, desired = _outlined_commands(context, nominal.corners, ca.vertsplit(outlined_forces))
+            law = self._stateless(context, commands, design=MPCResult(design))
+            return replace(law, codegen=self._outlined_law(context, ca.SX(0, 1), ca.SX(0, 1), outlined, desired))
         size = design.hessian.shape[0]
         state = ca.SX.sym("state", (design.horizon + 1) * design.forces * self.passivity + size)
         previous_velocities, previous_forces = ca.vertsplit(state, [0, state.numel() - size, state.numel()])
@@ -232,21 +243,37 @@ class MPC(Controller):
                               [deviation, lower, upper, previous_forces],
                               ["state", "measurements", "t"], ["deviation", "lower", "upper", "warm"])
         if self.solver == "admm":
+            # the law as CasADi writes its C: the same, its repeated parts calls (ControlLaw.codegen)
+            bounds = self._band(context, nominal.corners, previous_velocities, design, self.force_max, True)
+            outlined, desired = _outlined_commands(context, nominal.corners, ca.vertsplit(solution[: design.forces]))
+            answer = design.solver(bounded=True, outlined=True)(deviation, *bounds)
+            outlined_law = ca.substitute([ca.vertcat(*next_state), ca.vertcat(*outlined), desired], [solution],
+                                         [answer])
             admm = design.solver(bounded=True)(deviation, lower, upper)
             substituted = ca.substitute([ca.vertcat(*next_state), ca.vertcat(*commands)], [solution], [admm])
             for corner in list(context.desired):
                 context.desired[corner] = ca.substitute(context.desired[corner], solution, admm)
-            return context.law(self.name, state, ca.SX.sym("t"), substituted[0], substituted[1],
-                               np.zeros(state.numel()), MPCResult(design, qp_data))
+            law = context.law(self.name, state, ca.SX.sym("t"), substituted[0], substituted[1],
+                              np.zeros(state.numel()), MPCResult(design, qp_data))
+            return replace(law, codegen=self._outlined_law(context, state, *outlined_law))
         return self._osqp_law(context, design, qp_data, state, deviation, lower, upper, previous_forces, solution,
                               ca.vertcat(*next_state), ca.vertcat(*commands))
 
     @staticmethod
-    def _band(context: BuildContext, corners, previous_velocities, design: MPCDesign, force_max: float):
+    def _band(context: BuildContext, corners, previous_velocities, design: MPCDesign, force_max: float,
+              outlined: bool = False):
         """The bounds of ``U`` (body forces, up) from each damper's passive band: at the
         measured state for the first move, from the static envelope at the previous
-        solution's predicted stroke velocities for the later ones (:func:`.mpc_band.band_bounds`)."""
-        return band_bounds(context, corners, previous_velocities, design, force_max)
+        solution's predicted stroke velocities for the later ones (:func:`.mpc_band.band_bounds`;
+        ``outlined``: the envelope a call, for :attr:`~.base.ControlLaw.codegen`)."""
+        return band_bounds(context, corners, previous_velocities, design, force_max, outlined)
+
+    def _outlined_law(self, context: BuildContext, state, next_state, commands, desired) -> ca.Function:
+        """:attr:`~.base.ControlLaw.codegen`: ``(state, measurements, t) -> (next_state, command,
+        desired_force)`` of the outlined expressions."""
+        return ca.Function(f"{self.name}_outlined", [state, context.measurement_vector(), ca.SX.sym("t")],
+                           [next_state, ca.vertcat(*commands) if isinstance(commands, list) else commands, desired],
+                           ["state", "measurements", "t"], ["next_state", "command", "desired_force"])
 
     def _osqp_law(self, context, design, qp_data, state, deviation, lower, upper, warm, solution, next_state,
                   commands):
@@ -267,3 +294,15 @@ class MPC(Controller):
         desired_function = ca.Function(f"{self.name}_desired_force", symbols, [asked], names, ["desired_force"])
         return ControlLaw(function, tuple(context.measured), tuple(context.actuators), context.sample_time,
                           np.zeros(state.numel()), desired_function, sites, MPCResult(design, qp_data, callback))
+
+
+def _outlined_commands(context: BuildContext, corners, forces) -> tuple[list, ca.SX]:
+    """The commands for the body forces ``forces`` with the inverse damper model outlined
+    (:meth:`~.base.BuildContext.command_for_force`), and the desired forces they ask, in the order
+    of the law's sites; the context's own record of the law's desired forces is kept as it was."""
+    recorded = dict(context.desired)
+    commands = commands_for_body_forces(context, corners, forces, outlined=True)
+    desired = ca.vertcat(*[context.desired[site] for site in context.actuators if site in context.desired])
+    context.desired.clear()
+    context.desired.update(recorded)
+    return commands, desired

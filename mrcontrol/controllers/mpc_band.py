@@ -37,14 +37,16 @@ def node_weights(horizon: int, shift: float) -> np.ndarray:
     return weights
 
 
-def band_bounds(context: BuildContext, corners, previous_velocities, design: MPCDesign, force_max: float):
+def band_bounds(context: BuildContext, corners, previous_velocities, design: MPCDesign, force_max: float,
+                outlined: bool = False):
     """The bounds of ``U`` (body forces, up) from each damper's passive band: at the
     measured state for the first move, from the static envelope at the previous
     solution's predicted stroke velocities for the later ones (module docstring).
 
     ``previous_velocities`` are the previous solution's predicted stroke velocities of
     ``corners`` at the nodes ``0..N`` (node-major); ``force_max`` stays an outer limit.
-    Returns ``(lower, upper)``, CasADi column vectors in the order of ``U``.
+    Returns ``(lower, upper)``, CasADi column vectors in the order of ``U``. ``outlined``: the
+    same, each envelope a call of one function (never inlined: CasADi writes its code once).
     """
     from ..dampers.band import instantaneous_band, passive_part, static_envelope
 
@@ -67,7 +69,7 @@ def band_bounds(context: BuildContext, corners, previous_velocities, design: MPC
             if k == 0:
                 low, high = passive_part(band_low, band_high, velocity)
             else:
-                envelope_low, envelope_high = envelope(predicted[k])
+                envelope_low, envelope_high = envelope.call([predicted[k]], False, outlined)
                 low, high = passive_part(envelope_low, envelope_high, predicted[k])
             # tension F in [low, high] is the body force -F; force_max an outer limit
             lower[k][c] = ca.fmin(ca.fmax(-high, -force_max), force_max)

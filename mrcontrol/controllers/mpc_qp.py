@@ -3,8 +3,9 @@
 :func:`design_mpc` discretises the nominal model, builds the cost and its Riccati terminal
 cost, condenses the horizon into ``min 1/2 U'HU + U'(G x)`` (:func:`prediction`,
 :func:`condensed_qp`) and sets the ADMM step and iterations; :meth:`MPCDesign.solver` unrolls
-those iterations (OSQP's, Stellato et al. 2020). :mod:`mrcontrol.controllers.mpc` says why
-each choice and builds the law on them.
+those iterations (OSQP's, Stellato et al. 2020, one iteration :func:`admm_iteration`), or, for the
+law's C code, calls one iteration's function for most of them (``outlined=True``, the same
+answer to the bit). :mod:`mrcontrol.controllers.mpc` says why each choice and builds the law on them.
 """
 
 from __future__ import annotations
@@ -19,14 +20,16 @@ import numpy as np
 from ..errors import UserError
 from .nominal import NominalModel, quadratic_cost, ride_cost_rows
 
-__all__ = ["MAX_ITERATIONS", "RELAXATION", "SIGMA", "MPCDesign", "condensed_qp", "design_mpc", "prediction",
-           "stroke_deflections"]
+__all__ = ["MAX_ITERATIONS", "RELAXATION", "SIGMA", "WRITTEN_OUT", "MPCDesign", "admm_iteration", "condensed_qp",
+           "design_mpc", "prediction", "stroke_deflections"]
 
 #: OSQP's over-relaxation and its regularisation of the x-update (Stellato et al. 2020).
 RELAXATION = 1.6
 SIGMA = 1e-6
 #: The most ADMM iterations a law unrolls; a design that needs more is refused.
 MAX_ITERATIONS = 400
+#: The ADMM iterations an outlined solver still writes out (:meth:`MPCDesign.solver`).
+WRITTEN_OUT = 2
 
 
 @dataclass(frozen=True)
@@ -121,14 +124,22 @@ class MPCDesign:
                            - response[vehicle.signal(c, "tyre_deflection")] for c in vehicle.corner_names])
         return states - self.equilibrium @ roads
 
-    def solver(self, bounded: bool = False) -> ca.Function:
-        """``deviation -> U``: the unrolled ADMM iterations, a CasADi function; with
-        ``bounded=True``, ``(deviation, lower, upper) -> U``, the bounds of ``U`` inputs
-        (the semi-active law's state-dependent band: ``H`` and the iteration stay)."""
+    def solver(self, bounded: bool = False, outlined: bool = False) -> ca.Function:
+        """``deviation -> U``: the unrolled ADMM iterations, an SX function; with ``bounded=True``,
+        ``(deviation, lower, upper) -> U``, the bounds of ``U`` inputs (the semi-active law's
+        state-dependent band: ``H`` and the iteration stay).
+
+        With ``outlined=True`` (where it is exact, else the unrolled solver) the same operations,
+        but the iterations after the first :data:`WRITTEN_OUT` one call of :meth:`iteration`, and
+        those first ones' products calls of one product function (calls never inlined): CasADi
+        writes one iteration's code, called in turn (``mrcontrol export``), and ``U`` is the
+        unrolled solver's to the bit. The first two stay written out because CasADi's SX
+        simplifies them: the first starts from zero, and in the second the first's products by
+        constants fold into one (``SIGMA * (RELAXATION x)`` is ``(SIGMA RELAXATION) x``,
+        ``(rho d) / rho`` is ``d``), which a call would not do.
+        """
         deviation = ca.SX.sym("deviation", self.a.shape[0])
         t = self.scale
-        scaled = t[:, None] * self.hessian * t[None, :]
-        inverse = ca.DM(np.linalg.inv(scaled + (SIGMA + self.rho) * np.eye(t.size)))
         q = ca.mtimes(ca.DM(t[:, None] * self.gradient), deviation)
         if bounded:
             lower, upper = ca.SX.sym("lower", t.size), ca.SX.sym("upper", t.size)
@@ -136,18 +147,84 @@ class MPCDesign:
         else:
             high = ca.DM(self.force_max / t)
             low = -high
+        outlined = outlined and self._outlines_exactly()
+        product = self._product(self._inverse(), outlined)
+        written = self.iterations if not outlined else WRITTEN_OUT
         x = z = y = ca.SX.zeros(t.size)
-        for _ in range(self.iterations):   # Stellato et al. (2020), Algorithm 1, with A = I
-            x_tilde = ca.mtimes(inverse, SIGMA * x - q + self.rho * z - y)
-            relaxed = RELAXATION * x_tilde + (1 - RELAXATION) * z
-            z_next = ca.fmin(ca.fmax(relaxed + y / self.rho, low), high)
-            y = y + self.rho * (relaxed - z_next)
-            x = RELAXATION * x_tilde + (1 - RELAXATION) * x
-            z = z_next
+        for _ in range(written):   # Stellato et al. (2020), Algorithm 1, with A = I
+            x, z, y = admm_iteration(product, self.rho, x, z, y, q, low, high)
+        if written < self.iterations:   # one call, of the rest in turn (each argument passed once)
+            rest = self.iteration(self.iterations - written)
+            x, z, y = rest.call([x, z, y, q, low, high], False, True)
         if bounded:
             return ca.Function("mpc_qp", [deviation, lower, upper], [ca.DM(t) * z],
                                ["deviation", "lower", "upper"], ["forces"])
         return ca.Function("mpc_qp", [deviation], [ca.DM(t) * z], ["deviation"], ["forces"])
+
+    def iteration(self, count: int = 1) -> ca.Function:
+        """``(x, z, y, q, low, high) -> (x, z, y)``: ``count`` ADMM iterations on the scaled QP
+        (:func:`admm_iteration`). One iteration is an SX function, its product by the constant
+        ``(H + (sigma + rho) I)^-1`` written out (straight-line code: the fastest C, written once);
+        more are an MX function calling it ``count`` times in turn."""
+        names = ("x", "z", "y", "q", "low", "high")
+        size = self.scale.size
+        symbols = [ca.SX.sym(name, size) for name in names]
+        inverse = self._inverse()
+        one = ca.Function("mpc_admm_iteration", symbols,
+                          list(admm_iteration(lambda v: ca.mtimes(inverse, v), self.rho, *symbols)), list(names),
+                          ["x_next", "z_next", "y_next"])
+        if count == 1:
+            return one
+        arguments = [ca.MX.sym(name, size) for name in names]
+        x, z, y, *data = arguments
+        for _ in range(count):
+            x, z, y = one.call([x, z, y, *data], False, True)
+        return ca.Function(f"mpc_admm_iterations_{count}", arguments, [x, z, y], list(names),
+                           ["x_next", "z_next", "y_next"])
+
+    def _outlines_exactly(self) -> bool:
+        """Whether the outlined solver is the unrolled one to the bit: where a row of the product's
+        matrix or of the gradient's has one nonzero only, the unrolled SX folds that one product
+        with the constants around it (``c1 (c2 v)`` is ``(c1 c2) v``), which a call would not do."""
+        t = self.scale
+        rows = [np.asarray(self._inverse()), t[:, None] * self.gradient]
+        return all(int(np.count_nonzero(matrix, axis=1).min()) >= 2 for matrix in rows)
+
+    def _inverse(self) -> ca.DM:
+        """``(H + (sigma + rho) I)^-1`` of the scaled ``H`` (``diag(t H t) = 1``)."""
+        t = self.scale
+        scaled = t[:, None] * self.hessian * t[None, :]
+        return ca.DM(np.linalg.inv(scaled + (SIGMA + self.rho) * np.eye(t.size)))
+
+    @staticmethod
+    def _product(inverse: ca.DM, outlined: bool):
+        """``v -> inverse v``: written out (SX), or a call of one MX function (``outlined``), which
+        forms it as ``(v' inverse')'``: the same sums in the same order, its C reading the matrix
+        row by row."""
+        if not outlined:
+            return lambda v: ca.mtimes(inverse, v)
+        v = ca.MX.sym("v", inverse.size2())
+        product = ca.Function("mpc_admm_product", [v], [ca.mtimes(v.T, inverse.T).T], ["v"], ["product"])
+        return lambda value: product.call([value], False, True)[0]
+
+
+def admm_iteration(product, rho: float, x, z, y, q, low, high) -> tuple:
+    """One ADMM iteration of OSQP (Stellato et al. 2020, Algorithm 1, with the identity as the
+    constraint matrix) on the scaled QP ``min 1/2 v'Hv + q'v``, ``low <= v <= high``: ``(x, z, y)``
+    after it, SX or MX alike. ``product`` is ``v -> (H + (sigma + rho) I)^-1 v``, ``rho`` the step.
+
+    Examples
+    --------
+    >>> x, z, y = admm_iteration(lambda v: 0.5 * v, 1.0, 0.0, 0.0, 0.0, -1.0, -0.25, 0.25)
+    >>> round(float(x), 12), float(z), round(float(y), 12)   # a step toward v = 1 (H = 1), clipped at 0.25
+    (0.8, 0.25, 0.55)
+    """
+    x_tilde = product(SIGMA * x - q + rho * z - y)
+    relaxed = RELAXATION * x_tilde + (1 - RELAXATION) * z
+    z_next = ca.fmin(ca.fmax(relaxed + y / rho, low), high)
+    y = y + rho * (relaxed - z_next)
+    x = RELAXATION * x_tilde + (1 - RELAXATION) * x
+    return x, z_next, y
 
 
 def prediction(a, b, horizon: int) -> tuple[np.ndarray, np.ndarray]:

@@ -270,6 +270,7 @@ def measured_states(context: BuildContext, nominal: NominalModel, names, sensors
     return ca.vertcat(*[body[nominal.body.index(n)] if n in nominal.body else context.measure(n) for n in names])
 
 
-def commands_for_body_forces(context: BuildContext, corners, forces) -> list:
-    """The commands that deliver the body forces ``forces`` (positive up) at ``corners``."""
-    return [context.command_for_force(corner, -forces[i]) for i, corner in enumerate(corners)]
+def commands_for_body_forces(context: BuildContext, corners, forces, outlined: bool = False) -> list:
+    """The commands that deliver the body forces ``forces`` (positive up) at ``corners``
+    (``outlined``: as :meth:`~.base.BuildContext.command_for_force`)."""
+    return [context.command_for_force(corner, -forces[i], outlined) for i, corner in enumerate(corners)]

@@ -120,6 +120,52 @@ def safe_ratio(numerator, denominator):
     return casadi.if_else(steep, numerator / casadi.if_else(steep, denominator, 1.0), 0.0)
 
 
+def _edge_terms(desired_force, edge_a, edge_b) -> tuple:
+    """What an interval of the generic inverse model (:func:`_interval`) uses of the force and slope at its
+    edges ``a`` and ``b``: ``(desired - force_a, force_b - force_a, slope_a, slope_b - slope_a,
+    |force_b - desired|)``. Formed where the edges are expressions (CasADi's SX simplifies these differences
+    by the terms the two edges share, ``(x + y) - y`` is ``x``, which a difference of numbers would not)."""
+    (force_a, slope_a, _), (force_b, slope_b, _) = edge_a, edge_b
+    return (desired_force - force_a, force_b - force_a, slope_a, slope_b - slope_a,
+            casadi.fabs(force_b - desired_force))
+
+
+def _interval(force_at, state, stroke, velocity, desired_force, a, b, terms, best, best_error):
+    """One interval ``[a, b]`` of the generic inverse model (:meth:`Damper._nearest_command`):
+    ``(best, best_error)`` after its candidates; ``terms`` what it uses of its edges (:func:`_edge_terms`)."""
+    to_desired, force_step, slope_a, slope_step, error_b = terms
+
+    def newton(candidate, residual):
+        for _ in range(INVERSE_NEWTON_STEPS):
+            value, derivative = residual(force_at(state, stroke, velocity, candidate))
+            candidate = _clip(candidate - safe_ratio(value, derivative), a, b)
+        return candidate
+
+    root = newton(_clip(a + safe_ratio(to_desired, force_step) * (b - a), a, b),
+                  lambda values: (values[0] - desired_force, values[1]))
+    stationary = newton(_clip(a - safe_ratio(slope_a, slope_step) * (b - a), a, b),
+                        lambda values: (values[1], values[2]))
+    # the force at b is known from the edges; the two Newton points need theirs
+    errors = [error_b] + [casadi.fabs(force_at(state, stroke, velocity, c)[0] - desired_force)
+                          for c in (root, stationary)]
+    for candidate, error in zip((b, root, stationary), errors):
+        better = error < best_error
+        best = casadi.if_else(better, candidate, best)
+        best_error = casadi.if_else(better, error, best_error)
+    return best, best_error
+
+
+def _interval_function(force_at: casadi.Function, states: int) -> casadi.Function:
+    """:func:`_interval` as an SX function of its arguments (``states`` internal states)."""
+    names = ("state", "stroke", "velocity", "desired_force", "a", "b", "to_desired", "force_step", "slope_a",
+             "slope_step", "error_b", "best", "best_error")
+    symbols = [casadi.SX.sym(name, states if name == "state" else 1) for name in names]
+    state, stroke, velocity, desired, a, b, *terms, best, best_error = symbols
+    return casadi.Function("inverse_interval", symbols,
+                           list(_interval(force_at, state, stroke, velocity, desired, a, b, terms, best, best_error)),
+                           list(names), ["best_next", "best_error_next"], {"cse": True})
+
+
 class Damper(abc.ABC):
     """Common interface of the damper models (a mixin of frozen dataclasses).
 
@@ -307,7 +353,7 @@ class Damper(abc.ABC):
         return float(np.max(np.abs(np.linalg.eigvals(matrices))))
 
     # -- the inverse model ----------------------------------------------------
-    def _nearest_command(self, state, stroke, velocity, desired_force):
+    def _nearest_command(self, state, stroke, velocity, desired_force, outlined: bool = False):
         """The command within range whose instantaneous force is nearest ``desired_force``.
 
         A fixed grid of :data:`INVERSE_INTERVALS` intervals over the command range. In
@@ -317,6 +363,8 @@ class Damper(abc.ABC):
         where the desired force lies beyond an interior extremum. The candidate (or grid
         point) of smallest force error wins. Exact for a force affine in the command, and
         converges in a few steps where it is rational or piecewise linear in it.
+        ``outlined``: the same operations, each interval a call of one function (never
+        inlined: CasADi writes its code once).
         """
         low, high = self.command_range
         if high <= low:
@@ -327,31 +375,21 @@ class Damper(abc.ABC):
         force_at = casadi.Function("force_at", [s, x, v, u], [force, slope, casadi.jacobian(slope, u)])
         edges = np.linspace(low, high, INVERSE_INTERVALS + 1)
         at_edges = [force_at(state, stroke, velocity, edge) for edge in edges]
-
-        def newton(candidate, a, b, residual):
-            for _ in range(INVERSE_NEWTON_STEPS):
-                value, derivative = residual(force_at(state, stroke, velocity, candidate))
-                candidate = _clip(candidate - safe_ratio(value, derivative), a, b)
-            return candidate
-
         best = casadi.DM(low) + 0 * desired_force
         best_error = casadi.fabs(at_edges[0][0] - desired_force)
-        for a, b, (force_a, slope_a, _), (force_b, slope_b, _) in zip(edges[:-1], edges[1:],
-                                                                       at_edges[:-1], at_edges[1:]):
-            root = newton(_clip(a + safe_ratio(desired_force - force_a, force_b - force_a) * (b - a), a, b), a, b,
-                          lambda values: (values[0] - desired_force, values[1]))
-            stationary = newton(_clip(a - safe_ratio(slope_a, slope_b - slope_a) * (b - a), a, b), a, b,
-                                lambda values: (values[1], values[2]))
-            # the force at b is known from the edges; the two Newton points need theirs
-            candidates = [(b, force_b)] + [(c, force_at(state, stroke, velocity, c)[0]) for c in (root, stationary)]
-            for candidate, force in candidates:
-                error = casadi.fabs(force - desired_force)
-                better = error < best_error
-                best = casadi.if_else(better, candidate, best)
-                best_error = casadi.if_else(better, error, best_error)
+        step = _interval_function(force_at, s.numel()) if outlined else None
+        for a, b, edge_a, edge_b in zip(edges[:-1], edges[1:], at_edges[:-1], at_edges[1:]):
+            terms = _edge_terms(desired_force, edge_a, edge_b)
+            if step is None:
+                best, best_error = _interval(force_at, state, stroke, velocity, desired_force, a, b, terms, best,
+                                             best_error)
+            else:
+                best, best_error = step.call([state, stroke, velocity, desired_force, a, b, *terms, best,
+                                              best_error], False, True)
         return best
 
-    def inverse_command(self, state, stroke, velocity, desired_force, sample_time: float | None = None):
+    def inverse_command(self, state, stroke, velocity, desired_force, sample_time: float | None = None,
+                        outlined: bool = False):
         """The command, as a CasADi expression, that gives ``desired_force`` (the body of :meth:`inverse_model`).
 
         This default is the command within ``command_range`` whose instantaneous force is
@@ -370,6 +408,9 @@ class Damper(abc.ABC):
         sample_time : float, optional
             The controller's sample time, s, for a model whose command acts through a lag
             (the others ignore it); ``None``: the steady state.
+        outlined : bool
+            The same operations with the repeated part a call of one function, never inlined
+            (:meth:`inverse_model`).
 
         Returns
         -------
@@ -383,9 +424,9 @@ class Damper(abc.ABC):
         >>> float(damper.inverse_command(casadi.DM(0, 1), 0.0, 0.1, 800.0))
         8000.0
         """
-        return self._nearest_command(state, stroke, velocity, desired_force)
+        return self._nearest_command(state, stroke, velocity, desired_force, outlined)
 
-    def inverse_model(self, sample_time: float | None = None) -> casadi.Function:
+    def inverse_model(self, sample_time: float | None = None, outlined: bool = False) -> casadi.Function:
         """``casadi.Function("inverse_<name>", [state, stroke, velocity, desired_force], [command])``.
 
         The command within ``command_range`` whose instantaneous force at that state,
@@ -400,6 +441,11 @@ class Damper(abc.ABC):
             Only for models whose command reaches the force through a lag
             (:class:`~mrcontrol.dampers.CommandLag`): the controller's sample time, to
             ask for the command that reaches the wanted field level within one sample.
+        outlined : bool
+            The same operations (the same command to the bit), the generic model's intervals
+            each a call of one function, never inlined where the model is called in an SX law:
+            CasADi writes that function's C code once instead of once per interval (an
+            exported law, :attr:`mrcontrol.controllers.ControlLaw.codegen`).
 
         Examples
         --------
@@ -415,7 +461,7 @@ class Damper(abc.ABC):
             raise UserError(f"expected a positive number in s, got {sample_time!r}", parameter="sample_time")
         state, stroke, velocity, _ = self.argument_symbols()
         desired = casadi.SX.sym("desired_force")
-        command = self.inverse_command(state, stroke, velocity, desired, sample_time)
+        command = self.inverse_command(state, stroke, velocity, desired, sample_time, outlined)
         return casadi.Function(
             f"inverse_{self.name}", [state, stroke, velocity, desired], [command],
             ["state", "stroke", "velocity", "desired_force"], ["command"])

@@ -100,7 +100,8 @@ class CommandLag(Damper):
         """The inner damper's, and ``psi`` within the command range (a first-order lag of it)."""
         return [*self.inner.state_limits(), tuple(map(float, self.command_range))]
 
-    def inverse_command(self, state, stroke, velocity, desired_force, sample_time: float | None = None):
+    def inverse_command(self, state, stroke, velocity, desired_force, sample_time: float | None = None,
+                        outlined: bool = False):
         """Invert the force for ``psi``, then map that ``psi`` to the command that reaches it.
 
         Without ``sample_time``: the command is the wanted ``psi`` itself (the lag's
@@ -109,7 +110,7 @@ class CommandLag(Damper):
         Either is saturated to the command range.
         """
         inner_state, psi = self._split(state)
-        wanted = self.inner.inverse_command(inner_state, stroke, velocity, desired_force, None)
+        wanted = self.inner.inverse_command(inner_state, stroke, velocity, desired_force, None, outlined)
         if sample_time is None:
             return self.saturate(wanted)
         return self.saturate(psi + (wanted - psi) / (1.0 - math.exp(-sample_time / self.time_constant)))

@@ -249,6 +249,8 @@ class VariableViscousDamper(Damper):
     def _equations(self, state, stroke, velocity, command):
         return 0 * state, command * velocity
 
-    def inverse_command(self, state, stroke, velocity, desired_force, sample_time: float | None = None):
-        """The exact inverse, ``c = F / v`` clipped to the command range (the lowest at ``v = 0``)."""
+    def inverse_command(self, state, stroke, velocity, desired_force, sample_time: float | None = None,
+                        outlined: bool = False):
+        """The exact inverse, ``c = F / v`` clipped to the command range (the lowest at ``v = 0``;
+        nothing repeats in it: ``outlined`` changes nothing)."""
         return self.saturate(safe_ratio(desired_force, velocity))

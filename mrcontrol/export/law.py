@@ -9,6 +9,12 @@ commands:
 ``step(state, in) -> (next_state, out)``, ``in`` the law's measurements in order, then the time ``t`` where
 the law reads it; ``out`` the command of each actuator, then the desired force of each site that has one.
 
+Where the law has a :attr:`~mrcontrol.controllers.ControlLaw.codegen` (the MPC with its unrolled solver), the
+exported function calls that instead: the same operations in the same order (the same outputs to the bit), its
+repeated parts each a call of one CasADi function, never inlined (the QP's iterations after the first two, the
+band's envelope at each node of the horizon, the inverse damper model's intervals), so that CasADi writes each
+once and calls it in turn rather than writing every repetition out.
+
 A design that is not a causal law (a bound: its runner's ``is_bound``), a design that drives no actuator
 and a law that calls Python (a CasADi callback: the MPC's ``solver = "osqp"``) are refused in one line.
 
@@ -89,7 +95,7 @@ class ExportedLaw:
     loop : ClosedLoop
         The design's closed loop on that scenario's vehicle (on CasADi's virtual machine).
     function : casadi.Function
-        ``step(state, in) -> (next_state, out)`` (SX, or MX with no callback).
+        ``step(state, in) -> (next_state, out)`` (SX, perhaps calling functions; or MX with no callback).
     inputs, outputs : tuple of Port
     uses_time : bool
         Whether the law reads ``t`` (then the last input).
@@ -193,6 +199,17 @@ def _has_callback(function: ca.Function) -> bool:
     return any(inner.class_name() in _NOT_GENERATED for inner in function.find_functions())
 
 
+def _law_outputs(law: ControlLaw, state, measured, time) -> tuple:
+    """``(next_state, command, desired_force)`` of ``law`` called on symbols (``desired_force`` None
+    without desired forces): of its :attr:`~mrcontrol.controllers.ControlLaw.codegen` where it has one
+    (the same operations, its repeated parts calls of one function each, which CasADi writes once)."""
+    if law.codegen is None:
+        next_state, command = law.function(state, measured, time)
+        return next_state, command, None if law.desired is None else law.desired(state, measured, time)
+    next_state, command, desired = law.codegen(state, measured, time)
+    return next_state, command, None if law.desired is None else desired
+
+
 def _refuse(study: Study, design: str) -> None:
     """One line for a design that cannot export: unknown, or not a causal law."""
     if design not in study.designs:
@@ -223,8 +240,8 @@ def exported_law(study: Study, design: str, store: dict | None = None) -> Export
     if not law.actuators:
         raise UserError(f"{where} drives no actuator (actuation = '{study.designs[design].actuation}'): it has no "
                         f"command to export", parameter="design")
-    kind = ca.MX if law.function.is_a("MXFunction") else ca.SX
-    if kind is ca.MX and (_has_callback(law.function) or (law.desired is not None and _has_callback(law.desired))):
+    kind = ca.MX if (law.codegen or law.function).is_a("MXFunction") else ca.SX
+    if any(_has_callback(f) for f in (law.function, law.desired, law.codegen) if f is not None):
         raise UserError(f"{where}: its law calls Python at every sample (a CasADi callback, as an MPC with "
                         f"solver = 'osqp'): CasADi cannot generate its C code; only laws of CasADi operations "
                         f"export (the MPC's unrolled solver = 'admm')", parameter="design")
@@ -234,7 +251,7 @@ def exported_law(study: Study, design: str, store: dict | None = None) -> Export
     given = kind.sym("in", n_meas + (1 if uses_time else 0))
     measured = given[:n_meas] if n_meas else kind(0, 1)
     time = given[n_meas] if uses_time else kind(0.0)
-    next_state, command = law.function(state, measured, time)
+    next_state, command, desired = _law_outputs(law, state, measured, time)
     low, high = loop.command_limits()
     # the evaluator's saturation (mrcontrol.closedloop.step), an infinite limit left out (it changes nothing)
     clipped = []
@@ -245,7 +262,7 @@ def exported_law(study: Study, design: str, store: dict | None = None) -> Export
         if np.isfinite(high[i]):
             value = ca.fmin(value, float(high[i]))
         clipped.append(value)
-    outputs = clipped + ([law.desired(state, measured, time)] if law.desired is not None else [])
+    outputs = clipped + ([desired] if desired is not None else [])
     function = ca.Function(f"{c_identifier(design)}_law", [state, given],
                            [ca.densify(next_state), ca.densify(ca.vertcat(*outputs))], ["state", "in"],
                            ["next_state", "out"], {"cse": True} if kind is ca.SX else {})
