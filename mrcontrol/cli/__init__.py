@@ -26,6 +26,7 @@ __all__ = ["COMMANDS", "add_compile_option", "add_design_option", "add_executor_
 
 #: The command modules, in the order ``mrcontrol --help`` lists them.
 COMMANDS = ("modes", "simulate", "gain", "bench", "comfort", "road", "damper", "report", "sweep", "tune",
+            "damper_score",
             "pareto", "cache", "check", "identify", "export", "robust")
 
 

@@ -2,8 +2,10 @@
 
 The model, driven by the measured displacement and command, is fitted to the measured
 force (CasADi + IPOPT, mrcontrol.identify); the last ``--holdout`` fraction of each record
-is not fitted and is scored apart. ``--out`` writes a damper parameter file that
-``mrcontrol damper``, ``simulate`` and ``report`` read like the others.
+is not fitted and is scored apart, or (``--split``) the half-cycles of the stroke above a
+frequency or an amplitude. ``--validate`` records are scored, never fitted, each apart.
+``--out`` writes a damper parameter file that ``mrcontrol damper``, ``simulate`` and
+``report`` read like the others.
 """
 
 from __future__ import annotations
@@ -39,8 +41,24 @@ def add_parser(subparsers) -> None:
                              "time=t,displacement=D:cm,command=Y,force=F (no unit: SI; the command: the model's unit)")
     parser.add_argument("--velocity", metavar="COLUMN[:UNIT]",
                         help="the stroke velocity column (default: the derivative of the displacement)")
-    parser.add_argument("--holdout", type=float, default=0.3, metavar="FRACTION",
-                        help="the last fraction of each record, not fitted, scored apart (default 0.3)")
+    parser.add_argument("--holdout", type=float, default=None, metavar="FRACTION",
+                        help="the last fraction of each record, not fitted, scored apart (default 0.3; "
+                             "not with --split)")
+    parser.add_argument("--split", metavar="band[:HZ]|amplitude[:M]",
+                        help="fit the samples of the stroke's half-cycles (between two reversals) below HZ (their "
+                             "frequency, 1 / twice their duration) or M (their amplitude, half their range, in m) "
+                             "and score the others, instead of --holdout (default threshold: the samples' median)")
+    parser.add_argument("--validate", action="append", default=[], metavar="FILE.csv",
+                        help="a record scored with the fitted damper, never fitted (the same --columns; "
+                             "repeatable: each is reported apart)")
+    parser.add_argument("--initial", choices=("estimated", "rest"), default="estimated",
+                        help="the validation records' initial y - x of the modified Bouc-Wen model: estimated on "
+                             "each record by least squares (default) or at rest")
+    parser.add_argument("--bootstrap", type=int, default=0, metavar="N",
+                        help="refit N block-bootstrap resamples for parameter intervals, written in --out's notes "
+                             "where [uncertainty] from_standard_errors reads them (default 0: none)")
+    parser.add_argument("--blocks", type=int, default=None, metavar="N",
+                        help="the bootstrap's contiguous blocks per record (default 20)")
     parser.add_argument("--start", metavar="DAMPER.toml",
                         help="damper file to start from (default: the model's file in models/dampers/, "
                              "spencer1997.toml for modified_bouc_wen_voltage; docs/dampers.md)")
@@ -61,7 +79,18 @@ def command_line(args) -> str:
     words = ["mrcontrol", "identify", *args.data, "--model", args.model, "--columns", args.columns]
     if args.velocity:
         words += ["--velocity", args.velocity]
-    words += ["--holdout", f"{args.holdout:g}"]
+    if args.split:
+        words += ["--split", args.split]
+    else:
+        words += ["--holdout", f"{_holdout(args):g}"]
+    for path in args.validate:
+        words += ["--validate", path]
+    if args.validate and args.initial != "estimated":
+        words += ["--initial", args.initial]
+    if args.bootstrap:
+        words += ["--bootstrap", str(args.bootstrap)]
+    if args.blocks is not None:
+        words += ["--blocks", str(args.blocks)]
     for option in ("start", "out", "plot"):
         if getattr(args, option):
             words += [f"--{option}", getattr(args, option)]
@@ -72,53 +101,82 @@ def command_line(args) -> str:
     return shlex.join(words)
 
 
+def _holdout(args) -> float:
+    """``--holdout`` (0.3 if not given; 0 with ``--split``)."""
+    if args.holdout is None:
+        return 0.0 if args.split else 0.3
+    return args.holdout
+
+
 def run(args) -> int:
     from .. import identify
     from ..dampers import MODELS as DAMPER_MODELS, load_damper
 
+    if args.split and args.holdout is not None:
+        raise UserError("--split: scores the split's upper part, give either --split or --holdout")
     if args.out:
         check_output("--out", args.out)    # before the fit runs
     if args.plot:
         check_output("--plot", args.plot, figure=True)
+    split = identify.parse_split(args.split) if args.split else None
     columns = identify.parse_columns(args.columns, args.velocity)
     command_unit = DAMPER_MODELS[args.model][2]
     records = [identify.read_record(path, columns, command_unit) for path in args.data]
+    checks = [identify.read_record(path, columns, command_unit, varying_command=False) for path in args.validate]
     start = load_damper(args.start) if args.start else None
     if start is not None and start.name != args.model:
         raise UserError(f"--start: {args.start} is a '{start.name}' damper, expected model '{args.model}'")
-    result = identify.identify(records, args.model, start=start, holdout=args.holdout, rate=args.rate,
-                               starts=args.starts)
+    result = identify.identify(records, args.model, start=start, holdout=_holdout(args), rate=args.rate,
+                               starts=args.starts, split=split, bootstrap=args.bootstrap, blocks=args.blocks)
+    scores = identify.validate(result, checks, rate=args.rate, initial=args.initial)
     if args.out:
         date = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
         source = ("Identified by mrcontrol identify on " + date + " from "
                   + "; ".join(args.data) + ". Command: "
                   + command_line(args))
-        identify.write_damper_file(args.out, result, source, command_line(args), date)
+        identify.write_damper_file(args.out, result, source, command_line(args), date, scores)
     if args.plot:
+        title = f"{args.model} fitted to {', '.join(Path(p).name for p in args.data)}"
+        if result.split is not None:
+            part = result.split
+            value, unit = (part["threshold"] * 1e3, "mm") if part["unit"] == "m" else (part["threshold"], "Hz")
+            title += f"\nscored, not fitted: the half-cycles at or above {value:.4g} {unit} ({part['quantity']})"
         identify.draw_loops(args.plot, result.records, {"fitted": result.evaluation.predicted}, result.damper,
-                            args.holdout, title=f"{args.model} fitted to {', '.join(Path(p).name for p in args.data)}")
+                            result.holdout, title=title, scored=result.masks[1] if result.split is not None else None,
+                            validation=scores)
     if args.json:
-        print_json(result.to_json())
+        print_json({**result.to_json(), "validation": [score.to_json() for score in scores]})
         return 0
-    print(_table(result))
+    print(_table(result, scores))
     if args.out:
         print(f"wrote {args.out}")
     return 0
 
 
-def _table(result) -> str:
+def _table(result, scores=()) -> str:
     from .. import identify
 
     evaluation = result.evaluation
     lines = [f"{result.model}: {sum(len(r) for r in result.records)} samples at {result.rate:.0f} Hz, "
-             f"{result.iterations} IPOPT iterations, {result.seconds:.1f} s",
-             f"{'parameter':>16} {'value':>14} {'std error':>12}  unit"]
+             f"{result.iterations} IPOPT iterations, {result.seconds:.1f} s"]
+    if result.split is not None:
+        lines.append(f"held out: {identify.held_out_text(result)}")
+    boot = result.bootstrap
+    lines.append(f"{'parameter':>16} {'value':>14} {'std error':>12}" + (f" {'bootstrap':>12} {'interval':>27}"
+                                                                          if boot else "") + "  unit")
     for name, value in result.parameters.items():
         unit = identify.parameter_unit(result.damper, name)
         error = f"{result.standard_errors[name]:>12.4g}" if name in result.fitted else f"{'held':>12}"
+        if boot:
+            low, high = boot.intervals[name] if name in result.fitted else (None, None)
+            error += (f" {boot.standard_errors[name]:>12.4g} {f'[{low:.4g}, {high:.4g}]':>27}" if low is not None
+                      else f" {'':>12} {'':>27}")
         lines.append(f"{name:>16} {value:>14.6g} {error}  {unit}")
-    lines.append(f"{'':>16} {'rmse [N]':>14} {'nrmse':>12}")
+    lines.append(f"{'':>16} {'rmse [N]':>14} {'nrmse':>12} {'pre-yield rmse [N]':>19}")
     for label, errors in (("fit", evaluation.fit), ("holdout", evaluation.holdout),
                           (f"pre-yield (<{identify.PREYIELD_VELOCITY:g} m/s)", evaluation.preyield)):
         lines.append(f"{label:>16} {errors.rmse:>14.2f} {errors.nrmse:>12.4f}")
+    for score in scores:
+        lines.append(f"{'validation':>16} {score.errors.rmse:>14.2f} {score.errors.nrmse:>12.4f} "
+                     f"{score.preyield.rmse:>19.2f}  {score.file} (not fitted)")
     return "\n".join(lines)

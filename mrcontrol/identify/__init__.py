@@ -18,6 +18,11 @@ their Jacobian in one pass; IPOPT's Hessian is the Gauss-Newton one, ``J^T J``. 
 parameters are scaled by their starting values and bounded by physics (:data:`BOUNDS`);
 the standard errors come from the same Jacobian at the optimum.
 
+Instead of the held-out tail, ``split`` fits the samples of the stroke's half-cycles below a
+frequency or an amplitude and scores the others (:mod:`~.split`). :func:`validate` and
+:func:`score_record` score a damper on records it was not fitted on (:mod:`~.validate`), and
+``bootstrap`` resamples blocks of the fitted samples for parameter intervals (:mod:`~.bootstrap`).
+
 Which parameters are fitted (:data:`FITTED`): the Bouc-Wen ``A`` and ``n`` are held at the
 start's values, because ``(alpha, A, gamma, beta)`` and ``(s alpha, A / s, s^(n-1) gamma,
 s^(n-1) beta)`` give the same force for any ``s > 0`` (the hysteretic variable's scale is
@@ -33,17 +38,24 @@ Column(quantity='velocity', name='V', unit='cm/s', factor=0.01)
 
 from __future__ import annotations
 
+from .bootstrap import BLOCKS, LEVEL, Bootstrap, block_bootstrap, block_weights
 from .fit import (BOUNDS, DAMPER_FOLDER, FIT_RATE, FITTED, FORCE_COEFFICIENTS, RELATIVE_UPPER, STARTS,
                   SUBSTEP_TOLERANCE, Identification, default_start, identify)
-from .model import (MAX_SUBSTEPS, PREYIELD_VELOCITY, STEP_RATE, Errors, Evaluation, evaluate,
+from .model import (MAX_SUBSTEPS, PREYIELD_VELOCITY, STEP_RATE, Errors, Evaluation, evaluate, holdout_masks,
                     holdout_start, parameter_unit, parameter_values, score, simulate, substeps_for)
-from .output import command_levels, damper_file_text, draw_loops, write_damper_file
-from .records import MIN_FITTED_SAMPLES, MIN_ROWS, QUANTITIES, REQUIRED, Column, Record, parse_columns, read_record
+from .output import command_levels, damper_file_text, draw_loops, held_out_text, write_damper_file
+from .records import (MIN_FITTED_SAMPLES, MIN_ROWS, QUANTITIES, REQUIRED, Column, Record, decimation_factor,
+                      parse_columns, read_record)
+from .split import GATE, KINDS, HalfCycles, Split, half_cycles, parse_split, reversals, split_masks
+from .validate import INITIAL, OFFSET_BOX, Score, score_record, validate
 
 __all__ = [
-    "BOUNDS", "DAMPER_FOLDER", "FIT_RATE", "FITTED", "FORCE_COEFFICIENTS", "MAX_SUBSTEPS", "MIN_FITTED_SAMPLES",
-    "MIN_ROWS", "PREYIELD_VELOCITY", "QUANTITIES", "RELATIVE_UPPER", "REQUIRED", "STARTS", "STEP_RATE",
-    "SUBSTEP_TOLERANCE", "Column", "Errors", "Evaluation", "Identification", "Record", "command_levels",
-    "damper_file_text", "default_start", "draw_loops", "evaluate", "holdout_start", "identify", "parameter_unit",
-    "parameter_values", "parse_columns", "read_record", "score", "simulate", "substeps_for", "write_damper_file",
+    "BLOCKS", "BOUNDS", "DAMPER_FOLDER", "FIT_RATE", "FITTED", "FORCE_COEFFICIENTS", "GATE", "INITIAL", "KINDS",
+    "LEVEL", "MAX_SUBSTEPS", "MIN_FITTED_SAMPLES", "MIN_ROWS", "OFFSET_BOX", "PREYIELD_VELOCITY", "QUANTITIES",
+    "RELATIVE_UPPER", "REQUIRED", "STARTS", "STEP_RATE", "SUBSTEP_TOLERANCE", "Bootstrap", "Column", "Errors",
+    "Evaluation", "HalfCycles", "Identification", "Record", "Score", "Split", "block_bootstrap", "block_weights",
+    "command_levels", "damper_file_text", "decimation_factor", "default_start", "draw_loops", "evaluate",
+    "half_cycles", "held_out_text", "holdout_masks", "holdout_start", "identify", "parameter_unit",
+    "parameter_values", "parse_columns", "parse_split", "read_record", "reversals", "score", "score_record",
+    "simulate", "split_masks", "substeps_for", "validate", "write_damper_file",
 ]

@@ -12,10 +12,12 @@ import numpy as np
 
 from ..dampers import Damper
 from ..errors import UserError
-from .model import (MAX_SUBSTEPS, PREYIELD_VELOCITY, Evaluation, with_parameters, holdout_start, parameter_values,
-                    score, simulate, substeps_for)
-from .problem import FitProblem
-from .records import MIN_FITTED_SAMPLES, Record
+from .bootstrap import Bootstrap, block_bootstrap
+from .model import (MAX_SUBSTEPS, PREYIELD_VELOCITY, Evaluation, holdout_masks, parameter_values, score, simulate,
+                    substeps_for, with_parameters)
+from .problem import FitProblem, StepFunctions
+from .records import MIN_FITTED_SAMPLES, Record, decimation_factor
+from .split import Split, split_masks
 from .start import (BOUNDS, DAMPER_FOLDER, FORCE_COEFFICIENTS, RELATIVE_UPPER, STARTS, bingham_start, bounded_start,
                     decision_box, default_start, start_damper)
 
@@ -72,10 +74,19 @@ class Identification:
     records : tuple of Record
         The records as fitted (decimated).
     holdout : float
+        The held-out fraction (0 with a ``split``: its scored part is held out instead).
     substep_check : float
         rms change of the fitted damper's force with twice the RK4 sub-steps over the
         first 2000 samples of each record, over std(measured force): the integration
         error, small against the nrmse.
+    masks : tuple of (tuple of numpy.ndarray)
+        ``(fitted, scored)``: per record (as fitted), which samples were fitted and which scored as held out.
+    split : dict or None
+        The split fitted (:func:`~.split.split_masks`): ``kind``, ``threshold`` (Hz or m), ``unit``,
+        ``gate`` (m), ``fitted_samples``, ``scored_samples``, ``half_cycles``; ``None``: the last
+        ``holdout`` was held out.
+    bootstrap : Bootstrap or None
+        The block bootstrap's parameter intervals (:func:`~.bootstrap.block_bootstrap`), if asked for.
     """
 
     model: str
@@ -94,6 +105,9 @@ class Identification:
     records: tuple[Record, ...] = field(repr=False)
     holdout: float = 0.3
     substep_check: float = math.nan
+    masks: tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]] = field(default=((), ()), repr=False)
+    split: dict | None = None
+    bootstrap: Bootstrap | None = None
 
     @property
     def parameters(self) -> dict[str, float]:
@@ -110,7 +124,9 @@ class Identification:
                 "preyield": {**self.evaluation.preyield.to_json(), "velocity": PREYIELD_VELOCITY},
                 "seconds": self.seconds, "substeps": self.substeps, "substep_check": self.substep_check,
                 "rate": self.rate,
-                "iterations": self.iterations, "starts": self.starts}
+                "iterations": self.iterations, "starts": self.starts,
+                "split": self.split, "offsets": list(self.offsets),
+                "bootstrap": self.bootstrap.to_json() if self.bootstrap is not None else None}
 
 
 @dataclass(frozen=True)
@@ -122,14 +138,17 @@ class _Setup:
     names: tuple[str, ...]
     scales: np.ndarray
     records: list[Record]
-    holdout: float
+    weights: list[np.ndarray]
     compiled: bool
     max_iterations: int
 
-    def problem(self, substeps: int) -> FitProblem:
-        """The least-squares problem with ``substeps`` RK4 steps per sample."""
-        return FitProblem(self.start, self.names, self.scales, self.records, self.holdout, substeps,
-                          self.compiled and _has_compiler())
+    def problem(self, substeps: int, weights: list[np.ndarray] | None = None,
+                steps: StepFunctions | None = None) -> FitProblem:
+        """The least-squares problem with ``substeps`` RK4 steps per sample (``weights``: other weights than the
+        fit's; ``steps``: the step functions of an earlier problem of the same sub-steps)."""
+        return FitProblem(self.start, self.names, self.scales, self.records,
+                          self.weights if weights is None else weights, substeps, self.compiled and _has_compiler(),
+                          steps)
 
     def fitted(self, z) -> tuple[Damper, tuple[float, ...]]:
         """The damper at the decision vector ``z``, and each record's initial ``y - x`` (m; 0 without it)."""
@@ -142,7 +161,8 @@ class _Setup:
 
 def identify(records: list[Record], model: str, start: Damper | None = None, holdout: float = 0.3,
              rate: float = FIT_RATE, starts: int = 1, max_iterations: int = 100, compiled: bool = True,
-             seed: int = 0) -> Identification:
+             seed: int = 0, split: Split | None = None, bootstrap: int = 0, blocks: int | None = None
+             ) -> Identification:
     """Fit the parameters of ``model`` to ``records`` by minimising the simulated force's error.
 
     Parameters
@@ -158,7 +178,7 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
         Its force coefficients are first scaled (and its offset set) by linear least
         squares; the Bingham model's by a linear least-squares fit of all five.
     holdout : float
-        Fraction of each record (its end) not fitted, in [0, 0.9].
+        Fraction of each record (its end) not fitted, in [0, 0.9]; not used with ``split``.
     rate : float
         Target sample rate of the fit (Hz).
     starts : int
@@ -168,21 +188,33 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
         IPOPT iterations per start.
     compiled : bool
         Compile the sample step with the system's C compiler (CasADi jit), else CasADi's VM.
+    seed : int
+        Seed of the extra starts and of the bootstrap's resamples.
+    split : Split, optional
+        Fit the samples of the half-cycles below the split's frequency or amplitude, score the others
+        (:mod:`~.split`), instead of holding out the last ``holdout``.
+    bootstrap : int
+        Resamples of the block bootstrap of the parameters (:func:`~.bootstrap.block_bootstrap`); 0: none.
+    blocks : int, optional
+        The bootstrap's blocks per record (default :data:`~.bootstrap.BLOCKS`).
 
     Returns
     -------
     Identification
     """
-    _check_arguments(model, holdout, starts, rate)
+    _check_arguments(model, holdout, starts, rate, bootstrap, blocks)
+    holdout = 0.0 if split is not None else holdout
     began = clock.perf_counter()
     names = FITTED[model]
     start = start_damper(model, names, start, records)
-    decimated, fit_rate = _decimated(records, holdout, rate)
+    decimated, fit_rate = _decimated(records, rate)
+    masks, split_info = _masks(decimated, holdout, split, fit_rate)
+    weights = [mask.astype(float) for mask in masks[0]]
     if model == "bingham":
-        start = bingham_start(start, decimated, holdout)
+        start = bingham_start(start, decimated, weights)
     substeps = substeps_for(start, decimated)
     start_values, scales, bounds = bounded_start(start, names, decimated)
-    setup = _Setup(start, names, scales, decimated, holdout, compiled, max_iterations)
+    setup = _Setup(start, names, scales, decimated, weights, compiled, max_iterations)
     problem = setup.problem(substeps)
     folders = [problem.folder]
     solver = problem.solver(max_iterations)
@@ -191,17 +223,30 @@ def identify(records: list[Record], model: str, start: Damper | None = None, hol
     problem, z, iterations, substeps, damper, offsets, check = _refined(setup, problem, z, iterations, substeps,
                                                                         lower, upper, folders)
     errors = _standard_errors(problem, z, names, scales)
-    evaluation = score(decimated, problem.predictions(z), holdout)
+    evaluation = score(decimated, problem.predictions(z), holdout, masks=masks)
+    intervals = None
+    if bootstrap:
+        steps = problem.steps
+        intervals = block_bootstrap(lambda resampled: setup.problem(substeps, resampled, steps), weights,
+                                    z, lower, upper, names, scales, bootstrap, blocks, seed, max_iterations,
+                                    1.0 / fit_rate)
+        del steps
     del problem, solver         # CasADi removes its compiled files with the functions; then their folder goes
     _remove_folders(folders)
     seconds = clock.perf_counter() - began
     return Identification(model, damper, start, names, bounds, errors, offsets, evaluation, seconds,
-                          substeps, fit_rate, iterations, max(1, starts), tuple(decimated), holdout, check)
+                          substeps, fit_rate, iterations, max(1, starts), tuple(decimated), holdout, check,
+                          (tuple(masks[0]), tuple(masks[1])), split_info, intervals)
 
 
-def _check_arguments(model: str, holdout: float, starts: int, rate: float) -> None:
-    """Refuse a model :data:`FITTED` lacks, a held-out fraction outside 0..0.9, fewer than one start and a
-    rate that is not a positive number."""
+def _check_arguments(model: str, holdout: float, starts: int, rate: float, bootstrap: int = 0,
+                     blocks: int | None = None) -> None:
+    """Refuse a model :data:`FITTED` lacks, a held-out fraction outside 0..0.9, fewer than one start, a
+    rate that is not a positive number, and a bootstrap of one resample or of fewer than two blocks."""
+    if bootstrap < 0 or bootstrap == 1:
+        raise UserError(f"expected 0 (none) or at least 2 resamples, got {bootstrap}", parameter="bootstrap")
+    if blocks is not None and blocks < 2:
+        raise UserError(f"expected at least 2 blocks, got {blocks}", parameter="blocks")
     if model not in FITTED:
         raise UserError(f"expected one of {', '.join(FITTED)}, got {model!r}", parameter="model")
     if not (0.0 <= holdout <= 0.9):
@@ -212,19 +257,29 @@ def _check_arguments(model: str, holdout: float, starts: int, rate: float) -> No
         raise UserError(f"expected a positive number in Hz, got {rate!r}", parameter="rate")
 
 
-def _decimated(records: list[Record], holdout: float, rate: float) -> tuple[list[Record], float]:
-    """Each record decimated to about ``rate`` (Hz), and the sample rate fitted; a record that leaves fewer
-    than :data:`~.records.MIN_FITTED_SAMPLES` samples to fit before its held-out ``holdout`` is refused."""
-    decimated = []
-    for record in records:
-        factor = max(1, int(math.floor(1.0 / (record.sample_time * rate) + 1e-9)))
-        decimated.append(record.decimated(factor))
-    fit_rate = 1.0 / max(record.sample_time for record in decimated)
-    for record in decimated:
-        if holdout_start(record, holdout) < MIN_FITTED_SAMPLES:
-            raise UserError(f"{record.file}: {holdout_start(record, holdout)} samples to fit at {fit_rate:.0f} Hz "
-                            f"after the held-out {holdout:g}, expected at least {MIN_FITTED_SAMPLES}")
-    return decimated, fit_rate
+def _decimated(records: list[Record], rate: float) -> tuple[list[Record], float]:
+    """Each record decimated to about ``rate`` (Hz) (:func:`~.records.decimation_factor`), and the sample rate
+    fitted (the slowest record's)."""
+    decimated = [record.decimated(decimation_factor(record, rate)) for record in records]
+    return decimated, 1.0 / max(record.sample_time for record in decimated)
+
+
+def _masks(records: list[Record], holdout: float, split: Split | None, fit_rate: float
+           ) -> tuple[tuple[list[np.ndarray], list[np.ndarray]], dict | None]:
+    """``((fitted, scored), split)``: the samples fitted and scored of each record (the last ``holdout`` held
+    out, or ``split``'s parts) and the split's description; a record that leaves fewer than
+    :data:`~.records.MIN_FITTED_SAMPLES` samples to fit is refused."""
+    if split is None:
+        masks, info, after = holdout_masks(records, holdout), None, f"after the held-out {holdout:g}"
+    else:
+        fitted, scored, info = split_masks(records, split)
+        masks, after = (fitted, scored), f"below the split's {info['threshold']:.4g} {info['unit']}"
+    for record, mask in zip(records, masks[0]):
+        count = int(np.count_nonzero(mask[:-1]))
+        if count < MIN_FITTED_SAMPLES:
+            raise UserError(f"{record.file}: {count} samples to fit at {fit_rate:.0f} Hz {after}, "
+                            f"expected at least {MIN_FITTED_SAMPLES}")
+    return masks, info
 
 
 def _best_start(solver, first: np.ndarray, lower: np.ndarray, upper: np.ndarray, names: tuple[str, ...],

@@ -12,9 +12,9 @@ import numpy as np
 from ..dampers import CommandLag, Damper
 from .records import Record
 
-__all__ = ["MAX_SUBSTEPS", "PREYIELD_VELOCITY", "STEP_RATE", "Errors", "Evaluation", "evaluate", "holdout_start",
-           "parameter_unit", "parameter_values", "record_initial_state", "record_inputs", "record_step_function",
-           "score", "simulate", "substeps_for", "with_parameters"]
+__all__ = ["MAX_SUBSTEPS", "PREYIELD_VELOCITY", "STEP_RATE", "Errors", "Evaluation", "evaluate", "holdout_masks",
+           "holdout_start", "parameter_unit", "parameter_values", "record_initial_state", "record_inputs",
+           "record_step_function", "score", "simulate", "substeps_for", "with_parameters"]
 
 #: Upper bound of ``rate * step`` for the RK4 sub-step, ``rate`` the model's fastest
 #: internal dynamics at the start (Damper.fastest_rate over the record's range, a
@@ -200,9 +200,23 @@ def holdout_start(record: Record, holdout: float) -> int:
     return len(record) - int(round(holdout * len(record)))
 
 
+def holdout_masks(records: list[Record], holdout: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """``(fitted, scored)``: per record, its samples before the held-out last ``holdout`` fraction, and the others.
+
+    Examples
+    --------
+    >>> t = np.arange(10) * 1e-3
+    >>> fitted, scored = holdout_masks([Record("r", t, t, t, t, t)], 0.3)
+    >>> fitted[0].astype(int), scored[0].astype(int)
+    (array([1, 1, 1, 1, 1, 1, 1, 0, 0, 0]), array([0, 0, 0, 0, 0, 0, 0, 1, 1, 1]))
+    """
+    fitted = [np.arange(len(record)) < holdout_start(record, holdout) for record in records]
+    return fitted, [~mask for mask in fitted]
+
+
 @dataclass(frozen=True)
 class Evaluation:
-    """A damper's force on records, and its errors on the fitted, held-out and pre-yield samples."""
+    """A damper's force on records, and its errors on the fitted, held-out (scored) and pre-yield samples."""
 
     predicted: tuple[np.ndarray, ...]
     fit: Errors
@@ -219,20 +233,25 @@ def evaluate(damper: Damper, records: list[Record], holdout: float = 0.3, subste
     return score(records, predicted, holdout, preyield_velocity)
 
 
-def score(records: list[Record], predicted, holdout: float = 0.3,
-          preyield_velocity: float = PREYIELD_VELOCITY) -> Evaluation:
-    """The errors of ``predicted`` (one force array per record) on the fitted, held-out and pre-yield samples."""
+def score(records: list[Record], predicted, holdout: float = 0.3, preyield_velocity: float = PREYIELD_VELOCITY,
+          masks: tuple[list[np.ndarray], list[np.ndarray]] | None = None) -> Evaluation:
+    """The errors of ``predicted`` (one force array per record) on the fitted, held-out and pre-yield samples.
+
+    ``masks`` = ``(fitted, scored)``, one boolean array per record each (a split's parts, which need not
+    cover the record), instead of the last ``holdout`` fraction held out; pre-yield: the scored samples
+    below ``preyield_velocity``.
+    """
+    fitted, scored = masks if masks is not None else holdout_masks(records, holdout)
     # (predicted parts, measured parts) of the fitted, held-out and pre-yield samples
     fit: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
     held: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
     pre: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
-    for record, force in zip(records, predicted):
-        split = holdout_start(record, holdout)
-        fit[0].append(force[:split])
-        fit[1].append(record.force[:split])
-        held[0].append(force[split:])
-        held[1].append(record.force[split:])
-        slow = np.abs(record.velocity[split:]) < preyield_velocity
-        pre[0].append(force[split:][slow])
-        pre[1].append(record.force[split:][slow])
+    for record, force, fit_mask, scored_mask in zip(records, predicted, fitted, scored):
+        fit[0].append(force[fit_mask])
+        fit[1].append(record.force[fit_mask])
+        held[0].append(force[scored_mask])
+        held[1].append(record.force[scored_mask])
+        slow = scored_mask & (np.abs(record.velocity) < preyield_velocity)
+        pre[0].append(force[slow])
+        pre[1].append(record.force[slow])
     return Evaluation(predicted, *(Errors.of(np.concatenate(a), np.concatenate(b)) for a, b in (fit, held, pre)))

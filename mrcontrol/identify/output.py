@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -10,8 +11,9 @@ from ..dampers import Damper
 from ..fileio import atomic_write, figure_format
 from .fit import Identification
 from .model import PREYIELD_VELOCITY, holdout_start, parameter_unit, parameter_values
+from .validate import Score
 
-__all__ = ["command_levels", "damper_file_text", "draw_loops", "write_damper_file"]
+__all__ = ["command_levels", "damper_file_text", "draw_loops", "held_out_text", "write_damper_file"]
 
 
 # -- the figure ---------------------------------------------------------------------------
@@ -25,12 +27,16 @@ def command_levels(command: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def draw_loops(path, records, predictions: dict, damper: Damper, holdout: float, title: str = "",
-               seconds: float = 2.0) -> None:
+               seconds: float = 2.0, scored: Sequence[np.ndarray] | None = None,
+               validation: Sequence[Score] = ()) -> None:
     """Measured and modelled force against displacement and velocity, one colour per command level.
 
     The first ``seconds`` of the held-out part of the first record (the whole part if
     ``holdout`` is 0); one row for the measurement, one per entry of ``predictions``
-    (label -> per-record force arrays). Written whole or not at all.
+    (label -> per-record force arrays). With ``scored`` (per record, the samples a split
+    scored), the first ``seconds`` of the record, its scored samples only. Each
+    ``validation`` record adds two rows, its first ``seconds`` measured and modelled.
+    Written whole or not at all.
     """
     import matplotlib
 
@@ -38,43 +44,76 @@ def draw_loops(path, records, predictions: dict, damper: Damper, holdout: float,
     from matplotlib.figure import Figure
 
     record = records[0]
-    begin = holdout_start(record, holdout) if holdout > 0 else 0
-    stop = min(len(record), begin + max(2, int(round(seconds / record.sample_time))))
-    window = slice(begin, stop)
-    low, high = damper.command_range
-    spacing = (high - low) / 4 if high > low else 1.0
-    levels = command_levels(np.clip(record.command[window], low, high), spacing)
-    rows = [("measured", record.force)] + [(label, forces[0]) for label, forces in predictions.items()]
-    figure = Figure(figsize=(10, 3.0 * len(rows)), layout="constrained")
-    axes = figure.subplots(len(rows), 2, sharex="col", sharey=True, squeeze=False)
-    colours = matplotlib.colormaps["viridis"]
-    unique = np.unique(levels)
-    for row, (label, force) in zip(axes, rows):
-        for index, level in enumerate(unique):
-            chosen = levels == level
-            colour = colours(index / max(1, len(unique) - 1) * 0.9)
-            row[0].plot(record.displacement[window][chosen] * 1e3, force[window][chosen], ".", ms=1.5,
-                        color=colour, label=f"{level:g} {damper.command_unit}")
-            row[1].plot(record.velocity[window][chosen], force[window][chosen], ".", ms=1.5, color=colour)
-        row[0].set(ylabel=f"{label}\nforce [N]")
-        for item in row:
-            item.grid(True, alpha=0.3)
+    begin = holdout_start(record, holdout) if holdout > 0 and scored is None else 0
+    window = slice(begin, min(len(record), begin + max(2, int(round(seconds / record.sample_time)))))
+    chosen = np.ones(len(record), dtype=bool) if scored is None else np.asarray(scored[0], dtype=bool)
+    part = "held-out" if holdout > 0 else ("scored" if scored is not None else "recorded")
+    blocks = [(record, window, chosen, [("measured", record.force)] + [(label, forces[0]) for label, forces in
+                                                                       predictions.items()], part)]
+    for item in validation:
+        if item.record is None or item.predicted is None:
+            continue
+        stop = min(len(item.record), max(2, int(round(seconds / item.record.sample_time))))
+        blocks.append((item.record, slice(0, stop), np.ones(len(item.record), dtype=bool),
+                       [(f"measured\n{Path(item.file).name}", item.record.force),
+                        (f"validation, not fitted\n(rmse {item.errors.rmse:.0f} N)", item.predicted)], "validation"))
+    rows = sum(len(block[3]) for block in blocks)
+    figure = Figure(figsize=(10, 3.0 * rows), layout="constrained")
+    axes = figure.subplots(rows, 2, squeeze=False)
+    row = 0
+    for block_record, block_window, block_chosen, block_rows, name in blocks:
+        axes[row][0].set_title(f"{name} samples {block_record.time[block_window][0]:.1f}-"
+                               f"{block_record.time[block_window][-1]:.1f} s of {Path(block_record.file).name}",
+                               loc="left", fontsize="medium")
+        for label, force in block_rows:
+            _loops(axes[row], block_record, block_window, block_chosen, force, damper, label, legend=row == 0)
+            row += 1
+    low = min(item.get_ylim()[0] for item in axes.ravel())
+    high = max(item.get_ylim()[1] for item in axes.ravel())
+    for item in axes.ravel():         # one force scale: the rows compare
+        item.set_ylim(low, high)
     axes[-1][0].set(xlabel="displacement [mm]")
     axes[-1][1].set(xlabel="velocity [m/s]")
-    axes[0][0].legend(title=damper.command_name, markerscale=6, fontsize="small")
-    part = "held-out" if holdout > 0 else "recorded"
-    figure.suptitle(f"{title}\n{part} samples {record.time[begin]:.1f}-{record.time[stop - 1]:.1f} s of "
-                    f"{Path(record.file).name}")
+    figure.suptitle(title)
     with atomic_write(path, "wb") as stream:
         figure.savefig(stream, format=figure_format(path), dpi=110)
 
 
+def _loops(row, record, window: slice, chosen: np.ndarray, force: np.ndarray, damper: Damper, label: str,
+           legend: bool) -> None:
+    """One row of :func:`draw_loops`: ``force`` against displacement and velocity over the samples of ``window``
+    that ``chosen`` keeps, one colour per command level."""
+    import matplotlib
+
+    low, high = damper.command_range
+    spacing = (high - low) / 4 if high > low else 1.0
+    keep = chosen[window]
+    levels = command_levels(np.clip(record.command[window][keep], low, high), spacing)
+    colours = matplotlib.colormaps["viridis"]
+    unique = np.unique(levels)
+    for index, level in enumerate(unique):
+        at = levels == level
+        colour = colours(index / max(1, len(unique) - 1) * 0.9)
+        row[0].plot(record.displacement[window][keep][at] * 1e3, force[window][keep][at], ".", ms=1.5,
+                    color=colour, label=f"{level:g} {damper.command_unit}")
+        row[1].plot(record.velocity[window][keep][at], force[window][keep][at], ".", ms=1.5, color=colour)
+    row[0].set(ylabel=f"{label}\nforce [N]")
+    for item in row:
+        item.grid(True, alpha=0.3)
+    if legend:
+        row[0].legend(title=damper.command_name, markerscale=6, fontsize="small")
+
+
 # -- the file ---------------------------------------------------------------------------
-def damper_file_text(result: Identification, source: str, command_line: str, date: str) -> str:
+def damper_file_text(result: Identification, source: str, command_line: str, date: str,
+                     validation: Sequence[Score] = ()) -> str:
     """The damper parameter file of a fit, in the format :func:`mrcontrol.dampers.load_damper` reads.
 
     Every parameter in SI with its unit; a fitted one with its bounds and standard error
-    (in a comment on its line and in ``[meta].notes``), a held one marked so.
+    (in a comment on its line and in ``[meta].notes``), a held one marked so. With a block
+    bootstrap, each ``FIT:`` line ends with the bootstrap's interval and standard error (the one
+    :func:`mrcontrol.study.uncertainty.standard_errors` reads: the last on the line). The errors of
+    each ``validation`` record (:mod:`~.validate`) follow, one ``VALIDATION:`` note each.
     """
     damper = result.damper
     values = parameter_values(damper)
@@ -100,6 +139,12 @@ def damper_file_text(result: Identification, source: str, command_line: str, dat
                 at_bound = " (at its upper bound)"
             text = f"bounds [{low_bound:.6g}, {high_bound:.6g}]{at_bound}, standard error {error:.3g}"
             comment = f"{unit or '-'}, fitted: {text}"
+            if result.bootstrap is not None:
+                low_end, high_end = result.bootstrap.intervals[name]
+                spread = result.bootstrap.standard_errors[name]
+                text += (f" (J^T J); block bootstrap {result.bootstrap.level * 100:g} % interval [{low_end:.6g}, "
+                         f"{high_end:.6g}], standard error {spread:.3g}")
+                comment += f"; bootstrap standard error {spread:.3g}"
             notes.append(f"FIT: {name} = {value:.8g} {unit}, {text}")
         else:
             comment = f"{unit or '-'}, held at the start's value (not fitted)"
@@ -107,8 +152,8 @@ def damper_file_text(result: Identification, source: str, command_line: str, dat
     evaluation = result.evaluation
     notes += [
         f"FIT: errors: fit rmse {evaluation.fit.rmse:.4g} N (nrmse {evaluation.fit.nrmse:.4g}), held-out rmse "
-        f"{evaluation.holdout.rmse:.4g} N (nrmse {evaluation.holdout.nrmse:.4g}) on the last {result.holdout:g} "
-        f"of each record, pre-yield (|v| < {PREYIELD_VELOCITY} m/s, held out) rmse {evaluation.preyield.rmse:.4g} N.",
+        f"{evaluation.holdout.rmse:.4g} N (nrmse {evaluation.holdout.nrmse:.4g}) {held_out_text(result)}, "
+        f"pre-yield (|v| < {PREYIELD_VELOCITY} m/s, held out) rmse {evaluation.preyield.rmse:.4g} N.",
         f"FIT: output error (simulated force), CasADi + IPOPT with Gauss-Newton Hessian, {result.rate:.1f} Hz, "
         f"RK4 with {result.substeps} sub-steps per sample, {result.iterations} iterations, {result.starts} "
         f"start(s), {result.seconds:.1f} s.",
@@ -116,6 +161,14 @@ def damper_file_text(result: Identification, source: str, command_line: str, dat
         "correlated in time, so they understate the uncertainty.",
         "CHOICE: parameters marked 'held' are not identifiable apart from the fitted ones (mrcontrol.identify).",
     ]
+    if result.bootstrap is not None:
+        boot = result.bootstrap
+        notes.append(f"CHOICE: block bootstrap (mrcontrol.identify.bootstrap): {boot.resamples} resamples of "
+                     f"{boot.blocks} contiguous blocks per record ({boot.block_seconds:.3g} s of fitted samples "
+                     f"each), refitted from the optimum; the standard error last on each FIT line is their "
+                     f"standard deviation, the interval their {boot.level * 100:g} % percentiles"
+                     + (f" ({boot.failed} refits failed and are left out)." if boot.failed else "."))
+    notes += [score.note() for score in validation]
     lines += ["", "[meta]",
               f'name = "{result.model} identified from {", ".join(Path(r.file).name for r in result.records)}"',
               f"source = {_toml_string(source)}",
@@ -125,11 +178,23 @@ def damper_file_text(result: Identification, source: str, command_line: str, dat
     return "\n".join(lines)
 
 
+def held_out_text(result: Identification) -> str:
+    """Which samples were held out: ``on the last 0.3 of each record`` or the split's scored part."""
+    split = result.split
+    if split is None:
+        return f"on the last {result.holdout:g} of each record"
+    threshold = split["threshold"] * (1e3 if split["unit"] == "m" else 1.0)
+    unit = "mm" if split["unit"] == "m" else split["unit"]
+    return (f"on the half-cycles of the stroke at or above {threshold:.4g} {unit} ({split['quantity']}; "
+            f"--split {split['kind']}, {split['scored_samples']} samples scored, {split['fitted_samples']} fitted)")
+
+
 def _toml_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def write_damper_file(path: str | Path, result: Identification, source: str, command_line: str, date: str) -> None:
+def write_damper_file(path: str | Path, result: Identification, source: str, command_line: str, date: str,
+                      validation: Sequence[Score] = ()) -> None:
     """Write :func:`damper_file_text` whole or not at all."""
     with atomic_write(path) as stream:
-        stream.write(damper_file_text(result, source, command_line, date))
+        stream.write(damper_file_text(result, source, command_line, date, validation))

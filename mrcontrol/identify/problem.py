@@ -8,14 +8,16 @@ from one pass (:mod:`mrcontrol.identify`).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi
 import numpy as np
 
 from ..dampers import Damper
-from .model import record_initial_state, record_inputs, record_step_function, with_parameters, holdout_start
+from .model import record_initial_state, record_inputs, record_step_function, with_parameters
 from .records import Record
 
-__all__ = ["FitProblem"]
+__all__ = ["FitProblem", "StepFunctions", "step_functions"]
 
 
 class _Cached(casadi.Callback):
@@ -81,68 +83,88 @@ class _Objective(casadi.Callback):
         return casadi.Function(name, [z, nominal], [self.gradient(z).T], inames, onames, opts)
 
 
+@dataclass(frozen=True)
+class StepFunctions:
+    """One sample's step of a fit (:func:`step_functions`): ``plain`` and ``sensitive`` (with the forward
+    sensitivities) of :func:`~.model.record_step_function`, ``last`` the force at a record's last sample,
+    and the folder of their compiled code (``None`` on CasADi's virtual machine)."""
+
+    plain: casadi.Function
+    sensitive: casadi.Function
+    last: casadi.Function
+    folder: str | None
+
+
+def step_functions(damper: Damper, names: tuple[str, ...], scales: np.ndarray, count: int, sample_time: float,
+                   substeps: int, compiled: bool) -> StepFunctions:
+    """The step functions of a decision vector of ``count`` entries whose first ``len(names)`` are the parameters
+    ``names`` over ``scales``, compiled with the system's C compiler where ``compiled`` (CasADi jit, ``-O1``).
+
+    Built once, they serve every :class:`FitProblem` of the same damper, records and sub-steps (the resamples
+    of a bootstrap differ only in their weights).
+    """
+    theta = casadi.SX.sym("theta", count)
+    symbolic = with_parameters(damper, {name: theta[i] * scales[i] for i, name in enumerate(names)})
+    options: dict = {}
+    folder = None
+    if compiled:
+        import tempfile
+
+        folder = tempfile.mkdtemp(prefix="mrcontrol-jit-")
+        options = {"jit": True, "compiler": "shell",
+                   "jit_options": {"flags": ["-O1"], "verbose": False, "directory": folder}}
+    plain = record_step_function(symbolic, sample_time, substeps, theta)
+    sensitive = record_step_function(symbolic, sample_time, substeps, theta, sensitivities=True)
+    plain = casadi.Function("sample", plain.sx_in(), plain.call(plain.sx_in()), options)
+    sensitive = casadi.Function("sample_sensitivity", sensitive.sx_in(), sensitive.call(sensitive.sx_in()), options)
+    state_symbol = casadi.SX.sym("state", len(damper.state_names))
+    motion = casadi.SX.sym("motion", 3)
+    last = casadi.Function("last", [state_symbol, motion, theta],
+                           [symbolic.equations(state_symbol, motion[0], motion[1], motion[2])[1]])
+    return StepFunctions(plain, sensitive, last, folder)
+
+
 class FitProblem:
     """The least-squares problem over the decision vector ``(scaled parameters, offsets)``.
 
     ``residual(z)``, ``jacobian(z) -> (residual, d residual / dz)`` over the fitted
-    samples (weighted by 1 / std of the measured force), ``forces(z)`` over each whole
-    record, and the IPOPT problem with its Gauss-Newton Hessian.
+    samples (weighted by ``sqrt(weight) / std`` of the measured force), ``forces(z)`` over
+    each whole record, and the IPOPT problem with its Gauss-Newton Hessian.
+
+    ``weights`` holds one array per record, one weight per sample: a sample of weight 0 is
+    not fitted (a held-out one, the other part of a split), 1 is fitted, and a whole number
+    above 1 counts as that many copies (a block bootstrap's resample). The model is
+    simulated over every sample of each record whatever their weights: its state at a
+    fitted sample carries the whole excitation before it.
     """
 
     def __init__(self, damper: Damper, names: tuple[str, ...], scales: np.ndarray, records: list[Record],
-                 holdout: float, substeps: int, compiled: bool):
-        self.names, self.scales, self.records, self.holdout = names, scales, records, holdout
+                 weights: list[np.ndarray], substeps: int, compiled: bool, steps: StepFunctions | None = None):
+        self.names, self.scales, self.records = names, scales, records
+        self.weights = [np.asarray(weight, dtype=float) for weight in weights]
         self.has_offset = "y" in damper.state_names
         count = len(names) + (len(records) if self.has_offset else 0)
         self.count = count
-        theta = casadi.SX.sym("theta", count)
-        symbolic = with_parameters(damper, {name: theta[i] * scales[i] for i, name in enumerate(names)})
-        sample_time = max(record.sample_time for record in records)
-        options = {}
-        self.folder = None
-        if compiled:
-            import tempfile
-
-            self.folder = tempfile.mkdtemp(prefix="mrcontrol-jit-")
-            options = {"jit": True, "compiler": "shell",
-                       "jit_options": {"flags": ["-O1"], "verbose": False, "directory": self.folder}}
-        plain = record_step_function(symbolic, sample_time, substeps, theta)
-        sensitive = record_step_function(symbolic, sample_time, substeps, theta, sensitivities=True)
-        plain = casadi.Function("sample", plain.sx_in(), plain.call(plain.sx_in()), options)
-        sensitive = casadi.Function("sample_sensitivity", sensitive.sx_in(), sensitive.call(sensitive.sx_in()),
-                                    options)
-        state_symbol = casadi.SX.sym("state", len(damper.state_names))
-        motion = casadi.SX.sym("motion", 3)
-        last = casadi.Function("last", [state_symbol, motion, theta],
-                               [symbolic.equations(state_symbol, motion[0], motion[1], motion[2])[1]])
+        if steps is None:
+            steps = step_functions(damper, names, scales, count, max(record.sample_time for record in records),
+                                   substeps, compiled)
+        self.steps = steps
+        self.folder = steps.folder
+        plain, sensitive, last = steps.plain, steps.sensitive, steps.last
         z = casadi.MX.sym("z", count)
-        residuals, sensitive_residuals, jacobians, forces_full = [], [], [], []
-        # the samples fitted: all but the held-out ones (and the very last, whose interval is not simulated)
-        stops = [min(holdout_start(record, holdout), len(record) - 1) for record in records]
-        measured = np.concatenate([record.force[:stop] for record, stop in zip(records, stops)])
-        self.weight = 1.0 / float(np.std(measured))
+        # the samples fitted: those of positive weight (never the very last, whose interval is not simulated)
+        self.fitted = [np.flatnonzero(weight[:len(record) - 1] > 0) for weight, record in zip(self.weights, records)]
+        measured = np.concatenate([record.force[index] for record, index in zip(records, self.fitted)])
+        self.weight = 1.0 / float(np.std(measured)) if len(measured) and np.std(measured) > 0 else 1.0
         self.samples = len(measured)
+        residuals, sensitive_residuals, jacobians, forces_full = [], [], [], []
         for index, record in enumerate(records):
-            stop = stops[index]
-            offset_index = len(names) + index
-            offset_scale = max(float(np.ptp(record.displacement)), 1e-6)
-            offset = z[offset_index] * offset_scale if self.has_offset else 0.0
-            state = casadi.vertcat(*(record.displacement[0] + offset if name == "y" else value
-                                     for name, value in zip(damper.state_names,
-                                                            casadi.vertsplit(record_initial_state(damper, record)))))
-            sensitivity = casadi.DM.zeros(len(damper.state_names), count)
-            if self.has_offset:
-                sensitivity[damper.state_names.index("y"), offset_index] = offset_scale
-            inputs = record_inputs(record)
-            states, forces = plain.mapaccum("record", len(record) - 1, [0], [0])(state, inputs, z)
-            final = last(states[:, -1] if states.numel() else casadi.MX(0, 1),
-                         [record.displacement[-1], record.velocity[-1], record.command[-1]], z)
-            forces_full.append(casadi.horzcat(forces, final).T)
-            _, _, forces_s, gradients = sensitive.mapaccum("fit_sensitivity", stop, [0, 1], [0, 1])(
-                state, sensitivity, inputs[:, :stop], z)
-            residuals.append((forces[0, :stop].T - record.force[:stop]) * self.weight)
-            sensitive_residuals.append((forces_s.T - record.force[:stop]) * self.weight)
-            jacobians.append(casadi.reshape(gradients, count, stop).T * self.weight)
+            terms = self._record_terms(damper, record, index, z, plain, sensitive, last)
+            forces_full.append(terms[0])
+            if terms[1] is not None:
+                residuals.append(terms[1])
+                sensitive_residuals.append(terms[2])
+                jacobians.append(terms[3])
         residual = casadi.vertcat(*residuals)
         self.forces = casadi.Function("forces", [z], forces_full)
         self.residual = casadi.Function("residual", [z], [residual])
@@ -161,13 +183,48 @@ class FitProblem:
                                      casadi.Function("gradient", [z], [gradient]))
         self.nlp = {"x": z, "f": self._objective(z)}
 
+    def _record_terms(self, damper: Damper, record: Record, index: int, z, plain, sensitive, last):
+        """Record ``index``'s force over the whole record, and (``None`` where none of its samples is fitted)
+        its fitted samples' residuals, their sensitive twins and their Jacobian, each weighted by
+        ``sqrt(weight) / std(measured force)``."""
+        names, count = self.names, self.count
+        offset_index = len(names) + index
+        offset_scale = max(float(np.ptp(record.displacement)), 1e-6)
+        offset = z[offset_index] * offset_scale if self.has_offset else 0.0
+        state = casadi.vertcat(*(record.displacement[0] + offset if name == "y" else value
+                                 for name, value in zip(damper.state_names,
+                                                        casadi.vertsplit(record_initial_state(damper, record)))))
+        sensitivity = casadi.DM.zeros(len(damper.state_names), count)
+        if self.has_offset:
+            sensitivity[damper.state_names.index("y"), offset_index] = offset_scale
+        inputs = record_inputs(record)
+        states, forces = plain.mapaccum("record", len(record) - 1, [0], [0])(state, inputs, z)
+        final = last(states[:, -1] if states.numel() else casadi.MX(0, 1),
+                     [record.displacement[-1], record.velocity[-1], record.command[-1]], z)
+        whole = casadi.horzcat(forces, final).T
+        fitted = self.fitted[index]
+        if not len(fitted):
+            return whole, None, None, None
+        stop = int(fitted[-1]) + 1
+        scale = casadi.DM(np.sqrt(self.weights[index][fitted]) * self.weight)
+        chosen = [int(i) for i in fitted]
+        _, _, forces_s, gradients = sensitive.mapaccum("fit_sensitivity", stop, [0, 1], [0, 1])(
+            state, sensitivity, inputs[:, :stop], z)
+        measured = casadi.DM(record.force[fitted])
+        residual = (forces[0, chosen].T - measured) * scale
+        sensitive_residual = (forces_s[0, chosen].T - measured) * scale
+        jacobian = casadi.reshape(gradients, count, stop).T[chosen, :] * casadi.repmat(scale, 1, count)
+        return whole, residual, sensitive_residual, jacobian
+
     def predictions(self, z) -> tuple[np.ndarray, ...]:
         """The force over each whole record at the decision vector ``z`` (N)."""
         return tuple(np.asarray(force).ravel() for force in self.forces.call([z]))
 
-    def solver(self, max_iterations: int):
+    def solver(self, max_iterations: int, tolerance: float = 1e-10, ipopt: dict | None = None):
+        """IPOPT on the problem: ``tolerance`` its ``tol``, ``ipopt`` more of its options."""
         options = {"grad_f": self.grad_f, "hess_lag": self.hess_lag, "print_time": False,
                    "show_eval_warnings": False,      # a trial step that overflows is cut back by IPOPT
-                   "ipopt": {"print_level": 0, "max_iter": max_iterations, "tol": 1e-10,
-                             "acceptable_tol": 1e-6, "sb": "yes", "mu_strategy": "adaptive"}}
+                   "ipopt": {"print_level": 0, "max_iter": max_iterations, "tol": tolerance,
+                             "acceptable_tol": max(1e-6, tolerance), "sb": "yes", "mu_strategy": "adaptive",
+                             **(ipopt or {})}}
         return casadi.nlpsol("identify", "ipopt", self.nlp, options)

@@ -12,8 +12,8 @@ from .. import params
 from ..errors import UserError
 from ..fileio import read_csv_rows
 
-__all__ = ["MIN_FITTED_SAMPLES", "MIN_ROWS", "QUANTITIES", "REQUIRED", "Column", "Record", "parse_columns",
-           "read_record"]
+__all__ = ["MIN_FITTED_SAMPLES", "MIN_ROWS", "QUANTITIES", "REQUIRED", "Column", "Record", "decimation_factor",
+           "parse_columns", "read_record"]
 
 #: Fewest rows a record must have: CHOICE, a bare minimum for a model of up to 12
 #: parameters with a held-out part.
@@ -117,14 +117,24 @@ class Record:
                                    (self.time, self.displacement, self.velocity, self.command, self.force)))
 
 
-def read_record(path: str | Path, columns: dict[str, Column], command_unit: str) -> Record:
+def decimation_factor(record: Record, rate: float) -> int:
+    """The decimation that brings ``record`` to about ``rate`` (Hz), never above it: every k-th sample, k >= 1.
+
+    >>> decimation_factor(Record("r", np.arange(10) / 3004.8, *[np.zeros(10)] * 4), 1000.0)
+    3
+    """
+    return max(1, int(math.floor(1.0 / (record.sample_time * rate) + 1e-9)))
+
+
+def read_record(path: str | Path, columns: dict[str, Column], command_unit: str,
+                varying_command: bool = True) -> Record:
     """Read a CSV record (a header row of column names, then numbers) into SI units.
 
     Columns that ``columns`` does not name are ignored (they may be blank or text), as is
     an empty last header cell (a trailing comma). The named columns must be finite
     numbers on every row; the time must increase in even steps (within half a step:
     times printed rounded are fine); the record must have at least
-    :data:`MIN_ROWS` rows and a command that varies.
+    :data:`MIN_ROWS` rows and (where ``varying_command``: a fit's records) a command that varies.
 
     Raises
     ------
@@ -176,7 +186,7 @@ def read_record(path: str | Path, columns: dict[str, Column], command_unit: str)
                         f"samples (mean step {mean:.6g} s), "
                         f"got a step of {steps[np.argmax(np.abs(steps - mean))]:.6g} s")
     command = values["command"]
-    if np.ptp(command) <= 1e-9 * max(1.0, float(np.max(np.abs(command)))):
+    if varying_command and np.ptp(command) <= 1e-9 * max(1.0, float(np.max(np.abs(command)))):
         raise UserError(f"{path}: column '{columns['command'].name}' (command) is constant ({command[0]:g} "
                         f"{command_unit}): the command dependence cannot be identified")
     velocity = values.get("velocity")

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..dampers import BinghamDamper, CommandLag, Damper, load_damper
 from ..errors import UserError
-from .model import with_parameters, holdout_start, parameter_values
+from .model import parameter_values, with_parameters
 from .problem import FitProblem
 from .records import Record
 
@@ -75,12 +75,12 @@ def _with_command_range(damper: Damper, command_range: tuple[float, float]) -> D
     return dataclasses.replace(damper, inner=inner) if isinstance(damper, CommandLag) else inner
 
 
-def bingham_start(start: Damper, records: list[Record], holdout: float) -> Damper:
-    """The Bingham fit's start: :func:`_bingham_least_squares` on the part of each record before its held-out
-    ``holdout``; ``start`` must be a Bingham damper."""
-    fitted_part = [dataclasses.replace(record, **{key: getattr(record, key)[:holdout_start(record, holdout)]
+def bingham_start(start: Damper, records: list[Record], weights: list[np.ndarray]) -> Damper:
+    """The Bingham fit's start: :func:`_bingham_least_squares` on the fitted samples of each record (weight
+    above 0; the model has no state, so its samples stand alone); ``start`` must be a Bingham damper."""
+    fitted_part = [dataclasses.replace(record, **{key: getattr(record, key)[np.asarray(weight) > 0]
                                                   for key in ("time", "displacement", "velocity", "command",
-                                                              "force")}) for record in records]
+                                                              "force")}) for record, weight in zip(records, weights)]
     if not isinstance(start, BinghamDamper):
         raise UserError(f"expected a Bingham damper to start the 'bingham' fit from, got a '{start.name}' "
                         "damper", parameter="start")
@@ -169,9 +169,8 @@ def _linear_start(problem: FitProblem, start_values: dict, names, first: np.ndar
     leaves the internal dynamics alone; ``lambda`` and the offset ``f0`` come from one
     linear least-squares fit of the start's simulated force to the measured one.
     """
-    stops = [holdout_start(record, problem.holdout) for record in problem.records]
-    predicted = np.concatenate([force[:stop] for force, stop in zip(problem.predictions(first), stops)])
-    measured = np.concatenate([record.force[:stop] for record, stop in zip(problem.records, stops)])
+    predicted = np.concatenate([force[index] for force, index in zip(problem.predictions(first), problem.fitted)])
+    measured = np.concatenate([record.force[index] for record, index in zip(problem.records, problem.fitted)])
     offset = "f0" in names
     base = predicted - (start_values["f0"] if offset else 0.0)
     matrix = np.column_stack([base, np.ones_like(base)]) if offset else base[:, None]
