@@ -25,9 +25,8 @@ __all__ = ["COMMANDS", "add_compile_option", "add_design_option", "add_executor_
            "compile_choice", "flag_message", "main", "print_json", "print_warnings"]
 
 #: The command modules, in the order ``mrcontrol --help`` lists them.
-COMMANDS = ("modes", "simulate", "gain", "bench", "comfort", "road", "damper", "report", "sweep", "tune",
-            "damper_score",
-            "pareto", "cache", "check", "identify", "export", "robust")
+COMMANDS = ("modes", "simulate", "gain", "bench", "comfort", "road", "damper", "damper_score", "report", "sweep",
+            "tune", "pareto", "cache", "check", "identify", "export", "robust")
 
 
 class _Parser(argparse.ArgumentParser):
