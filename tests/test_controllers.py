@@ -193,9 +193,10 @@ def test_force_map_inverse_lag_asks_the_inverse_model_for_one_controller_sample(
     asked = []
     original = Damper.inverse_model
 
-    def spy(self, sample_time=None):
-        asked.append((self.name, sample_time))
-        return original(self, sample_time)
+    def spy(self, sample_time=None, outlined=False):
+        if not outlined:   # the law the loop runs (outlined=True: the same law, written for mrcontrol export)
+            asked.append((self.name, sample_time))
+        return original(self, sample_time, outlined)
 
     monkeypatch.setattr(Damper, "inverse_model", spy)
     path = Path(__file__).resolve().parents[1] / "designs/identified_quarter.toml"  # Dyke's damper, a 7.7-ms lag
