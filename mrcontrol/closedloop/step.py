@@ -188,6 +188,16 @@ def instrument_states(loop: ClosedLoop) -> int:
             + sum(driver.state_size for driver in loop.drivers.values()))
 
 
+def _sizes(loop: ClosedLoop) -> tuple[int, ...]:
+    """The sizes a sample's function takes: the vehicle's and dampers' states, the actuators, the law's state,
+    the disturbances, the parameters, the noise (the law's measurements' and each sensor's random inputs) and
+    the instruments' states."""
+    rates, _ = loop.equations()
+    return (rates.size1_in(0), rates.size1_in(1), len(loop.law.initial_state), rates.size1_in(2),
+            rates.size1_in(3), len(loop.law.measurements) + RANDOM_PER_SENSOR * len(loop.sensors),
+            instrument_states(loop))
+
+
 def closed_loop_step(loop: ClosedLoop, substeps: int) -> ca.Function:
     """One controller sample: measure, update the command, record, integrate (RK4).
 
@@ -216,11 +226,7 @@ def closed_loop_step(loop: ClosedLoop, substeps: int) -> ca.Function:
     # is then built with MX symbols (it evaluates the callback once per sample; no C code)
     kind = ca.MX if loop.law.function.is_a("MXFunction") else ca.SX
     sample = _sample(loop, kind)
-    rates, _ = loop.equations()
-    n_state, n_act = rates.size1_in(0), rates.size1_in(1)
-    n_law, n_disturbance, n_parameters = len(loop.law.initial_state), rates.size1_in(2), rates.size1_in(3)
-    n_noise = len(loop.law.measurements) + RANDOM_PER_SENSOR * len(loop.sensors)
-    n_instruments = instrument_states(loop)
+    n_state, n_act, n_law, n_disturbance, n_parameters, n_noise, n_instruments = _sizes(loop)
 
     integrate = loop.substep(substeps).mapaccum("rk4", substeps)
 
@@ -260,11 +266,7 @@ def exponential_step(loop: ClosedLoop, substeps: int) -> ca.Function:
     """
     kind = ca.MX if loop.law.function.is_a("MXFunction") else ca.SX
     sample = _sample(loop, kind)
-    rates, _ = loop.equations()
-    n_state, n_act = rates.size1_in(0), rates.size1_in(1)
-    n_law, n_disturbance, n_parameters = len(loop.law.initial_state), rates.size1_in(2), rates.size1_in(3)
-    n_noise = len(loop.law.measurements) + RANDOM_PER_SENSOR * len(loop.sensors)
-    n_instruments = instrument_states(loop)
+    n_state, n_act, n_law, n_disturbance, n_parameters, n_noise, n_instruments = _sizes(loop)
     integrate = sample_integration(loop, substeps)
     n_loop, n_modal = n_state + n_law + n_act + n_instruments, modal_states(loop)
     arguments = [ca.MX.sym("state", n_loop + n_modal),
