@@ -48,6 +48,8 @@ JOURNAL_SUFFIX = ".journal"
 LOCK_SUFFIX = ".lock"
 #: the first line of a journal, then the run's identity on the second
 _MAGIC = b"mrcontrol journal 1\n"
+#: how a lock's note begins (``process PID, COMMAND``)
+_LOCK_NOTE = b"process "
 #: a record: its payload's length and SHA-256, then the payload (a pickle)
 _FRAME = struct.Struct(">Q32s")
 #: the longest a finished task waits for its record to reach the disk (fsync), s
@@ -92,6 +94,8 @@ class Journal:
         of another run refused); else, or where there is none, a new one (replacing any there)."""
         path = Path(path)
         found: dict = {}
+        if not _ours(path, _MAGIC):   # a file of that name that is not a journal: the user's, never replaced
+            raise UserError(f"{path}: exists and is not a journal of mrcontrol; move it, or write elsewhere")
         if resume and path.exists():
             found, end = _read(path, identity)
             try:
@@ -198,6 +202,19 @@ def _read(path: Path, identity: str) -> tuple[dict, int]:
     return found, position
 
 
+def _ours(path: Path, start: bytes) -> bool:
+    """Whether ``path`` is absent, empty or begins with ``start`` (a file this module wrote: a journal's
+    header, a lock's note), so that it may be replaced or removed; any other file is a user's."""
+    try:
+        with open(path, "rb") as stream:
+            head = stream.read(len(start))
+    except FileNotFoundError:
+        return True
+    except OSError:
+        return False
+    return head == b"" or start.startswith(head) or head.startswith(start)
+
+
 def _owner(lock: Path) -> str:
     try:
         text = lock.read_text(encoding="utf-8", errors="replace").strip()
@@ -228,6 +245,8 @@ def output_lock(output: str | os.PathLike, command: str = "mrcontrol") -> Iterat
         yield Path(f"{os.fspath(output)}{LOCK_SUFFIX}")
         return
     lock = Path(f"{os.fspath(output).rstrip('/')}{LOCK_SUFFIX}")
+    if not _ours(lock, _LOCK_NOTE):   # a file of that name that no run of mrcontrol wrote: never truncated
+        raise UserError(f"{output}: {lock} exists and is not a lock of mrcontrol; move it, or write elsewhere")
     while True:
         try:
             handle = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
@@ -248,7 +267,7 @@ def output_lock(output: str | os.PathLike, command: str = "mrcontrol") -> Iterat
         os.close(handle)
     try:
         os.ftruncate(handle, 0)
-        os.write(handle, f"process {os.getpid()}, {command}\n".encode())
+        os.write(handle, _LOCK_NOTE + f"{os.getpid()}, {command}\n".encode())
     except OSError:   # the lock holds without its note
         pass
     try:

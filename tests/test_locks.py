@@ -149,3 +149,16 @@ def test_a_lock_left_by_a_killed_run_is_taken_over(tmp_path):
     with output_lock(out, "mrcontrol sweep") as lock:
         assert lock.read_text() == f"process {os.getpid()}, mrcontrol sweep\n"
     assert time.monotonic() - started < 1 and not lock.exists()
+
+
+@pytest.mark.parametrize("suffix", [".lock", ".journal"])
+def test_a_users_file_named_like_a_lock_or_journal_survives_byte_for_byte(tmp_path, capsys, suffix):
+    out = tmp_path / "s.csv"
+    own = Path(f"{out}{suffix}")
+    own.write_bytes(b"my notes on the sweep\n")
+    status = main(["sweep", str(ROOT / "designs/benchmark_quarter_skyhook.toml"), "--param",
+                   "scenarios.iso_c_20.seed=1:2:2", "--duration", "0.2", "--no-compile", "--workers", "1",
+                   "--out", str(out)])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and "is not a" in err and str(own) in err
+    assert own.read_bytes() == b"my notes on the sweep\n" and not out.exists()

@@ -56,12 +56,13 @@ def guarded(command: str, out: str, identity: str | None = None, resume: bool = 
             yield None
             return
         path = journal_path(out)
-        if path.exists() and not resume:
+        existed = path.exists()
+        journal = Journal.open(path, identity, resume=resume)   # a file there that is not a journal: refused
+        if existed and not resume:
             print(f"mrcontrol {command}: note: {path} kept the tasks of an interrupted run; starting afresh "
                   f"(--resume continues it)", file=sys.stderr)
-        elif resume and not path.exists():
+        elif resume and not existed:
             print(f"mrcontrol {command}: note: no {path} to resume from; every task runs", file=sys.stderr)
-        journal = Journal.open(path, identity, resume=resume)
         try:
             yield journal
         except BaseException as error:
