@@ -463,11 +463,12 @@ def test_a_failing_export_leaves_no_folder(tmp_path, monkeypatch):
         raise UserError("compiling x.c failed: boom")
 
     monkeypatch.setattr(writer, "check_law", broken)
-    (tmp_path / "out").mkdir()
+    (tmp_path / "out").mkdir()   # an earlier export (any other folder is refused before work: test_user_folders)
+    (tmp_path / "out" / "README.md").write_text("# skyhook: the controller of design 'skyhook'\n")
     (tmp_path / "out" / "old.txt").write_text("kept")
     with pytest.raises(UserError, match="boom"):
         export(load_study(QUARTER), "skyhook", tmp_path / "out", check=True)
-    assert [p.name for p in (tmp_path / "out").iterdir()] == ["old.txt"]   # the old folder, untouched
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["README.md", "old.txt"]   # untouched
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]           # no temporary folder left
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -51,7 +52,20 @@ def check_output_folder(path: str | os.PathLike) -> Path:
         raise UserError(f"{path}: {parent} is a file, not a folder", parameter="out")
     if not os.access(parent, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK | os.X_OK)):
         raise UserError(f"{path}: cannot be written (no write permission in {parent})", parameter="out")
+    if path.is_dir() and any(path.iterdir()) and not _is_export(path):   # replaced whole: only an export of ours
+        raise UserError(f"{path}: exists and is not an export (no README.md of mrcontrol export); give a new or "
+                        f"empty folder, or an earlier export", parameter="out")
     return path
+
+
+def _is_export(folder: Path) -> bool:
+    """Whether ``folder`` is an earlier export (its ``README.md`` begins as :func:`readme_text` writes it)."""
+    try:
+        with open(folder / "README.md", encoding="utf-8", errors="replace") as stream:
+            first = stream.readline()
+    except OSError:
+        return False
+    return re.match(r"^# [a-z_][a-z0-9_]*: the controller of design '", first) is not None
 
 
 def _file_digest(path: Path) -> str:
