@@ -268,13 +268,15 @@ def compiled(function: ca.Function) -> ca.Function:
 
 
 #: the names the cache writes: a compiled library, its sidecar and its lock (``NAME-DIGEST``), a bound's
-#: solution (``bound-DIGEST.npz``, :mod:`mrcontrol.bound.cache`), and the temporary names of each
+#: solution or a preview law's run (``bound-DIGEST.npz``, ``preview-DIGEST.npz``, :mod:`mrcontrol.bound.cache`),
+#: and the temporary names of each
 _ENTRY = re.compile(r"^(?P<stem>[A-Za-z_][A-Za-z0-9_]*-[0-9a-f]{32})\.(?P<kind>so|json|lock)$")
-_BOUND = re.compile(r"^bound-[0-9a-f]{32}\.npz$")
+_BOUND = re.compile(r"^(?P<kind>bound|preview)-[0-9a-f]{32}\.npz$")
 _PART = re.compile(r"^\.(sidecar|bound)-[A-Za-z0-9_]+\.part$")
 _BUILD = re.compile(r"^\.build-[A-Za-z0-9_]+$")
-#: the keys of a bound's solution file (mrcontrol.bound.cache)
-_BOUND_KEYS = {"commands", "objective", "status", "iterations", "seconds", "model_objective"}
+#: the keys of a bound's solution file and of a preview run's (mrcontrol.bound.cache)
+_BOUND_KEYS = {"bound": {"commands", "objective", "status", "iterations", "seconds", "model_objective"},
+               "preview": {"commands", "objective", "seconds", "per_sample", "worst_sample", "iterations"}}
 
 
 def _sidecar_of(path: Path) -> dict | None:
@@ -289,12 +291,12 @@ def _sidecar_of(path: Path) -> dict | None:
     return found if path.name.startswith(f"{found.get('function')}-") else None
 
 
-def _is_bound_solution(path: Path) -> bool:
+def _is_bound_solution(path: Path, kind: str) -> bool:
     try:
         import numpy as np
 
         with np.load(path) as stored:
-            return set(stored.files) == _BOUND_KEYS
+            return set(stored.files) == _BOUND_KEYS[kind]
     except (OSError, ValueError):
         return False
 
@@ -311,8 +313,9 @@ def _owned(path: Path) -> bool:
         if match["kind"] == "json":
             return _sidecar_of(path) is not None
         return path.stat().st_size == 0   # a lock is an empty file
-    if _BOUND.match(name) and path.is_file():
-        return _is_bound_solution(path)
+    kept = _BOUND.match(name)
+    if kept and path.is_file():
+        return _is_bound_solution(path, kept["kind"])
     if _PART.match(name) and path.is_file():
         return True
     if _BUILD.match(name) and path.is_dir():   # a build's temporary folder: its C source and library only

@@ -153,12 +153,12 @@ def robust(study: Study, samples: int, method: str = "sobol", seed: int = 0, sce
         raise UserError(f"expected one of {', '.join(METHODS)}, got {method!r}", parameter="method")
     check_count("sampled cars", samples, TASK_BYTES, parameter="samples")
     chosen = tuple(pick_scenarios(study, list(scenarios) if scenarios else None))
-    kept = [name for name in study.designs if not study.designs[name].runner.is_bound] if not bounds else None
+    kept = [name for name in study.designs if study.designs[name].runner.is_law] if not bounds else None
     if designs:
         for name in designs:
             if name not in study.designs:
                 raise UserError(f"{study.file}: no design '{name}'; designs: {', '.join(study.designs)}")
-        kept = [name for name in designs if bounds or not study.designs[name].runner.is_bound]
+        kept = [name for name in designs if bounds or study.designs[name].runner.is_law]
     if kept is not None:
         study = study.only(kept)
         if not bounds:

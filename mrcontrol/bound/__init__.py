@@ -25,7 +25,9 @@ the evaluator. One module per job:
   structured NLP with a Gauss-Newton or limited-memory Hessian; single shooting by L-BFGS-B on the
   adjoint gradient; box-constrained iLQR);
 - :mod:`~mrcontrol.bound.solve`: :func:`solve_bound`, at once or in windows;
-- :mod:`~mrcontrol.bound.cache`: solutions kept in the cache folder.
+- :mod:`~mrcontrol.bound.preview`: :func:`solve_preview`, the iLQR in a receding horizon on the road a
+  preview sensor reads ahead (preview control, between a causal law and the bound);
+- :mod:`~mrcontrol.bound.cache`: solutions and preview runs kept in the cache folder.
 
 A damper model with kinks (the Bouc-Wen hysteresis' ``|x|``) is smoothed inside the NLP only
 (:func:`smoothed`, the option ``smoothing``): IPOPT stalls on the kinks, and the bound is the
@@ -52,11 +54,12 @@ The quarter car with an ideal actuator that may only push up to 50 N, on a 0.2-s
 from .cache import solve_cached
 from .common import smoothed, state_limits
 from .problem import FORCE, HESSIANS, SHOOTINGS, SMOOTHING, BoundOptions, BoundProblem, objective_rows, objective_value
+from .preview import PreviewSolution, solve_preview
 from .solve import BoundSolution, solve_bound
 
 __all__ = ["CONVERGED", "FORCE", "HESSIANS", "SHOOTINGS", "SMOOTHING", "BoundOptions", "BoundProblem",
-           "BoundSolution", "objective_rows", "objective_value", "smoothed", "solve_bound", "solve_cached",
-           "state_limits"]
+           "BoundSolution", "PreviewSolution", "objective_rows", "objective_value", "smoothed", "solve_bound",
+           "solve_cached", "solve_preview", "state_limits"]
 
 #: the solvers' statuses of a converged bound (IPOPT's; L-BFGS-B's success is said as IPOPT's first)
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")

@@ -30,9 +30,10 @@ from .common import IPOPT_OPTIONS, step_function
 from .ddp import DDP_TOLERANCE
 from .problem import BoundOptions
 from .single import SINGLE_TOLERANCE
+from .preview import PreviewSolution, solve_preview
 from .solve import BoundSolution, solve_bound
 
-__all__ = ["solution_key", "solve_cached"]
+__all__ = ["preview_cached", "solution_key", "solve_cached"]
 
 
 def solution_key(loop: ClosedLoop, time, disturbances, objective: dict, warm, parameters, limits,
@@ -56,16 +57,22 @@ def solution_key(loop: ClosedLoop, time, disturbances, objective: dict, warm, pa
     return digest.hexdigest()[:32]
 
 
-def _read(path: Path) -> BoundSolution | None:
+def _read(path: Path, kind) -> object | None:
+    """The ``kind`` (a dataclass of arrays and numbers) kept at ``path``; ``None`` where none can be read."""
+    import dataclasses
+
     try:
         with np.load(path) as stored:
-            return BoundSolution(stored["commands"], float(stored["objective"]), str(stored["status"]),
-                                 int(stored["iterations"]), float(stored["seconds"]), float(stored["model_objective"]))
-    except (OSError, KeyError, ValueError):
+            values = {}
+            for field in dataclasses.fields(kind):
+                value = stored[field.name]
+                values[field.name] = value if value.ndim else value.item()
+            return kind(**values)
+    except (OSError, KeyError, ValueError, TypeError):
         return None
 
 
-def _write(path: Path, solution: BoundSolution) -> None:
+def _write(path: Path, solution) -> None:
     """Keep ``solution`` at ``path``, whole or not at all: a cache folder that cannot take it (read-only, a
     full disk) leaves no part of it, and is said once; the solution stands, unkept."""
     from ..compiled import say
@@ -75,9 +82,7 @@ def _write(path: Path, solution: BoundSolution) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".bound-", suffix=".part")
         with os.fdopen(handle, "wb") as stream:
-            np.savez(stream, commands=solution.commands, objective=solution.objective, status=solution.status,
-                     iterations=solution.iterations, seconds=solution.seconds,
-                     model_objective=solution.model_objective)
+            np.savez(stream, **{name: getattr(solution, name) for name in solution.__dataclass_fields__})
         os.replace(temporary, path)
     except OSError as error:
         if temporary is not None:
@@ -94,9 +99,32 @@ def solve_cached(loop: ClosedLoop, time, disturbances, objective: dict, warm, pa
 
     key = solution_key(loop, time, disturbances, objective, warm, parameters, limits, options, compile)
     path = cache_folder() / f"bound-{key}.npz"
-    found = _read(path)
-    if found is not None:
+    found = _read(path, BoundSolution)
+    if isinstance(found, BoundSolution):
         return found
     solution = solve_bound(loop, time, disturbances, objective, warm, parameters, limits, options, compile=compile)
+    _write(path, solution)
+    return solution
+
+
+def preview_cached(loop: ClosedLoop, time, disturbances, previewed, objective: dict, warm, parameters, limits,
+                   options: BoundOptions, preview: float, terminal: bool, compile: bool = False) -> PreviewSolution:
+    """:func:`~mrcontrol.bound.preview.solve_preview`, its run kept in the cache folder under the bound's key
+    and what the preview adds (its length, the terminal cost, the road as previewed, the warm start: a
+    receding horizon's plans start from it, so unlike a bound's optimum its run follows from it)."""
+    from ..compiled import cache_folder
+
+    digest = hashlib.sha256(solution_key(loop, time, disturbances, objective, warm, parameters, limits, options,
+                                         compile).encode())
+    _, seen, _ = loop.input_table(time, previewed, None, 0)
+    digest.update(repr((float(preview), bool(terminal))).encode())
+    for array in (seen, np.zeros(0) if warm is None else np.asarray(warm, float)):
+        digest.update(np.ascontiguousarray(array, float).tobytes())
+    path = cache_folder() / f"preview-{digest.hexdigest()[:32]}.npz"
+    found = _read(path, PreviewSolution)
+    if isinstance(found, PreviewSolution):
+        return found
+    solution = solve_preview(loop, time, disturbances, objective, preview, previewed, warm, parameters, limits,
+                             options, terminal, compile)
     _write(path, solution)
     return solution

@@ -15,9 +15,10 @@ import casadi as ca
 import numpy as np
 
 from ..closedloop import ClosedLoop
+from ..errors import UserError
 
-__all__ = ["IPOPT_OPTIONS", "Window", "blocks", "command_scaling", "held", "shooting_functions", "smoothed",
-           "state_limits", "step_function", "trajectory"]
+__all__ = ["IPOPT_OPTIONS", "Window", "blocks", "command_scaling", "held", "limits_of", "objectives",
+           "shooting_functions", "smoothed", "state_limits", "step_function", "trajectory", "warm_start"]
 
 #: IPOPT's options for every multiple-shooting NLP (``max_iter`` is the window's)
 IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "tol": 1e-9, "acceptable_tol": 1e-6, "acceptable_iter": 5,
@@ -48,6 +49,9 @@ class Window:
         Samples of the whole record: a window's cost is its part of the record's mean.
     periodic : bool
         The state at the end equals the (free) state at the start instead of ``start_state``.
+    terminal : ndarray, optional
+        ``(n, n)``: the cost ``x' P x`` of the state after the window's last sample, in the window's
+        units (box-constrained iLQR only: the receding horizon of :mod:`mrcontrol.bound.preview`).
     """
 
     loop: ClosedLoop
@@ -59,6 +63,7 @@ class Window:
     limits: tuple[np.ndarray, np.ndarray]
     total_steps: int
     periodic: bool = False
+    terminal: np.ndarray | None = None
 
     @property
     def steps(self) -> int:
@@ -189,3 +194,40 @@ def command_scaling(commands: np.ndarray, limits) -> tuple[np.ndarray, np.ndarra
     v_low = np.where(finite, 0.0, np.where(np.isfinite(low), low / span, -np.inf))
     v_high = np.where(finite, np.where(high > low, 1.0, 0.0), np.where(np.isfinite(high), high / span, np.inf))
     return offset, span, v_low, v_high
+
+
+def limits_of(loop: ClosedLoop, limits=None) -> tuple[np.ndarray, np.ndarray]:
+    """``(low, high)`` of each command: ``limits`` broadcast to the loop's actuators, default the loop's
+    :meth:`~mrcontrol.closedloop.ClosedLoop.command_limits`."""
+    if limits is None:
+        return loop.command_limits()
+    n_act = loop.equations()[0].size1_in(1)
+    low, high = (np.broadcast_to(np.asarray(side, float), (n_act,)) for side in limits)
+    return low, high
+
+
+def warm_start(warm_commands, low: np.ndarray, high: np.ndarray, steps: int) -> np.ndarray:
+    """The warm start clipped to the limits (default: the lowest commands, or no force)."""
+    n_act = len(low)
+    if warm_commands is None:
+        warm_commands = np.tile(np.where(np.isfinite(low), low, 0.0)[:, None], steps)
+    warm = np.clip(np.atleast_2d(np.asarray(warm_commands, float))[:, :steps], low[:, None], high[:, None])
+    if warm.shape != (n_act, steps):
+        raise UserError(f"clairvoyant bound: the warm start has shape {warm.shape}, expected {(n_act, steps)}")
+    return warm
+
+
+def objectives(whole: Window, commands: np.ndarray, states, smoothing: float) -> list[float]:
+    """The objective of ``commands`` on the true model, and on the NLP's smoothed one where it differs."""
+    loop, steps = whole.loop, whole.steps
+    advance = step_function(loop)
+    smooth = smoothed(advance, smoothing) is not advance
+    costs = []
+    for level in ((0.0, smoothing) if smooth else (0.0,)):
+        _, signals_map, _ = shooting_functions(loop, steps, level)
+        x = trajectory(smoothed(advance, level), states[:, 0] if whole.periodic else whole.start_state,
+                       commands, whole.table, whole.parameters)
+        recorded = np.asarray(signals_map(x[:, :-1], commands, whole.table[:, :-1],
+                                          np.tile(whole.parameters[:, None], steps)))
+        costs.append(sum(weight * float(np.sum(np.square(recorded[row]))) for row, weight in whole.rows) / steps)
+    return costs

@@ -109,8 +109,8 @@ def box_qp(hessian: ca.SX, gradient: ca.SX, low: ca.SX, high: ca.SX, coupling: c
     return best_step, best_gain, best_value
 
 
-def ddp_functions(loop, rows, smoothing: float, substeps: int | None, compile: bool):
-    """The two sweeps over a chunk of :data:`CHUNK` samples (module docstring), in scaled commands
+def ddp_functions(loop, rows, smoothing: float, substeps: int | None, compile: bool, chunk: int = CHUNK):
+    """The two sweeps over a chunk of ``chunk`` samples (module docstring), in scaled commands
     ``u = offset + span v``:
 
     - ``forward(x0, v0, x_ref, v_ref, step, gain, start, now, after, parameters, offset, span, weights,
@@ -130,7 +130,7 @@ def ddp_functions(loop, rows, smoothing: float, substeps: int | None, compile: b
         raise UserError(f"clairvoyant bound: shooting = 'ddp' solves its box QP for up to {MAX_COMMANDS} commands "
                         f"(3^m active sets); this loop has {m}: use shooting = 'single' or 'multiple'")
     sym = _symbols(loop, rows, smoothing, substeps)
-    forward, backward = _chunks(sym, _forward_stage(sym), _backward_stage(sym))
+    forward, backward = _chunks(sym, _forward_stage(sym), _backward_stage(sym), chunk)
     if compile:
         from ..compiled import compiled
 
@@ -149,13 +149,20 @@ def _symbols(loop, rows, smoothing: float, substeps: int | None) -> SimpleNamesp
     offset, span, weights = ca.SX.sym("offset", m), ca.SX.sym("span", m), ca.SX.sym("weights", n_r)
     v_low, v_high = ca.SX.sym("v_low", m), ca.SX.sym("v_high", m)
     u = offset + span * v
-    step_of = smoothed(step_function(loop, substeps), smoothing)
+    smooth_step = smoothed(step_function(loop, substeps), smoothing)
+    # a sample of no cost (every weight 0: the padding after a record's last sample) keeps its state,
+    # so that the record's end state (a terminal cost's argument) is the padded chunk's last
+    scored = ca.sum1(weights) > 0
+    state_in, command_in = ca.SX.sym("state", n), ca.SX.sym("command", m)
+    step_of = ca.Function("advance_scored", [state_in, command_in, now, after, parameters, weights],
+                          [ca.if_else(scored, smooth_step(state_in, command_in, now, after, parameters), state_in)],
+                          {"cse": True})
     recorded_of = smoothed(signals, smoothing)
     recorded = recorded_of(x, u, now, parameters)
     return SimpleNamespace(
         n=n, m=m, n_d=n_d, n_p=n_p, n_r=n_r, rows=rows, x=x, v=v, now=now, after=after, parameters=parameters,
         offset=offset, span=span, weights=weights, v_low=v_low, v_high=v_high, step_of=step_of,
-        recorded_of=recorded_of, nxt=step_of(x, u, now, after, parameters),
+        recorded_of=recorded_of, nxt=step_of(x, u, now, after, parameters, weights),
         residual=ca.sqrt(weights) * ca.vertcat(*[recorded[row] for row, _ in rows]),
         common=[now, after, parameters, offset, span, weights, v_low, v_high])
 
@@ -172,7 +179,7 @@ def _forward_stage(sym: SimpleNamespace) -> ca.Function:
     applied = ca.if_else(start > 0.5, law, v_prev)
     applied_u = sym.offset + sym.span * applied
     return ca.Function("ddp_stage", [x, v_prev, x_ref, v_ref, k_step, gain, start, *sym.common, alpha],
-                       [sym.step_of(x, applied_u, sym.now, sym.after, sym.parameters),
+                       [sym.step_of(x, applied_u, sym.now, sym.after, sym.parameters, sym.weights),
                         applied, ca.sumsqr(ca.sqrt(sym.weights) * ca.vertcat(
                             *[sym.recorded_of(x, applied_u, sym.now, sym.parameters)[row] for row, _ in sym.rows]))],
                        {"cse": True})
@@ -217,10 +224,11 @@ def _backward_stage(sym: SimpleNamespace) -> ca.Function:
                        {"cse": True})
 
 
-def _chunks(sym: SimpleNamespace, stage: ca.Function, stage_back: ca.Function) -> tuple[ca.Function, ca.Function]:
-    """Both stages mapped over a chunk of :data:`CHUNK` samples, the constants one column repeated inside."""
+def _chunks(sym: SimpleNamespace, stage: ca.Function, stage_back: ca.Function,
+            chunk: int) -> tuple[ca.Function, ca.Function]:
+    """Both stages mapped over a chunk of ``chunk`` samples, the constants one column repeated inside."""
     n, m, n_d, n_p, n_r = sym.n, sym.m, sym.n_d, sym.n_p, sym.n_r
-    seq = {name: ca.MX.sym(name, size, CHUNK) for name, size in
+    seq = {name: ca.MX.sym(name, size, chunk) for name, size in
            (("x_ref", n), ("v_ref", m), ("step", m), ("gain", m * n), ("start", 1), ("now", n_d), ("after", n_d),
             ("weights", n_r), ("x", n), ("v", m))}
     const = {name: ca.MX.sym(name, size) for name, size in
@@ -228,14 +236,14 @@ def _chunks(sym: SimpleNamespace, stage: ca.Function, stage_back: ca.Function) -
     alpha_in, mu_in = ca.MX.sym("alpha"), ca.MX.sym("mu")
 
     def repeated(name):
-        return ca.repmat(const[name], 1, CHUNK)
+        return ca.repmat(const[name], 1, chunk)
 
     common_in = [seq["now"], seq["after"], repeated("parameters"), repeated("offset"), repeated("span"),
                  seq["weights"], repeated("v_low"), repeated("v_high")]
     x0, v0 = ca.MX.sym("x0", n), ca.MX.sym("v0", m)
-    after_each, applied_each, costs = stage.mapaccum("ddp_stages", CHUNK, [0, 1], [0, 1])(
+    after_each, applied_each, costs = stage.mapaccum("ddp_stages", chunk, [0, 1], [0, 1])(
         x0, v0, seq["x_ref"], seq["v_ref"], seq["step"], seq["gain"], seq["start"], *common_in,
-        ca.repmat(alpha_in, 1, CHUNK))
+        ca.repmat(alpha_in, 1, chunk))
     const_in = [const[k] for k in ("parameters", "offset", "span")]
     forward = ca.Function("ddp_chunk", [x0, v0, seq["x_ref"], seq["v_ref"], seq["step"], seq["gain"], seq["start"],
                                         seq["now"], seq["after"], *const_in, seq["weights"], const["v_low"],
@@ -243,8 +251,8 @@ def _chunks(sym: SimpleNamespace, stage: ca.Function, stage_back: ca.Function) -
                           [after_each, applied_each, ca.sum2(costs)])
     carried = [ca.MX.sym("vx", n), ca.MX.sym("vxx", n * n), ca.MX.sym("wu", m), ca.MX.sym("wuu", m * m),
                ca.MX.sym("wux", m * n)]
-    back = stage_back.mapaccum("ddp_stages_back", CHUNK, [0, 1, 2, 3, 4], [0, 1, 2, 3, 4])(
-        *carried, seq["x"], seq["v"], seq["start"], *common_in, ca.repmat(mu_in, 1, CHUNK))
+    back = stage_back.mapaccum("ddp_stages_back", chunk, [0, 1, 2, 3, 4], [0, 1, 2, 3, 4])(
+        *carried, seq["x"], seq["v"], seq["start"], *common_in, ca.repmat(mu_in, 1, chunk))
     backward = ca.Function("ddp_chunk_back", [*carried, seq["x"], seq["v"], seq["start"], seq["now"], seq["after"],
                                               *const_in, seq["weights"], const["v_low"], const["v_high"], mu_in],
                            [*[b[:, -1] for b in back[:5]], back[5], back[6], ca.sum2(back[7]), ca.sum2(back[8])])
@@ -256,9 +264,10 @@ class _Sweeps:
 
     def __init__(self, functions, window: Window, scales, weights, block: np.ndarray):
         self.forward_chunk, self.backward_chunk = functions
+        self.chunk = chunk = self.forward_chunk.size2_in(2)   # the samples of a chunk (its x_ref's columns)
         self.steps = steps = window.steps
-        self.chunks = -(-steps // CHUNK)
-        self.length = self.chunks * CHUNK
+        self.chunks = -(-steps // chunk)
+        self.length = self.chunks * chunk
         pad = self.length - steps
         self.now = np.pad(window.table[:, :steps], ((0, 0), (0, pad)), mode="edge")
         self.after = np.pad(window.table[:, 1:steps + 1], ((0, 0), (0, pad)), mode="edge")
@@ -274,33 +283,40 @@ class _Sweeps:
         self.v_high = np.where(np.isfinite(v_high), v_high, 2 * _FAR)
         self.start_state = np.asarray(window.start_state, float)
         self.n, self.m = len(self.start_state), len(self.offset)
+        self.terminal = None if window.terminal is None else np.asarray(window.terminal, float)
 
     def forward(self, states, commands, step, gain, alpha: float):
         """``(cost, states, commands)`` of the feedback law about ``(states, commands)`` (padded arrays)."""
         new_states = np.empty_like(states)
         new_states[:, 0] = self.start_state
         new_commands = np.empty_like(commands)
-        total, v = 0.0, commands[:, 0].copy()
+        total, v, chunk = 0.0, commands[:, 0].copy(), self.chunk
         for k in range(self.chunks):
-            part = slice(k * CHUNK, (k + 1) * CHUNK)
+            part = slice(k * chunk, (k + 1) * chunk)
             after_each, applied, cost = self.forward_chunk(
-                new_states[:, k * CHUNK], v, states[:, part], commands[:, part], step[:, part], gain[:, part],
+                new_states[:, k * chunk], v, states[:, part], commands[:, part], step[:, part], gain[:, part],
                 self.start[:, part], self.now[:, part], self.after[:, part], self.parameters, self.offset, self.span,
                 self.weights[:, part], self.v_low, self.v_high, alpha)
-            new_states[:, k * CHUNK + 1:(k + 1) * CHUNK + 1] = np.asarray(after_each)
+            new_states[:, k * chunk + 1:(k + 1) * chunk + 1] = np.asarray(after_each)
             new_commands[:, part] = np.asarray(applied)
-            v = new_commands[:, (k + 1) * CHUNK - 1]
+            v = new_commands[:, (k + 1) * chunk - 1]
             total += float(cost)
+        if self.terminal is not None:   # the padding keeps the state: the last column is the record's end
+            end = new_states[:, -1]
+            total += float(end @ self.terminal @ end)
         return total, new_states, new_commands
 
     def backward(self, states, commands, mu: float):
         """``(step, gain, k'Q_u, k'Q_uu k / 2)`` of the backward sweep about ``(states, commands)``."""
-        n, m = self.n, self.m
+        n, m, chunk = self.n, self.m, self.chunk
         carried = [np.zeros(n), np.zeros(n * n), np.zeros(m), np.zeros(m * m), np.zeros(m * n)]
+        if self.terminal is not None:   # V = x'Px after the last sample: V_x = 2Px, V_xx = 2P
+            terminal = 0.5 * (self.terminal + self.terminal.T)
+            carried[0], carried[1] = 2 * terminal @ states[:, -1], np.ravel(2 * terminal, order="F")
         step, gain = np.empty((m, self.length)), np.empty((m * n, self.length))
         linear = quadratic = 0.0
         for k in reversed(range(self.chunks)):
-            backwards = slice((k + 1) * CHUNK - 1, k * CHUNK - 1 if k else None, -1)
+            backwards = slice((k + 1) * chunk - 1, k * chunk - 1 if k else None, -1)
             out = self.backward_chunk(*carried, states[:, backwards], commands[:, backwards], self.start[:, backwards],
                                       self.now[:, backwards], self.after[:, backwards], self.parameters, self.offset,
                                       self.span, self.weights[:, backwards], self.v_low, self.v_high, mu)
@@ -311,10 +327,12 @@ class _Sweeps:
         return step, gain, linear, quadratic
 
 
-def solve_window(window: Window, options: BoundOptions, compile: bool = False, stages: dict | None = None):
+def solve_window(window: Window, options: BoundOptions, compile: bool = False, stages: dict | None = None,
+                 mu: float = MU_INIT):
     """``(commands, states, stats)`` of one iLQR solve over ``window`` (module docstring; the states are
     those of the solver's model, smoothed). ``stages`` keeps the sweeps' functions between windows;
-    ``stats["history"]`` is the objective after each iteration."""
+    ``stats["history"]`` is the objective after each iteration; ``mu`` the first regularisation (a warm
+    start at the optimum's neighbour, a receding horizon's, takes full Newton steps from :data:`MU_MIN`)."""
     if window.periodic:
         raise UserError("clairvoyant bound: the periodic optimum needs shooting = 'multiple': its start state is "
                         "a variable")
@@ -341,13 +359,13 @@ def solve_window(window: Window, options: BoundOptions, compile: bool = False, s
                             f"holds the damper's dynamics (the design's substeps)")
 
     diverged(cost, "on the warm start")
-    mu, factor = MU_INIT, 1.0
+    factor = 1.0
     history, iterations, status, searches = [cost], 0, "Maximum_Iterations_Exceeded", 0
     while iterations < max_iterations:
         step, gain, linear, quadratic = sweeps.backward(states, commands, mu)
         if not (math.isfinite(linear) and math.isfinite(quadratic)):
             raise UserError(f"clairvoyant bound: the backward sweep met a non-finite cost-to-go ({steps} samples)")
-        if -(linear + quadratic) < DDP_TOLERANCE * abs(cost):   # the model expects no gain
+        if -(linear + quadratic) <= DDP_TOLERANCE * abs(cost):   # the model expects no gain (a cost of 0: none)
             status = "Solve_Succeeded"
             break
         accepted = False

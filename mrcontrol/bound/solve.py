@@ -18,7 +18,7 @@ from ..closedloop import ClosedLoop
 from ..errors import UserError
 from ..execution import say_doing
 from . import ddp, exact, single, structured
-from .common import Window, shooting_functions, smoothed, step_function, trajectory
+from .common import Window, limits_of, objectives, smoothed, step_function, trajectory, warm_start
 from .problem import HESSIANS, SHOOTINGS, BoundOptions, objective_rows
 
 __all__ = ["BoundSolution", "solve_bound", "solve_window"]
@@ -80,17 +80,6 @@ def _checked(options: BoundOptions, periodic: bool) -> None:
         raise UserError(f"clairvoyant bound: hessian {options.hessian!r}: expected one of {', '.join(HESSIANS)}")
 
 
-def _warm_start(warm_commands, low: np.ndarray, high: np.ndarray, steps: int) -> np.ndarray:
-    """The warm start clipped to the limits (default: the lowest commands, or no force)."""
-    n_act = len(low)
-    if warm_commands is None:
-        warm_commands = np.tile(np.where(np.isfinite(low), low, 0.0)[:, None], steps)
-    warm = np.clip(np.atleast_2d(np.asarray(warm_commands, float))[:, :steps], low[:, None], high[:, None])
-    if warm.shape != (n_act, steps):
-        raise UserError(f"clairvoyant bound: the warm start has shape {warm.shape}, expected {(n_act, steps)}")
-    return warm
-
-
 def _windows(whole: Window, options: BoundOptions, compile: bool) -> tuple[np.ndarray, np.ndarray | None, int, str]:
     """Solve ``whole`` at once or in the options' windows: ``(commands, states of the last window,
     iterations, status)``."""
@@ -128,22 +117,6 @@ def _windows(whole: Window, options: BoundOptions, compile: bool) -> tuple[np.nd
         status = str(stats.get("return_status", ""))
         start = last
     return commands, states, iterations, status
-
-
-def _objectives(whole: Window, commands: np.ndarray, states, smoothing: float) -> list[float]:
-    """The objective of ``commands`` on the true model, and on the NLP's smoothed one where it differs."""
-    loop, steps = whole.loop, whole.steps
-    advance = step_function(loop)
-    smooth = smoothed(advance, smoothing) is not advance
-    costs = []
-    for level in ((0.0, smoothing) if smooth else (0.0,)):
-        _, signals_map, _ = shooting_functions(loop, steps, level)
-        x = trajectory(smoothed(advance, level), states[:, 0] if whole.periodic else whole.start_state,
-                       commands, whole.table, whole.parameters)
-        recorded = np.asarray(signals_map(x[:, :-1], commands, whole.table[:, :-1],
-                                          np.tile(whole.parameters[:, None], steps)))
-        costs.append(sum(weight * float(np.sum(np.square(recorded[row]))) for row, weight in whole.rows) / steps)
-    return costs
 
 
 def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, warm_commands=None,
@@ -185,13 +158,11 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
     time, table, _ = loop.input_table(time, disturbances, None, 0)
     parameters = loop.parameters() if parameters is None else np.asarray(parameters, float)
     steps = len(time) - 1
-    rates, _ = loop.equations()
-    n_state, n_act = rates.size1_in(0), rates.size1_in(1)
-    low, high = loop.command_limits() if limits is None else (np.broadcast_to(np.asarray(side, float), (n_act,))
-                                                              for side in limits)
-    warm = _warm_start(warm_commands, low, high, steps)
+    n_state = loop.equations()[0].size1_in(0)
+    low, high = limits_of(loop, limits)
+    warm = warm_start(warm_commands, low, high, steps)
     rows = objective_rows(loop.signal_names, set(loop.sites), objective)
     whole = Window(loop, loop.initial_state()[:n_state], warm, table, parameters, rows, (low, high), steps, periodic)
     commands, states, iterations, status = _windows(whole, options, compile)
-    costs = _objectives(whole, commands, states, options.smoothing)
+    costs = objectives(whole, commands, states, options.smoothing)
     return BoundSolution(commands, costs[0], status, iterations, clock.perf_counter() - started, costs[-1])

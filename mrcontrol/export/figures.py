@@ -32,7 +32,7 @@ __all__ = ["exportable", "export_figures"]
 def exportable(study: Study) -> tuple[str, ...]:
     """The designs of ``study`` that may export: causal (not a bound), driving an actuator."""
     return tuple(name for name, design in study.designs.items()
-                 if not design.runner.is_bound and design.actuation != "passive")
+                 if design.runner.is_law and design.actuation != "passive")
 
 
 def _in_the_loop(study: Study, design: str, folder: Path, evaluation: Evaluation, options: RunOptions) -> dict:

@@ -15,8 +15,9 @@ repeated parts each a call of one CasADi function, never inlined (the QP's itera
 band's envelope at each node of the horizon, the inverse damper model's intervals), so that CasADi writes each
 once and calls it in turn rather than writing every repetition out.
 
-A design that is not a causal law (a bound: its runner's ``is_bound``), a design that drives no actuator
-and a law that calls Python (a CasADi callback: the MPC's ``solver = "osqp"``) are refused in one line.
+A design that is not a causal law (a bound or a preview law: its runner's ``is_law`` false), a design that
+drives no actuator and a law that calls Python (a CasADi callback: the MPC's ``solver = "osqp"``) are refused
+in one line.
 
 Examples
 --------
@@ -214,10 +215,11 @@ def _refuse(study: Study, design: str) -> None:
     """One line for a design that cannot export: unknown, or not a causal law."""
     if design not in study.designs:
         raise UserError(f"{study.file}: no design '{design}'; designs: {', '.join(study.designs)}", parameter="design")
-    if study.designs[design].runner.is_bound:
-        causal = [name for name, d in study.designs.items() if not d.runner.is_bound]
-        raise UserError(f"{study.file}: design '{design}' is a bound, not a causal law (it is solved knowing the "
-                        f"whole road ahead): it cannot run on an ECU; causal designs: {', '.join(causal)}",
+    if not study.designs[design].runner.is_law:
+        causal = [name for name, d in study.designs.items() if d.runner.is_law]
+        what = "a bound" if study.designs[design].runner.is_bound else "a preview law"
+        raise UserError(f"{study.file}: design '{design}' is {what}, not a causal law (it is solved knowing the "
+                        f"road ahead): it cannot run on an ECU; causal designs: {', '.join(causal)}",
                         parameter="design")
 
 

@@ -225,7 +225,7 @@ def _exported(study: Study, exports: list[str] | None, exporter: Exporter | None
     if exports is None:   # the file's [report] export, but those --design left out
         exports = [name for name in study.report.export if name in study.designs]
     chosen = tuple(dict.fromkeys(exports))
-    causal = [name for name, design in study.designs.items() if not design.runner.is_bound]
+    causal = [name for name, design in study.designs.items() if design.runner.is_law]
     for name in chosen:
         if name not in causal:
             raise UserError(f"{study.file}: no causal design '{name}' to export; causal designs: "
@@ -240,7 +240,7 @@ def _robustness(study: Study, names: list[str], evaluation: Evaluation, options:
     """The causal designs on ``[uncertainty] samples`` cars (Sobol' points, seed 0), each scenario's nominal road;
     with ``[uncertainty] sensitivity``, on Saltelli's design of ``samples`` base points, and the Sobol indices of
     each design's headline figure."""
-    causal = study.only([name for name, design in study.designs.items() if not design.runner.is_bound])
+    causal = study.only([name for name, design in study.designs.items() if design.runner.is_law])
     uncertainty = study.uncertainty
     if uncertainty.sensitivity:
         cars = uncertainty.values(sobol_design(uncertainty.samples, len(uncertainty.parameters), "sobol", 0))

@@ -69,8 +69,8 @@ def run_realisation(study: Study, scenario: str, offset: int,
     study : Study
     scenario : str
     offset : int
-        The road seed is the scenario's ``seed + offset``; a bound (its runner's ``is_bound``) runs
-        on the nominal road (``offset = 0``) only.
+        The road seed is the scenario's ``seed + offset``; a design that is not a law (its runner's
+        ``is_law`` false: a bound, a preview law) runs on the nominal road (``offset = 0``) only.
     trace_signals : dict, optional
         Design -> the signals whose time histories to return.
     digest : str, optional
@@ -89,7 +89,7 @@ def run_realisation(study: Study, scenario: str, offset: int,
     nominal = study.scenarios[scenario]
     moved = study.with_seed_offset(offset, (scenario,))
     if offset:   # a bound is solved on the nominal road only (minutes a road on the half car)
-        moved = moved.only(name for name, design in study.designs.items() if not design.runner.is_bound)
+        moved = moved.only(name for name, design in study.designs.items() if design.runner.is_law)
     responses: dict = {}
     entry = moved.evaluate([scenario], cache, responses, options).scenarios[0]
     traces = {}

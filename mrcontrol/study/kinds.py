@@ -3,8 +3,9 @@
 A design's ``controller`` key names its kind. Each kind reads the rest of its table and brings
 its runner (:mod:`mrcontrol.study.runners`): every causal law of
 :data:`mrcontrol.controllers.REGISTRY` runs on :data:`~mrcontrol.study.runners.CAUSAL`, the
-clairvoyant bound on :data:`~mrcontrol.study.runners.BOUND`. Nothing else in the package tells
-kinds apart by name: a new kind (a preview controller, say) is one entry here with its runner.
+clairvoyant bound on :data:`~mrcontrol.study.runners.BOUND`, the preview law on
+:data:`~mrcontrol.study.runners.PREVIEW`. Nothing else in the package tells kinds apart by name: a new
+kind is one entry here with its runner.
 
 Examples
 --------
@@ -23,7 +24,7 @@ from typing import Any
 
 from ..controllers import REGISTRY
 from ..params import Section
-from .runners import BOUND, CAUSAL, Clairvoyant, Runner
+from .runners import BOUND, CAUSAL, PREVIEW, Clairvoyant, Preview, Runner
 
 __all__ = ["KINDS", "Kind"]
 
@@ -46,3 +47,4 @@ def _kind(cls, runner: Runner) -> Kind:
 #: a design file's ``controller`` -> its kind
 KINDS: dict[str, Kind] = {name: _kind(cls, CAUSAL) for name, cls in REGISTRY.items()}
 KINDS[Clairvoyant.name] = _kind(Clairvoyant, BOUND)
+KINDS[Preview.name] = _kind(Preview, PREVIEW)

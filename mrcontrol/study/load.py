@@ -139,8 +139,8 @@ def _design(name: str, table: Section, folder: Path, defaults: dict, has_dampers
     runs_on = table.strings("scenarios") if "scenarios" in table else None
     redesign = table.boolean("redesign", False)
     sil = folder / table.string("sil") if "sil" in table else None   # checked when it runs (study.sil)
-    if sil is not None and kind.runner.is_bound:
-        raise table.error("sil", "no key of a bound (it has no export to run)", str(sil))
+    if sil is not None and not kind.runner.is_law:
+        raise table.error("sil", "no key of a bound or a preview law (it has no export to run)", str(sil))
     design = Design(name, kind.read(table), actuation, force_map, 1.0 / rate, design_model, keep_passive, substeps,
                     runs_on, kind.runner, redesign, sil, integrator=integrator)
     table.done()

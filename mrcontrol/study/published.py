@@ -375,7 +375,7 @@ def read_report_options(table: dict[str, Any], study: StudyTables) -> ReportOpti
         raise section.error("psd_band", "[low, high] in Hz with 0 < low < high", list(band))
     exported = section.strings("export", ())
     if exported:   # designs whose law exports (a bound does not: it is not causal)
-        causal = tuple(name for name, design in study.designs.items() if not design.runner.is_bound)
+        causal = tuple(name for name, design in study.designs.items() if design.runner.is_law)
         for design in exported:
             if design not in causal:
                 raise section.error("export", f"causal designs of this file ({', '.join(causal)})", design)

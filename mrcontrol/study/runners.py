@@ -9,14 +9,18 @@ the runner, never the design's name. A runner gives
 - ``sine_response(study, design, scenario, frequency, road, options, store)``: its response to a sine road
   (the frequency benchmark, :mod:`mrcontrol.frequency`), or ``None`` where it has none;
 - ``requires(design)``: the other designs its run needs; ``is_bound``: whether it is a bound, which
-  the other designs are measured against and which is solved on a report's nominal road only.
+  the other designs are measured against; ``is_law``: whether it is a causal law the evaluator runs in its
+  loop (one that exports, runs on sampled cars and on every road of a report; the others are solved on a
+  report's nominal road only).
 
 :data:`CAUSAL` simulates the design's closed loop. :data:`BOUND` solves the clairvoyant bound of a
 :class:`Clairvoyant` design on the scenario's road (:mod:`mrcontrol.bound`, its solution kept in the
 cache folder), warm-started from a causal design's commands, and replays the commands through the
 evaluator (:class:`~mrcontrol.controllers.Playback`), so that its indices are those of every other
 design. Savaresi, Poussot-Vassal, Spelta, Sename & Dugard (2010), "Semi-Active Suspension Control
-Design for Vehicles", ch. 5; Poussot-Vassal et al. (2010), CDC.
+Design for Vehicles", ch. 5; Poussot-Vassal et al. (2010), CDC. :data:`PREVIEW` runs a :class:`Preview`
+design: the bound's solver in a receding horizon on the road a preview sensor reads ahead
+(:mod:`mrcontrol.bound.preview`), replayed the same way; it is measured against the bound like a causal law.
 
 A clairvoyant design table reads::
 
@@ -37,6 +41,19 @@ A clairvoyant design table reads::
     # shooting = "single"            # "multiple" (default: IPOPT on states and commands), "single"
     #                                # (the commands alone, L-BFGS-B on the adjoint gradient) or "ddp"
     #                                # (the commands alone, box-constrained iLQR)
+
+A preview design table reads::
+
+    [designs.preview_02]
+    controller = "preview"
+    actuation = "mr"                 # or "active" (with force_max, or none: unlimited)
+    objective = { body_acceleration = 1.0, tyre_deflection = 1e5 }
+    preview = 0.2                    # s of road seen ahead of the front wheels (0: one sample)
+    # preview_noise = 0.001          # m rms: the preview sensor's white noise (seeded by the scenario's seed)
+    # terminal = "riccati"           # the cost-to-go after the horizon: "none" (default) or the Riccati
+    #                                # solution of the step linearised at rest
+    # max_iterations = 300           # iLQR iterations per controller sample (it stops where it gains nothing)
+    # smoothing, command_hold, solver_substeps: as a clairvoyant design's
 """
 
 from __future__ import annotations
@@ -48,6 +65,8 @@ from typing import TYPE_CHECKING, ClassVar, Protocol
 import numpy as np
 
 from ..bound import CONVERGED, BoundOptions, BoundProblem, objective_rows, solve_bound, solve_cached
+from ..bound.cache import preview_cached
+from ..bound.preview import previewed_road
 from ..controllers import Controller, Passive, Playback
 from ..errors import UserError
 from ..response import Response
@@ -59,7 +78,8 @@ if TYPE_CHECKING:  # pragma: no cover - types only
     from .schema import Design, Scenario
     from .study import LoopStore, Study
 
-__all__ = ["BOUND", "CAUSAL", "BoundRunner", "CausalRunner", "Clairvoyant", "Runner", "SineRoad"]
+__all__ = ["BOUND", "CAUSAL", "PREVIEW", "BoundRunner", "CausalRunner", "Clairvoyant", "Preview", "PreviewRunner",
+           "Runner", "SineRoad"]
 
 #: ``road(loop) -> (time, disturbances)``: the sine road of the frequency asked on a loop's grid
 #: (:func:`mrcontrol.frequency.sine_run`)
@@ -70,6 +90,7 @@ class Runner(Protocol):
     """How the designs of one kind run (module docstring)."""
 
     is_bound: bool
+    is_law: bool
 
     def accepts(self, controller: object) -> bool: ...
 
@@ -86,6 +107,7 @@ class CausalRunner:
     """A causal law: the design's closed loop simulated on the scenario's road, its oddities said."""
 
     is_bound = False
+    is_law = True
 
     def accepts(self, controller: object) -> bool:
         return isinstance(controller, Controller)
@@ -148,6 +170,7 @@ class BoundRunner:
     """A clairvoyant bound: solved on each scenario's own road, then replayed (module docstring)."""
 
     is_bound = True
+    is_law = False
 
     def accepts(self, controller: object) -> bool:
         return isinstance(controller, Clairvoyant)
@@ -250,6 +273,86 @@ class BoundRunner:
         return self.loop(study, design, scenario.model, Playback(commands)).simulate(time, disturbances)
 
 
-#: the runner of causal laws, and of clairvoyant bounds
+@dataclass(frozen=True)
+class Preview:
+    """A preview design's table (module docstring): the bound's problem, the road seen ahead, the preview
+    sensor's noise, the terminal cost and the solver's options (``shooting = "ddp"``).
+
+    Parameters
+    ----------
+    problem : BoundProblem
+        The objective and an ideal actuator's ``force_max``.
+    preview : float
+        s of road seen ahead (:func:`~mrcontrol.bound.preview.preview_steps`).
+    preview_noise : float
+        m rms: the preview sensor's white noise (:func:`~mrcontrol.bound.preview.previewed_road`).
+    terminal : str
+        ``none`` or ``riccati`` (:func:`~mrcontrol.bound.preview.riccati_terminal`).
+    options : BoundOptions
+        The solver's, ``max_iterations`` per controller sample.
+    """
+
+    problem: BoundProblem
+    preview: float
+    preview_noise: float = 0.0
+    terminal: str = "none"
+    options: BoundOptions = field(default_factory=lambda: BoundOptions(shooting="ddp"))
+    #: its kind's name in a design file
+    name: ClassVar[str] = "preview"
+    #: the values of ``terminal``
+    TERMINALS: ClassVar[tuple[str, ...]] = ("none", "riccati")
+
+    @classmethod
+    def from_section(cls, section) -> Preview:
+        """Read a design table (module docstring)."""
+        problem = BoundProblem.from_section(section)
+        preview = section.nonnegative("preview", "s")
+        noise = section.nonnegative("preview_noise", "m", 0.0)
+        terminal = section.string("terminal", "none", choices=cls.TERMINALS)
+        for key in ("window", "overlap", "hessian", "shooting", "warm_start"):
+            if key in section:
+                raise section.error(key, "no such key in a preview design (one horizon at a time, by "
+                                         "box-constrained iLQR from the lowest commands)")
+        options = BoundOptions.from_section(section)
+        return cls(problem, preview, noise, terminal, replace(options, shooting="ddp"))
+
+
+class PreviewRunner:
+    """A preview law: the receding horizon run on each scenario's road as previewed, then replayed
+    (module docstring)."""
+
+    is_bound = False
+    is_law = False
+
+    def accepts(self, controller: object) -> bool:
+        return isinstance(controller, Preview)
+
+    def requires(self, design: Design) -> tuple[str, ...]:
+        return ()
+
+    def run(self, study: Study, scenario: Scenario, design: str, options: RunOptions,
+            store: LoopStore | None = None, roads: dict | None = None) -> Response:
+        """Run the receding horizon on ``scenario``'s road (its reading noisy by ``preview_noise``, seeded
+        by the scenario's seed) and replay its commands through the evaluator."""
+        law = study.designs[design].controller
+        loop = BOUND.loop(study, design, scenario.model)
+        time, disturbances, parameters = study.inputs(scenario, loop, roads)
+        objective_rows(loop.signal_names, set(loop.sites), law.problem.objective, str(study.file),
+                       f"designs.{design}.objective.")
+        previewed = previewed_road(loop, time, disturbances, law.preview_noise, scenario.speed, scenario.seed)
+        run = preview_cached(loop, time, disturbances, previewed, law.problem.objective, None, parameters,
+                             BOUND.limits(study, design, loop), law.options, law.preview, law.terminal == "riccati",
+                             options.compiles(study.compile))
+        replayed = BOUND.loop(study, design, scenario.model, Playback(run.commands))
+        return replayed.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed, parameters=parameters)
+
+    def sine_response(self, study: Study, design: str, scenario: Scenario, frequency: float, road: SineRoad,
+                      options: RunOptions, store: LoopStore | None = None) -> Response | None:
+        """None: a receding horizon has no periodic steady state to measure."""
+        return None
+
+
+#: the runner of causal laws, of clairvoyant bounds and of preview laws
 CAUSAL = CausalRunner()
 BOUND = BoundRunner()
+PREVIEW = PreviewRunner()

@@ -434,8 +434,9 @@ def sil_controller(study: Study, spec: Design, model: Path | None = None) -> Sil
     if export.design != spec.name:
         raise UserError(f"{export.folder}: an export of design '{export.design}' of {export.file}, not of design "
                         f"'{spec.name}' of {study.file}")
-    if spec.runner.is_bound:
-        raise UserError(f"{study.file}: design '{spec.name}' is a bound: it has no export to run")
+    if not spec.runner.is_law:
+        raise UserError(f"{study.file}: design '{spec.name}' is not a causal law (a bound or a preview law): it has "
+                        f"no export to run")
     if spec.redesign and study.sample:   # running.redesigned: designed on the sampled car
         raise UserError(f"{study.file}: design '{spec.name}' is designed again on each sampled car (redesign = "
                         "true): its export, of the nominal car's law, cannot stand for it")
