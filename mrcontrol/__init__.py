@@ -70,6 +70,8 @@ _PUBLIC = {
     "road_from_section": ("roads", "road_from_section"),
     "signal_indices": ("indices", "signal_indices"),
     "solve_bound": ("bound", "solve_bound"),
+    "designs": ("library", "designs"),
+    "models": ("library", "models"),
     "solve_preview": ("bound", "solve_preview"),
     "steady_cycle": ("dampers", "steady_cycle"),
     "TuneResult": ("tune", "TuneResult"),

@@ -55,7 +55,13 @@ def clone_files() -> set[str]:
         listed = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         pytest.skip("not a git checkout: no fresh clone to compare with")
-    return set(listed.splitlines())
+    files = set(listed.splitlines())
+    # a folder of the clone that is a link into the package (designs/, models/, data/: mrcontrol.library) has the
+    # files of its target under its own name
+    for link in [path for path in files if (ROOT / path).is_symlink() and (ROOT / path).is_dir()]:
+        target = (ROOT / link).resolve().relative_to(ROOT).as_posix() + "/"
+        files.update(link + "/" + path[len(target):] for path in list(files) if path.startswith(target))
+    return files
 
 
 def test_every_step_reads_what_the_clone_or_an_earlier_step_has():

@@ -1,18 +1,12 @@
-"""``mrcontrol bench``: the speed benchmark of the closed-loop evaluator (code in benchmarks/)."""
+"""``mrcontrol bench``: the speed benchmark of the closed-loop evaluator (:mod:`mrcontrol.speed`)."""
 
 from __future__ import annotations
-
-import importlib
-import sys
-from pathlib import Path
 
 from . import add_compile_option, compile_choice, print_json
 from .progress import add_quiet_option
 from ..errors import UserError
 
-__all__ = ["BENCHMARKS", "add_parser", "run"]
-
-BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+__all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> None:
@@ -32,14 +26,6 @@ def add_parser(subparsers) -> None:
     parser.set_defaults(run=run)
 
 
-def _module():
-    if not (BENCHMARKS / "closedloop_speed.py").is_file():
-        raise UserError(f"the benchmark needs a source checkout: {BENCHMARKS / 'closedloop_speed.py'} does not exist")
-    if str(BENCHMARKS) not in sys.path:  # importable by name, also in the batch's fresh worker processes
-        sys.path.insert(0, str(BENCHMARKS))
-    return importlib.import_module("closedloop_speed")
-
-
 def run(args) -> int:
     from ..limits import TASK_BYTES, check_count
 
@@ -47,7 +33,8 @@ def run(args) -> int:
         raise UserError("--repeats must be at least 1 and --batch at least 0")
     check_count("--repeats", args.repeats, TASK_BYTES)
     check_count("--batch", args.batch, TASK_BYTES, minimum=0)
-    benchmark = _module()
+    from .. import speed as benchmark
+
     result = benchmark.run(repeats=args.repeats, batch_runs=args.batch, reference=not args.no_reference,
                            compile=compile_choice(args), quiet=args.quiet)
     if args.json:

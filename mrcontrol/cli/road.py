@@ -1,4 +1,4 @@
-"""``mrcontrol road KIND ... --out FILE.csv``: realise a road and write it as CSV."""
+"""``mrcontrol road KIND [OPTIONS] --out FILE.csv``: realise a road and write it as CSV."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``mrcontrol sweep DESIGN.toml --param NAME=START:STOP:COUNT ... --out FILE.csv``: parameter sweeps."""
+"""``mrcontrol sweep DESIGN.toml --param NAME=START:STOP:COUNT [--param ...] --out FILE.csv``: parameter sweeps."""
 
 from __future__ import annotations
 

@@ -77,7 +77,7 @@ def run(args) -> int:
                                                                    result.constraints.items()))
     if args.out:
         values = ", ".join(f"{name} = {value:.6g}" for name, value in result.parameters.items())
-        tuned_file(args.design_file, args.design, result.parameters, args.out,
+        tuned_file(study.file, args.design, result.parameters, args.out,
                    note=f"tuned by mrcontrol tune: {values} minimise {result.objective_text} "
                         f"= {result.objective:.6g} ({result.evaluations} evaluations"
                         + (f"; over {args.robust} sampled cars, their "

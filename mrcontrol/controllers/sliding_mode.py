@@ -70,7 +70,7 @@ BODY_HEAVE = ("body_displacement", "body_velocity", "body_acceleration")
 
 
 def hurwitz(coefficients) -> bool:
-    """Whether ``l_n p^(n-1) + ... + l2 p + l1`` (``coefficients = (l1, ..., l_n)``) is Hurwitz.
+    """Whether ``l_n p^(n-1) + … + l2 p + l1`` (``coefficients = (l1, …, l_n)``) is Hurwitz.
 
     All roots strictly in the left half plane and a nonzero leading coefficient.
     """

@@ -85,6 +85,9 @@ def load_damper_with_meta(path: str | Path, overrides: tuple[tuple[str, Any], ..
     mrcontrol.params.ParameterError
         A missing file, an unknown, missing or invalid key.
     """
+    from .. import library
+
+    path = library.resolved(path, library.dampers)   # a built-in damper's name, or a path
     data = params.read_toml(path)
     for key, value in overrides:
         params.set_key(data, key, value, path)

@@ -48,7 +48,7 @@ from ..study.sil import design_digest
 __all__ = ["C_KEYWORDS", "ExportedLaw", "Port", "c_identifier", "design_digest", "exported_law", "first_scenario",
            "signal_unit"]
 
-#: words a C99 identifier may not be (and the names the export defines beside NAME_)
+#: words a C99 identifier may not be (and the names the export defines beside those prefixed ``NAME_``)
 C_KEYWORDS = frozenset("""auto break case char const continue default do double else enum extern float for goto if
 inline int long register restrict return short signed sizeof static struct switch typedef union unsigned void
 volatile while _Bool _Complex _Imaginary main""".split())

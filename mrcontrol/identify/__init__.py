@@ -41,7 +41,7 @@ from __future__ import annotations
 from .bootstrap import BLOCKS, LEVEL, Bootstrap, block_bootstrap, block_weights
 from .fit import (BOUNDS, DAMPER_FOLDER, FIT_RATE, FITTED, FORCE_COEFFICIENTS, RELATIVE_UPPER, STARTS,
                   SUBSTEP_TOLERANCE, Identification, default_start, identify)
-from .model import (MAX_SUBSTEPS, PREYIELD_VELOCITY, STEP_RATE, Errors, Evaluation, evaluate, holdout_masks,
+from .model import (MAX_SUBSTEPS, PREYIELD_VELOCITY, STEP_RATE, Errors, FitEvaluation, evaluate, holdout_masks,
                     holdout_start, parameter_unit, parameter_values, score, simulate, substeps_for)
 from .output import command_levels, damper_file_text, draw_loops, held_out_text, write_damper_file
 from .records import (MIN_FITTED_SAMPLES, MIN_ROWS, QUANTITIES, REQUIRED, Column, Record, decimation_factor,
@@ -53,7 +53,7 @@ __all__ = [
     "BLOCKS", "BOUNDS", "DAMPER_FOLDER", "FIT_RATE", "FITTED", "FORCE_COEFFICIENTS", "GATE", "INITIAL", "KINDS",
     "LEVEL", "MAX_SUBSTEPS", "MIN_FITTED_SAMPLES", "MIN_ROWS", "OFFSET_BOX", "PREYIELD_VELOCITY", "QUANTITIES",
     "RELATIVE_UPPER", "REQUIRED", "STARTS", "STEP_RATE", "SUBSTEP_TOLERANCE", "Bootstrap", "Column", "Errors",
-    "Evaluation", "HalfCycles", "Identification", "Record", "Score", "Split", "block_bootstrap", "block_weights",
+    "FitEvaluation", "HalfCycles", "Identification", "Record", "Score", "Split", "block_bootstrap", "block_weights",
     "command_levels", "damper_file_text", "decimation_factor", "default_start", "draw_loops", "evaluate",
     "half_cycles", "held_out_text", "holdout_masks", "holdout_start", "identify", "parameter_unit",
     "parameter_values", "parse_columns", "parse_split", "read_record", "reversals", "score", "score_record",

@@ -13,7 +13,7 @@ import numpy as np
 from ..dampers import Damper
 from ..errors import UserError
 from .bootstrap import Bootstrap, block_bootstrap
-from .model import (MAX_SUBSTEPS, PREYIELD_VELOCITY, Evaluation, holdout_masks, parameter_values, score, simulate,
+from .model import (MAX_SUBSTEPS, PREYIELD_VELOCITY, FitEvaluation, holdout_masks, parameter_values, score, simulate,
                     substeps_for, with_parameters)
 from .problem import FitProblem, StepFunctions
 from .records import MIN_FITTED_SAMPLES, Record, decimation_factor
@@ -63,7 +63,7 @@ class Identification:
         Per fitted parameter, ``(lower, upper)`` and the standard error (SI).
     offsets : tuple of float
         Per record, the fitted initial ``y - x`` of the modified Bouc-Wen model (m), else 0.
-    evaluation : Evaluation
+    evaluation : FitEvaluation
         Fit, held-out and pre-yield errors.
     seconds : float
         Wall time of the fit (reading excluded).
@@ -96,7 +96,7 @@ class Identification:
     bounds: dict[str, tuple[float, float]]
     standard_errors: dict[str, float]
     offsets: tuple[float, ...]
-    evaluation: Evaluation
+    evaluation: FitEvaluation
     seconds: float
     substeps: int
     rate: float

@@ -12,7 +12,7 @@ import numpy as np
 from ..dampers import CommandLag, Damper
 from .records import Record
 
-__all__ = ["MAX_SUBSTEPS", "PREYIELD_VELOCITY", "STEP_RATE", "Errors", "Evaluation", "evaluate", "holdout_masks",
+__all__ = ["MAX_SUBSTEPS", "PREYIELD_VELOCITY", "STEP_RATE", "Errors", "FitEvaluation", "evaluate", "holdout_masks",
            "holdout_start", "parameter_unit", "parameter_values", "record_initial_state", "record_inputs",
            "record_step_function", "score", "simulate", "substeps_for", "with_parameters"]
 
@@ -215,7 +215,7 @@ def holdout_masks(records: list[Record], holdout: float) -> tuple[list[np.ndarra
 
 
 @dataclass(frozen=True)
-class Evaluation:
+class FitEvaluation:
     """A damper's force on records, and its errors on the fitted, held-out (scored) and pre-yield samples."""
 
     predicted: tuple[np.ndarray, ...]
@@ -225,7 +225,7 @@ class Evaluation:
 
 
 def evaluate(damper: Damper, records: list[Record], holdout: float = 0.3, substeps: int | None = None,
-             offsets: tuple[float, ...] | None = None, preyield_velocity: float = PREYIELD_VELOCITY) -> Evaluation:
+             offsets: tuple[float, ...] | None = None, preyield_velocity: float = PREYIELD_VELOCITY) -> FitEvaluation:
     """Simulate ``damper`` on every record and score it (pre-yield: held-out samples below ``preyield_velocity``)."""
     substeps = substeps or substeps_for(damper, records)
     offsets = offsets or (0.0,) * len(records)
@@ -234,7 +234,7 @@ def evaluate(damper: Damper, records: list[Record], holdout: float = 0.3, subste
 
 
 def score(records: list[Record], predicted, holdout: float = 0.3, preyield_velocity: float = PREYIELD_VELOCITY,
-          masks: tuple[list[np.ndarray], list[np.ndarray]] | None = None) -> Evaluation:
+          masks: tuple[list[np.ndarray], list[np.ndarray]] | None = None) -> FitEvaluation:
     """The errors of ``predicted`` (one force array per record) on the fitted, held-out and pre-yield samples.
 
     ``masks`` = ``(fitted, scored)``, one boolean array per record each (a split's parts, which need not
@@ -254,4 +254,4 @@ def score(records: list[Record], predicted, holdout: float = 0.3, preyield_veloc
         slow = scored_mask & (np.abs(record.velocity) < preyield_velocity)
         pre[0].append(force[slow])
         pre[1].append(record.force[slow])
-    return Evaluation(predicted, *(Errors.of(np.concatenate(a), np.concatenate(b)) for a, b in (fit, held, pre)))
+    return FitEvaluation(predicted, *(Errors.of(np.concatenate(a), np.concatenate(b)) for a, b in (fit, held, pre)))

@@ -143,6 +143,9 @@ def read_record(path: str | Path, columns: dict[str, Column], command_unit: str,
         too few rows, a constant command, times that do not increase evenly, a unit that
         does not convert to the quantity's SI unit (the command: to ``command_unit``).
     """
+    from .. import library
+
+    path = library.resolved(path, library.records)   # a built-in record's name, or a path
     rows = read_csv_rows(path)
     if not rows:
         raise UserError(f"{path}: empty, expected a header row of column names")

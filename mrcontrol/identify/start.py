@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import library
 from ..dampers import BinghamDamper, CommandLag, Damper, load_damper
 from ..errors import UserError
 from .model import parameter_values, with_parameters
@@ -42,7 +43,7 @@ STARTS = {
     "modified_bouc_wen_current": "shen2005.toml",
     "modified_bouc_wen_voltage": "spencer1997.toml",
 }
-DAMPER_FOLDER = Path(__file__).resolve().parents[2] / "models" / "dampers"
+DAMPER_FOLDER = library.dampers.root
 
 #: The coefficients that scale a model's force together (its internal dynamics unchanged).
 FORCE_COEFFICIENTS = ("c0a", "c0b", "c1a", "c1b", "alpha_a", "alpha_b", "k0", "k1", "f0")

@@ -140,7 +140,7 @@ def wheel_delays(wheels: int, wheelbase: float, speed: float) -> tuple[float, ..
 
 
 def default_wheel_names(wheels: int) -> tuple[str, ...]:
-    """``("wheel",)`` for one wheel, ``("front", "rear")`` for two, ``wheel_1 .. wheel_n`` beyond.
+    """``("wheel",)`` for one wheel, ``("front", "rear")`` for two, ``wheel_1`` to ``wheel_n`` beyond.
 
     Examples
     --------

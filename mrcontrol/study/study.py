@@ -308,7 +308,7 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
     Parameters
     ----------
     path : path-like
-        The design file.
+        The design file, or the name of a built-in one (``"stutz2011"``: :mod:`mrcontrol.library`).
     overrides : dict, optional
         Dotted key -> value, applied before validation; ``model.<key>`` applies to every
         vehicle file of the study, ``dampers.<site>.<key>`` to the damper file of that site.
@@ -319,7 +319,9 @@ def load_study(path: str | Path, overrides: dict | None = None) -> Study:
     >>> study.designs["skyhook"].sample_time, study.with_values({}).designs["skyhook"].sample_time
     (0.002, 0.002)
     """
-    path = Path(path)
+    from .. import library
+
+    path = library.resolved(path, library.designs)   # a built-in design's name, or a path
     return Study.from_document(params.read_toml(path), path, overrides)
 
 

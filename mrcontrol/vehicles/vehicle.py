@@ -116,8 +116,11 @@ BEAM_ELEMENTS = 100
 
 
 def load_vehicle(path: str | Path) -> Vehicle:
-    """Read and validate a vehicle file; see the module docstring."""
-    return Vehicle(read_parameters(params.load(path)))
+    """Read and validate a vehicle file (a path, or the name of a built-in model: :mod:`mrcontrol.library`);
+    see the module docstring."""
+    from .. import library
+
+    return Vehicle(read_parameters(params.load(library.resolved(path, library.models))))
 
 
 def read_parameters(top: Section) -> VehicleParameters:

@@ -7,7 +7,7 @@ is run five ways in one process, on the same road realisation:
 - mrcontrol's loop, built once and run many times, on the CasADi virtual machine and
   compiled to C (the path ``simulate`` takes by default where a C compiler is found,
   ``default_path``; its time is ``ms_per_run``; the batch below uses it too);
-- the same loop written by hand in C (``benchmarks/quarter_car_reference.c``, compiled
+- the same loop written by hand in C (``benchmarks/quarter_car_reference.c``, in the package's files: compiled
   with ``-O2`` and the parameters as constants), the reference of ``default_over_c``;
 - the same closed loop written as a python-control user would: the quarter car and
   the damper as a ``control.NonlinearIOSystem`` in numpy, integrated by
@@ -43,10 +43,14 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-DESIGN = ROOT / "designs/benchmark_quarter_skyhook.toml"
-FLEXIBLE = ROOT / "designs/stutz2011.toml"
-C_SOURCE = Path(__file__).resolve().parent / "quarter_car_reference.c"
+from . import library
+
+__all__ = ["C_SOURCE", "DESIGN", "FLEXIBLE", "batch", "c_reference", "format_result", "numpy_quarter_car",
+           "python_control_run", "run", "scipy_run"]
+
+DESIGN = library.designs.path("benchmark_quarter_skyhook")
+FLEXIBLE = library.designs.path("stutz2011")
+C_SOURCE = library.FOLDER / "benchmarks" / "quarter_car_reference.c"
 SIGNALS = ("body_displacement", "body_acceleration", "suspension_deflection", "tyre_deflection")
 
 
@@ -195,7 +199,7 @@ def c_reference(vehicle, damper, time_grid, inputs, substeps: int, repeats: int)
 
 
 # -- the batch ----------------------------------------------------------------------------------------
-_WORKER = {}
+_WORKER: dict = {}
 
 
 def _worker_run(seed: int, fixed_road: bool = False) -> float:
@@ -336,7 +340,7 @@ def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compi
     loop = study.closed_loop("skyhook")
     time_grid, inputs = _road(study, loop, seed=1)
     dt = time_grid[1] - time_grid[0]
-    result = {"design": str(DESIGN.relative_to(ROOT)), "duration_s": float(time_grid[-1]),
+    result = {"design": str(DESIGN.relative_to(library.FOLDER)), "duration_s": float(time_grid[-1]),
               "sample_time_s": dt, "substeps": loop.substeps, "cores": os.cpu_count(),
               "default_path": "compiled" if default else "vm"}
 
