@@ -13,7 +13,9 @@ The compute of a controller sample (the solve over the horizon, its shift, the t
 included) is timed around each sample: its mean and largest.
 
     MRCONTROL_CACHE_DIR=/tmp/mrcache PYTHONPATH=. python benchmarks/preview_curve.py [--file F ...]
-        [--preview P ...] [--noise M] [--duration S] [--json OUT] [--plot PNG]
+        [--preview P ...] [--noise M] [--duration S] [--json OUT] [--plot PNG] [--results JSON ...]
+
+(``--results``: draw ``--plot`` from earlier runs' ``--json``, e.g. the two files run side by side.)
 
 The table and figure of docs/controllers.md ("Preview control") were made with it.
 """
@@ -86,6 +88,8 @@ def plot(results: list[dict], out: str) -> None:
     axes.axhline(1.0, color="grey", lw=0.8)
     axes.axhline(0.0, color="grey", lw=0.8)
     axes.set_xscale("symlog", linthresh=0.02)
+    axes.set_xlim(0.0, 1.1)
+    axes.set_xticks(PREVIEWS, [f"{value:g}" for value in PREVIEWS])
     axes.set_xlabel("preview P (s of road seen ahead)")
     axes.set_ylabel("achieved fraction of the clairvoyant bound")
     axes.set_title("Preview control: MR damper, ISO 8608 class C at 20 m/s")
@@ -102,8 +106,12 @@ def main() -> None:
     parser.add_argument("--duration", type=float, help="the scenario's duration, s (default the file's)")
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--plot", help="draw the curve here (PNG)")
+    parser.add_argument("--results", action="append", help="an earlier run's --json to draw instead (repeatable)")
     args = parser.parse_args()
-    results = [measure(path, args.preview or PREVIEWS, args.noise, args.duration) for path in args.file or FILES]
+    if args.results:
+        results = [result for path in args.results for result in json.loads(Path(path).read_text())]
+    else:
+        results = [measure(path, args.preview or PREVIEWS, args.noise, args.duration) for path in args.file or FILES]
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2))
     if args.plot:

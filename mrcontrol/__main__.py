@@ -1,7 +1,10 @@
+"""``python -m mrcontrol``: the command line (:func:`mrcontrol.cli.main`)."""
+
 import sys
 
 from .cli import main
 
 __all__: list[str] = []
 
-sys.exit(main())
+if __name__ == "__main__":   # importing the module (the docs' API reference does) runs nothing
+    sys.exit(main())
