@@ -58,7 +58,7 @@ def run(starts: int = 1, figure: str | None = None) -> dict:
             "neural_network_rmse": NEURAL_NETWORK_RMSE, "rows": rows}
 
 
-def _errors(evaluation: identify.Evaluation) -> dict:
+def _errors(evaluation: identify.FitEvaluation) -> dict:
     return {"fit": evaluation.fit.to_json(), "holdout": evaluation.holdout.to_json(),
             "preyield": evaluation.preyield.to_json()}
 

@@ -207,3 +207,29 @@ def test_a_bad_preview_table_is_refused_naming_its_key(tmp_path, extra, message)
 
     with pytest.raises(UserError, match=message):
         load_study(preview_file(tmp_path, extra))
+
+
+def test_a_bound_on_a_longer_record_says_how_long_before_it_solves(tmp_path, monkeypatch, capsys):
+    """Issue 24 item 3: the file's own record solved (its solution kept), the same bound over twice the record says
+    that it is twice the file's and how long the file's took; without a kept solution, the ratio alone; nothing on
+    the file's own record."""
+    from mrcontrol.study import load_study
+
+    monkeypatch.setenv("MRCONTROL_CACHE_DIR", str(tmp_path / "cache"))
+    study = load_study(preview_file(tmp_path)).only(["passive", "bound_mr"])
+    scenario = study.scenarios["iso_c_20"]
+    study.run(scenario, "bound_mr")
+    assert "times the file's" not in capsys.readouterr().err
+    longer = study.with_overrides(duration=0.6)
+    longer.run(longer.scenarios["iso_c_20"], "bound_mr")
+    said = capsys.readouterr().err
+    assert "the clairvoyant bound over 0.6 s, 2 times the file's 0.3 s: the file's own took" in said
+    assert "--design NAME" in said
+    other = load_study(preview_file(tmp_path, "")).with_overrides(duration=0.9)
+    monkeypatch.setenv("MRCONTROL_CACHE_DIR", str(tmp_path / "empty"))
+    from mrcontrol.study.runners import BOUND
+
+    loop = BOUND.loop(other, "bound_mr")
+    note = BOUND.longer_record(other, other.scenarios["iso_c_20"], "bound_mr", loop,
+                               BOUND.limits(other, "bound_mr", loop), False)
+    assert note is not None and "expect about 3 times the solve of the file's own record" in note

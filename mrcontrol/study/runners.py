@@ -58,6 +58,7 @@ A preview design table reads::
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, ClassVar, Protocol
@@ -65,8 +66,9 @@ from typing import TYPE_CHECKING, ClassVar, Protocol
 import numpy as np
 
 from ..bound import CONVERGED, BoundOptions, BoundProblem, objective_rows, solve_bound, solve_cached
-from ..bound.cache import preview_cached
+from ..bound.cache import preview_cached, solution_key
 from ..bound.preview import previewed_road
+from ..compiled import cache_folder, say
 from ..controllers import Controller, Passive, Playback
 from ..errors import UserError
 from ..response import Response
@@ -225,8 +227,12 @@ class BoundRunner:
         objective_rows(loop.signal_names, set(loop.sites), bound.problem.objective, str(study.file),
                        f"designs.{design}.objective.")
         warm = self.warm_commands(study, scenario, design, loop, options, store, roads)
-        solution = solve_cached(loop, time, disturbances, bound.problem.objective, warm, parameters,
-                                self.limits(study, design, loop), bound.options, options.compiles(study.compile))
+        limits, compiles = self.limits(study, design, loop), options.compiles(study.compile)
+        note = self.longer_record(study, scenario, design, loop, limits, compiles)
+        if note:
+            say(note)
+        solution = solve_cached(loop, time, disturbances, bound.problem.objective, warm, parameters, limits,
+                                bound.options, compiles)
         replayed = self.loop(study, design, scenario.model, Playback(solution.commands))
         response = replayed.simulate(time, disturbances, noise=scenario.noise, seed=scenario.seed,
                                      parameters=parameters)
@@ -236,6 +242,35 @@ class BoundRunner:
                 f"({solution.seconds:.0f} s): its objective is that of the best sequence found, above the bound by "
                 f"how much more iterations (max_iterations) would gain")))
         return response
+
+    @staticmethod
+    def longer_record(study: Study, scenario: Scenario, design: str, loop: ClosedLoop, limits, compile: bool
+                      ) -> str | None:
+        """What a bound on a record longer than the file's own scenario will cost, said before it is solved:
+        the file's own record's solve time where its solution is kept in the cache folder, scaled by the
+        samples (a bound's iterations each sweep the record), or the ratio alone; ``None`` on the file's
+        record or a shorter one."""
+        own = study.document.get("scenarios", {}).get(scenario.name, {}).get("duration")
+        if not isinstance(own, int | float) or isinstance(own, bool) or not scenario.duration > own * (1 + 1e-9):
+            return None
+        times = scenario.duration / own
+        bound = study.designs[design].controller
+        head = (f"design '{design}', scenario '{scenario.name}': the clairvoyant bound over {scenario.duration:g} s, "
+                f"{times:.3g} times the file's {own:g} s")
+        tail = "; 'simulate --design NAME' runs the designs named without it"
+        kept = None
+        with contextlib.suppress(OSError, UserError, ValueError):
+            time, disturbances, parameters = study.inputs(replace(scenario, duration=float(own)), loop, {})
+            key = solution_key(loop, time, disturbances, bound.problem.objective, None, parameters, limits,
+                               bound.options, compile)
+            with np.load(cache_folder() / f"bound-{key}.npz") as stored:
+                kept = float(stored["seconds"])
+        if kept is None:
+            return f"{head}: expect about {times:.3g} times the solve of the file's own record{tail}"
+        expected = kept * times
+        said = f"{expected:.0f} s" if expected < 120 else f"{expected / 60:.0f} min"
+        return (f"{head}: the file's own took {kept:.0f} s here, so expect about {said} (about as many "
+                f"iterations, each over {times:.3g} times the samples){tail}")
 
     def sine_response(self, study: Study, design: str, scenario: Scenario, frequency: float, road: SineRoad,
                       options: RunOptions, store: LoopStore | None = None) -> Response | None:
