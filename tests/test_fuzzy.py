@@ -129,9 +129,11 @@ def test_design_file_runs(capsys):
     assert status == 0, captured.err
     (scenario,) = json.loads(captured.out)["scenarios"]
     designs = {d["name"]: d for d in scenario["designs"]}
-    assert set(designs) == {"passive", "fuzzy"}
+    assert set(designs) == {"passive", "fuzzy", "bound_mr"}
     for signal in ("body_displacement", "suspension_deflection", "body_acceleration", "tyre_deflection"):
         assert np.isfinite(designs["fuzzy"]["indices"][signal]["rms"])
+    # the Shen damper's clairvoyant bound on the bump (issue 24): the fuzzy law gets its share of it, below 1
+    assert 0.0 < designs["fuzzy"]["achieved_fraction"] < 1.0
     # the bump (0.5 .. 1.5 s at 5 m/s) is under way in the first second: the body moves
     assert designs["passive"]["indices"]["body_displacement"]["max"] > 0.02
 
