@@ -193,6 +193,8 @@ def test_design_file_runs(capsys):
     assert [s["name"] for s in data["scenarios"]] == ["quarter", "half_pitch", "half_roll", "full"]
     for scenario in data["scenarios"]:
         designs = {d["name"]: d for d in scenario["designs"]}
-        assert set(designs) == {"passive", "pid_active", "pid_mr"}
+        assert set(designs) == {"passive", "pid_active", "pid_mr", "bound_mr"}
         for design in designs.values():
             assert np.isfinite(design["indices"]["body_acceleration"]["rms"])
+        # the ideal MR dampers' clairvoyant bound on each car (issue 24): pid_mr gets its share, below 1
+        assert 0.0 < designs["pid_mr"]["achieved_fraction"] < 1.0
