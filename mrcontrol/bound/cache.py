@@ -12,6 +12,10 @@ design named) reads back the bound it had. The problem is not convex, so another
 converge to another local optimum within the solver's tolerance (0.006 % apart on the Shen damper,
 docs/controllers.md): the kept solution is the one found first. An entry is written to a temporary
 name and renamed into place, so it is whole or absent; one that cannot be read is solved again.
+
+A preview law's run (:func:`preview_cached`, ``preview-DIGEST.npz``) is kept the same way, under the bound's
+digest and what the receding horizon adds: its length, its terminal cost, the road as the preview sensor read
+it, and its warm start (each plan starts from the last, so the run follows from where the first began).
 """
 
 from __future__ import annotations
