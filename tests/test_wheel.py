@@ -75,6 +75,25 @@ def test_the_tours_commands_run_by_name(installed):
     assert "dyke_mr_damper_white_noise_0-50Hz" in names["records"] and "shen2005" in names["dampers"]
 
 
+def test_more_of_the_tour_by_name(installed):
+    """The tour's road, simulate with its signals, comfort, sweep, report and export, each by name, shortened."""
+    work = installed[1]
+    _run(installed, "road", "iso8608", "--class", "C", "--speed", "20", "--duration", "1", "--model",
+         "sosthene2018_quarter", "--out", "road.csv")
+    assert (work / "road.csv").read_text().startswith("time,")
+    _run(installed, "simulate", "ajayi", "--scenario", "highway_80", "--duration", "1", "--signals-out", "seat.csv",
+         "--signal", "seat_acceleration")
+    comfort = json.loads(_run(installed, "comfort", "seat.csv", "--weighting", "Wk", "--json"))
+    assert comfort["weighting"] == "Wk" and comfort["a_w"] > 0   # ISO 2631-1 figures of the seat record
+    _run(installed, "sweep", "ajayi", "--param", "designs.*.c_sky=5000:20000:2", "--duration", "0.5", "--scenario",
+         "highway_80", "--out", "gain.csv")
+    assert len((work / "gain.csv").read_text().splitlines()) > 2
+    _run(installed, "report", "benchmark_quarter_skyhook", "--duration", "1", "--out", "report")
+    assert (work / "report" / "report.md").is_file() and (work / "report" / "results.json").is_file()
+    _run(installed, "export", "controllers_quarter", "--design", "skyhook", "--out", "sky")
+    assert (work / "sky" / "skyhook.c").is_file()
+
+
 def test_examples_copy_the_library_out_and_run_from_there(installed):
     copied = json.loads(_run(installed, "examples", "ex", "--json"))
     assert "designs/controllers_quarter.toml" in copied["files"] and "models/dampers/shen2005.toml" in copied["files"]
