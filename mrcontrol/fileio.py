@@ -209,6 +209,7 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
         path.parent.mkdir(parents=True, exist_ok=True)
         _remove_stale(path)
         temporary = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.{os.getpid()}.", suffix=".part"))
+        os.chmod(temporary, 0o777 & ~_umask())   # a folder like any other, not mkdtemp's 0700
     except OSError as error:
         raise UserError(f"{path}: cannot be written ({error.strerror or error})") from None
     try:

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -92,21 +91,15 @@ def resolved(path: str | os.PathLike, collection: Collection) -> Path:
 
 def copy_examples(out: str | os.PathLike) -> list[Path]:
     """Copy the library's design and model files and records into the folder ``out`` (made; refused where it
-    exists and holds anything), whole or not at all; the copies' relative paths still hold (a design file names
-    its model as ``../models/...``). Returns the files written, relative to ``out``."""
+    exists and holds anything), whole or not at all (:func:`mrcontrol.fileio.atomic_directory`); the copies'
+    relative paths still hold (a design file names its model as ``../models/...``). Returns the files written,
+    relative to ``out``."""
+    from .fileio import atomic_directory
+
     out = Path(out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise UserError(f"{out}: exists and is not an empty folder; give a new one for the examples")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
-    try:
-        for folder in EXAMPLES:
-            shutil.copytree(FOLDER / folder, staging / folder,
-                            ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-        if out.exists():
-            out.rmdir()
-        staging.rename(out)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
+    with atomic_directory(out) as folder:
+        for name in EXAMPLES:
+            shutil.copytree(FOLDER / name, folder / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     return sorted(path.relative_to(out) for path in out.rglob("*") if path.is_file())

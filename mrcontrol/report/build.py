@@ -320,9 +320,6 @@ def write_report(report: Report, out_dir: str | os.PathLike) -> Path:
                                     {number - 1: f"#{number}" for number in report.worst()})
         (folder / "report.md").write_text(to_markdown(blocks), encoding="utf-8")
         (folder / "report.html").write_text(to_html(blocks, report.title), encoding="utf-8")
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(folder, 0o777 & ~umask)  # a folder like any other, not mkdtemp's 0700
         (folder / "results.json").write_text(
             json.dumps(_jsonable(report.to_json()), indent=2, allow_nan=False) + "\n", encoding="utf-8")
     return out
