@@ -9,6 +9,9 @@ the first 70 % to fit, the next 15 % to choose (the network's epochs), the last 
   displacement, actuator acceleration, voltage and velocity (``D, A, Y, V``) over a window of the last 20 samples,
   standardised on the fitting part; its epochs chosen by the error on the choosing part (the weights of the best
   epoch kept); and the same network without the actuator acceleration ``A``, which no car's ECU has;
+- **the grey boxes** (``identify --residual N``, :mod:`mrcontrol.identify.residual`): the fitted modified Bouc-Wen
+  model plus a residual network of 4, 8 or 16 ``tanh`` units of its stroke, velocity, lagged command and states,
+  fitted on the same first 70 %; the size to take is the one of least error on the choosing part;
 - **the physical models** of ``mrcontrol identify``: the modified Bouc-Wen model with voltage dependence and the
   Bingham model, fitted on the first 70 % (``holdout = 0.3``, decimated to the fit's rate, as ``identify`` does),
   then run over the whole record from its start (a causal model: its state carried) and scored at the record's
@@ -43,6 +46,8 @@ LSTM_RMSE = 49.46
 #: the time-ordered split: fit, choose, score
 SPLIT = (0.70, 0.15, 0.15)
 WINDOW = 20
+#: the grey boxes' hidden units (the one of least error on the choosing part is the one to take)
+GREY_BOX_UNITS = (4, 8, 16)
 
 
 def _columns() -> dict[str, np.ndarray]:
@@ -113,13 +118,24 @@ def physical(columns: dict) -> list[dict]:
     _, choose, score = _parts(len(record.time))
     rows = []
     dampers = []
+    offsets = {}
     for model in ("modified_bouc_wen_voltage", "bingham"):
         result = identify.identify([record], model, holdout=1.0 - SPLIT[0])
         dampers.append((f"{model}, fitted on the first 70 %", result.damper, result.seconds))
+        offsets[id(result.damper)] = result.offsets[0]
+        if model != "modified_bouc_wen_voltage":
+            continue
+        for hidden in GREY_BOX_UNITS:   # the grey box: the same physical fit plus a residual on the same samples
+            fit = identify.fit_residual(result.damper, list(result.records), list(result.masks[0]), hidden,
+                                        offsets=result.offsets)
+            dampers.append((f"grey box: {model} + {hidden} tanh units of {', '.join(fit.inputs)}, fitted on the "
+                            f"first 70 % ({hidden * (len(fit.inputs) + 2) + 1} weights)", fit.damper,
+                            result.seconds + fit.seconds))
+            offsets[id(fit.damper)] = result.offsets[0]
     dampers.append(("modified Bouc-Wen, Spencer et al. (1997) parameters",
                     load_damper(library.dampers.path("spencer1997")), None))
     for label, damper, seconds in dampers:
-        predicted = identify.simulate(damper, record)
+        predicted = identify.simulate(damper, record, offset=offsets.get(id(damper), 0.0))
         rows.append({"label": label, "choose": _errors(predicted[choose], record.force[choose]),
                      "score": _errors(predicted[score], record.force[score]), "seconds": seconds})
     return rows

@@ -25,6 +25,9 @@ from mrcontrol.params import ParameterError
 
 FOLDER = Path(__file__).resolve().parents[1] / "models" / "dampers"
 FILES = sorted(FOLDER.glob("*.toml"))
+#: the files whose force is monotone between the command's grid points, where the generic inverse is exact; the
+#: grey box's residual can dip between them (tests/test_grey_box.py checks its inverse on its own terms)
+MONOTONE = [path for path in FILES if path.stem != "dyke_grey_box"]
 
 # Seed 001 Table 2 (Lai & Liao 2002), SI, with the 0.2 force scale of seed 001.
 LAI_LIAO = dict(c1a=14649.0, c1b=34622.0, c0a=784.0, c0b=1803.0, k1=840.0, k0=3610.0, alpha_a=12441.0,
@@ -140,7 +143,7 @@ def _random_operating_points(damper, rng, count=60):
         yield state, rng.uniform(-0.02, 0.02), rng.uniform(-0.3, 0.3)
 
 
-@pytest.mark.parametrize("file", FILES, ids=lambda path: path.stem)
+@pytest.mark.parametrize("file", MONOTONE, ids=lambda path: path.stem)
 def test_inverse_model_round_trips(file):
     damper = load_damper(file)
     inverse, function = damper.inverse_model(), damper.function()

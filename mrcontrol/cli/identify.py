@@ -59,6 +59,10 @@ def add_parser(subparsers) -> None:
                              "where [uncertainty] from_standard_errors reads them (default 0: none)")
     parser.add_argument("--blocks", type=int, default=None, metavar="N",
                         help="the bootstrap's contiguous blocks per record (default 20)")
+    parser.add_argument("--residual", type=int, default=0, metavar="N",
+                        help="the grey box: after the physical fit, fit a network of N tanh units of the stroke, "
+                             "velocity, command and the model's states to its force error on the same samples, and "
+                             "score the sum beside it; --out writes it (model = 'grey_box', docs/dampers.md)")
     parser.add_argument("--start", metavar="DAMPER.toml",
                         help="damper file to start from (default: the model's file in models/dampers/, "
                              "spencer1997.toml for modified_bouc_wen_voltage; docs/dampers.md)")
@@ -91,6 +95,8 @@ def command_line(args) -> str:
         words += ["--bootstrap", str(args.bootstrap)]
     if args.blocks is not None:
         words += ["--blocks", str(args.blocks)]
+    if args.residual:
+        words += ["--residual", str(args.residual)]
     for option in ("start", "out", "plot"):
         if getattr(args, option):
             words += [f"--{option}", getattr(args, option)]
@@ -112,6 +118,8 @@ def run(args) -> int:
     from .. import identify
     from ..dampers import MODELS as DAMPER_MODELS, load_damper
 
+    if args.residual < 0:
+        raise UserError(f"--residual: expected a number of hidden units of at least 1, got {args.residual}")
     if args.split and args.holdout is not None:
         raise UserError("--split: scores the split's upper part, give either --split or --holdout")
     if args.out:
@@ -129,31 +137,52 @@ def run(args) -> int:
     result = identify.identify(records, args.model, start=start, holdout=_holdout(args), rate=args.rate,
                                starts=args.starts, split=split, bootstrap=args.bootstrap, blocks=args.blocks)
     scores = identify.validate(result, checks, rate=args.rate, initial=args.initial)
+    grey = _grey_box(result, checks, args) if args.residual else None
     if args.out:
         date = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
         source = ("Identified by mrcontrol identify on " + date + " from "
                   + "; ".join(args.data) + ". Command: "
                   + command_line(args))
-        identify.write_damper_file(args.out, result, source, command_line(args), date, scores)
+        identify.write_damper_file(args.out, result, source, command_line(args), date, scores, grey)
     if args.plot:
         title = f"{args.model} fitted to {', '.join(Path(p).name for p in args.data)}"
         if result.split is not None:
             part = result.split
             value, unit = (part["threshold"] * 1e3, "mm") if part["unit"] == "m" else (part["threshold"], "Hz")
             title += f"\nscored, not fitted: the half-cycles at or above {value:.4g} {unit} ({part['quantity']})"
-        identify.draw_loops(args.plot, result.records, {"fitted": result.evaluation.predicted}, result.damper,
+        predictions = {"fitted": result.evaluation.predicted}
+        if grey is not None:
+            predictions["grey box"] = grey.evaluation.predicted
+        identify.draw_loops(args.plot, result.records, predictions, result.damper,
                             result.holdout, title=title, scored=result.masks[1] if result.split is not None else None,
                             validation=scores)
     if args.json:
-        print_json({**result.to_json(), "validation": [score.to_json() for score in scores]})
+        print_json({**result.to_json(), "validation": [score.to_json() for score in scores],
+                    **({"residual": grey.to_json()} if grey is not None else {})})
         return 0
-    print(_table(result, scores))
+    print(_table(result, scores, grey))
     if args.out:
         print(f"wrote {args.out}")
     return 0
 
 
-def _table(result, scores=()) -> str:
+def _grey_box(result, checks, args):
+    """The residual fitted on ``result``'s physical model, scored on its samples and the validation records."""
+    import dataclasses
+
+    from .. import identify
+
+    fit = identify.fit_residual(result.damper, list(result.records), list(result.masks[0]), args.residual,
+                                offsets=result.offsets)
+    predicted = tuple(identify.simulate(fit.damper, record, result.substeps, offset)
+                      for record, offset in zip(result.records, result.offsets))
+    evaluation = identify.score(list(result.records), predicted, masks=(list(result.masks[0]), list(result.masks[1])))
+    grey = dataclasses.replace(result, damper=fit.damper)
+    validation = tuple(identify.validate(grey, checks, rate=args.rate, initial=args.initial))
+    return identify.GreyBox(fit, evaluation, validation)
+
+
+def _table(result, scores=(), grey=None) -> str:
     from .. import identify
 
     evaluation = result.evaluation
@@ -179,4 +208,15 @@ def _table(result, scores=()) -> str:
     for score in scores:
         lines.append(f"{'validation':>16} {score.errors.rmse:>14.2f} {score.errors.nrmse:>12.4f} "
                      f"{score.preyield.rmse:>19.2f}  {score.file} (not fitted)")
+    if grey is not None:
+        fit = grey.fit
+        lines.append(f"grey box: the model above plus {fit.hidden} tanh units of {', '.join(fit.inputs)} "
+                     f"({fit.evaluations} evaluations, {fit.seconds:.1f} s; at most "
+                     f"{fit.network.residual_bound():.4g} N added)")
+        for label, errors in (("fit", grey.evaluation.fit), ("holdout", grey.evaluation.holdout),
+                              (f"pre-yield (<{identify.PREYIELD_VELOCITY:g} m/s)", grey.evaluation.preyield)):
+            lines.append(f"{label:>16} {errors.rmse:>14.2f} {errors.nrmse:>12.4f}")
+        for score in grey.validation:
+            lines.append(f"{'validation':>16} {score.errors.rmse:>14.2f} {score.errors.nrmse:>12.4f} "
+                         f"{score.preyield.rmse:>19.2f}  {score.file} (not fitted)")
     return "\n".join(lines)

@@ -3,7 +3,8 @@
 Models (all frozen dataclasses of SI parameters sharing the :class:`Damper` interface):
 :class:`PassiveDamper`, :class:`BinghamDamper`, :class:`BoucWenDamper`,
 :class:`ModifiedBoucWenDamper`, :class:`IdealMRDamper`, :class:`MRFluidValve`, and
-:class:`CommandLag` (a damper behind a first-order current driver). Parameter files in
+:class:`CommandLag` (a damper behind a first-order current driver) and :class:`ResidualNetwork` (a
+physical model plus a small learned residual: the grey box). Parameter files in
 ``models/dampers/`` are read by :func:`load_damper`. The band of force a damper gives
 between its lowest and highest command (for a semi-active law's constraints):
 :func:`instantaneous_band`, :func:`static_envelope`, :func:`passive_part`. See docs/dampers.md.
@@ -17,6 +18,7 @@ from .fluid import MRFluidValve
 from .lag import CommandLag
 from .models import (BinghamDamper, BoucWenDamper, IdealMRDamper, ModifiedBoucWenDamper, PassiveDamper,
                      VariableViscousDamper)
+from .residual import ResidualNetwork
 
 
 def inverse_model(damper: Damper, sample_time: float | None = None):
@@ -26,7 +28,7 @@ def inverse_model(damper: Damper, sample_time: float | None = None):
 
 __all__ = [
     "Damper", "PassiveDamper", "BinghamDamper", "BoucWenDamper", "ModifiedBoucWenDamper",
-    "IdealMRDamper", "MRFluidValve", "CommandLag", "VariableViscousDamper", "MODELS", "load_damper",
+    "IdealMRDamper", "MRFluidValve", "CommandLag", "ResidualNetwork", "VariableViscousDamper", "MODELS", "load_damper",
     "load_damper_with_meta", "inverse_model", "steady_cycle", "steps_per_period", "Cycle", "smooth_sign",
     "piecewise_linear", "instantaneous_band", "static_envelope", "passive_part",
 ]

@@ -22,6 +22,7 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from pathlib import Path
 from typing import Any
@@ -33,6 +34,7 @@ from .fluid import MRFluidValve
 from .lag import CommandLag
 from .models import (BinghamDamper, BoucWenDamper, IdealMRDamper, ModifiedBoucWenDamper, PassiveDamper,
                      VariableViscousDamper)
+from .residual import ResidualNetwork, grey_box, physical_part
 
 __all__ = ["MODELS", "load_damper", "load_damper_with_meta"]
 
@@ -46,6 +48,7 @@ MODELS: dict[str, tuple[type[Damper], str, str]] = {
     "ideal_mr": (IdealMRDamper, "current", "A"),
     "mr_fluid_valve": (MRFluidValve, "current", "A"),
     "variable_viscous": (VariableViscousDamper, "coefficient", "N s/m"),
+    "grey_box": (ResidualNetwork, "", ""),   # a physical table and a network table (docs/dampers.md)
 }
 
 
@@ -93,7 +96,14 @@ def load_damper_with_meta(path: str | Path, overrides: tuple[tuple[str, Any], ..
         params.set_key(data, key, value, path)
     section = params.Section(data, path)
     meta = section.meta()
+    return _damper(section), meta
+
+
+def _damper(section: params.Section) -> Damper:
+    """The damper of one table of a file (the file itself, or a grey-box file's ``physical`` table)."""
     model = section.string("model", choices=tuple(MODELS))
+    if model == "grey_box":
+        return _grey_box(section)
     cls, command_name, command_unit = MODELS[model]
     values: dict[str, Any] = {}
     if cls is not PassiveDamper:
@@ -108,15 +118,40 @@ def load_damper_with_meta(path: str | Path, overrides: tuple[tuple[str, Any], ..
     lagged = model == "modified_bouc_wen_voltage"
     time_constant = section.positive("time_constant", "s") if lagged else None
     section.done()
-    try:
+    with _where(section):
         damper = cls(**values, **({"name": model} if not lagged else {}))
         if time_constant is not None:  # the lagged model
             damper = CommandLag(inner=dataclasses.replace(damper, name="modified_bouc_wen_psi"),
                                 time_constant=time_constant, name=model)
-    except UserError as error:  # a check across keys (rod_diameter < piston_diameter): the file and the key
-        where = f"key '{error.parameter}': " if error.parameter else ""
+    return damper
+
+
+def _grey_box(section: params.Section) -> Damper:
+    """``model = "grey_box"``: the ``physical`` table's damper plus the ``network`` table's residual
+    (:class:`~mrcontrol.dampers.ResidualNetwork`), inside the physical model's current-driver lag if it has one."""
+    physical = _damper(section.section("physical"))
+    network = section.section("network")
+    values: dict[str, Any] = {"inputs": network.strings("inputs"), "input_mean": network.numbers("input_mean", ""),
+              "input_scale": network.numbers("input_scale", ""), "input_low": network.numbers("input_low", ""),
+              "input_high": network.numbers("input_high", ""),
+              "hidden_weights": network.numbers("hidden_weights", ""),
+              "hidden_bias": network.numbers("hidden_bias", ""),
+              "output_weights": network.numbers("output_weights", ""),
+              "output_bias": network.number("output_bias", ""), "output_scale": network.positive("output_scale", "N")}
+    network.done()
+    section.done()
+    with _where(section):   # behind a lag the residual reads the lagged command, as the physical model does
+        return grey_box(physical, ResidualNetwork(inner=physical_part(physical), **values))
+
+
+@contextlib.contextmanager
+def _where(section: params.Section):
+    """A check across keys (rod_diameter < piston_diameter) as a ParameterError naming the file and the key."""
+    try:
+        yield
+    except UserError as error:
+        where = f"key '{section.key(error.parameter)}': " if error.parameter else ""
         raise params.ParameterError(f"{section.file}: {where}{error.problem}") from None
-    return damper, meta
 
 
 def load_damper(path: str | Path, overrides: tuple[tuple[str, Any], ...] = ()) -> Damper:

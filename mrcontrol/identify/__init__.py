@@ -21,7 +21,8 @@ the standard errors come from the same Jacobian at the optimum.
 Instead of the held-out tail, ``split`` fits the samples of the stroke's half-cycles below a
 frequency or an amplitude and scores the others (:mod:`~.split`). :func:`validate` and
 :func:`score_record` score a damper on records it was not fitted on (:mod:`~.validate`), and
-``bootstrap`` resamples blocks of the fitted samples for parameter intervals (:mod:`~.bootstrap`).
+``bootstrap`` resamples blocks of the fitted samples for parameter intervals (:mod:`~.bootstrap`);
+:func:`fit_residual` adds a small learned residual to a fitted model, the grey box (:mod:`~.residual`).
 
 Which parameters are fitted (:data:`FITTED`): the Bouc-Wen ``A`` and ``n`` are held at the
 start's values, because ``(alpha, A, gamma, beta)`` and ``(s alpha, A / s, s^(n-1) gamma,
@@ -42,10 +43,11 @@ from .bootstrap import BLOCKS, LEVEL, Bootstrap, block_bootstrap, block_weights
 from .fit import (BOUNDS, DAMPER_FOLDER, FIT_RATE, FITTED, FORCE_COEFFICIENTS, RELATIVE_UPPER, STARTS,
                   SUBSTEP_TOLERANCE, Identification, default_start, identify)
 from .model import (MAX_SUBSTEPS, PREYIELD_VELOCITY, STEP_RATE, Errors, FitEvaluation, evaluate, holdout_masks,
-                    holdout_start, parameter_unit, parameter_values, score, simulate, substeps_for)
-from .output import command_levels, damper_file_text, draw_loops, held_out_text, write_damper_file
+                    holdout_start, parameter_unit, parameter_values, score, simulate, substeps_for, trajectory)
+from .output import GreyBox, command_levels, damper_file_text, draw_loops, held_out_text, write_damper_file
 from .records import (MIN_FITTED_SAMPLES, MIN_ROWS, QUANTITIES, REQUIRED, Column, Record, decimation_factor,
                       parse_columns, read_record)
+from .residual import ResidualFit, default_inputs, fit_residual
 from .split import GATE, KINDS, HalfCycles, Split, half_cycles, parse_split, reversals, split_masks
 from .validate import INITIAL, OFFSET_BOX, Score, score_record, validate
 
@@ -53,9 +55,10 @@ __all__ = [
     "BLOCKS", "BOUNDS", "DAMPER_FOLDER", "FIT_RATE", "FITTED", "FORCE_COEFFICIENTS", "GATE", "INITIAL", "KINDS",
     "LEVEL", "MAX_SUBSTEPS", "MIN_FITTED_SAMPLES", "MIN_ROWS", "OFFSET_BOX", "PREYIELD_VELOCITY", "QUANTITIES",
     "RELATIVE_UPPER", "REQUIRED", "STARTS", "STEP_RATE", "SUBSTEP_TOLERANCE", "Bootstrap", "Column", "Errors",
-    "FitEvaluation", "HalfCycles", "Identification", "Record", "Score", "Split", "block_bootstrap", "block_weights",
-    "command_levels", "damper_file_text", "decimation_factor", "default_start", "draw_loops", "evaluate",
-    "half_cycles", "held_out_text", "holdout_masks", "holdout_start", "identify", "parameter_unit",
-    "parameter_values", "parse_columns", "parse_split", "read_record", "reversals", "score", "score_record",
-    "simulate", "split_masks", "substeps_for", "validate", "write_damper_file",
+    "FitEvaluation", "GreyBox", "HalfCycles", "Identification", "Record", "ResidualFit", "Score", "Split",
+    "block_bootstrap", "block_weights", "command_levels", "damper_file_text", "decimation_factor", "default_inputs",
+    "default_start", "draw_loops", "evaluate", "fit_residual", "half_cycles", "held_out_text", "holdout_masks",
+    "holdout_start", "identify", "parameter_unit", "parameter_values", "parse_columns", "parse_split", "read_record",
+    "reversals", "score", "score_record", "simulate", "split_masks", "substeps_for", "trajectory", "validate",
+    "write_damper_file",
 ]

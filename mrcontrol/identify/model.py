@@ -14,7 +14,7 @@ from .records import Record
 
 __all__ = ["MAX_SUBSTEPS", "PREYIELD_VELOCITY", "STEP_RATE", "Errors", "FitEvaluation", "evaluate", "holdout_masks",
            "holdout_start", "parameter_unit", "parameter_values", "record_initial_state", "record_inputs",
-           "record_step_function", "score", "simulate", "substeps_for", "with_parameters"]
+           "record_step_function", "score", "simulate", "substeps_for", "trajectory", "with_parameters"]
 
 #: Upper bound of ``rate * step`` for the RK4 sub-step, ``rate`` the model's fastest
 #: internal dynamics at the start (Damper.fastest_rate over the record's range, a
@@ -160,15 +160,24 @@ def simulate(damper: Damper, record: Record, substeps: int | None = None, offset
     >>> round(float(force.max()), 3)   # 1000 N s/m * 2 pi 0.01 m/s
     62.832
     """
+    return trajectory(damper, record, substeps, offset)[1]
+
+
+def trajectory(damper: Damper, record: Record, substeps: int | None = None, offset: float = 0.0
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """``(states, force)`` of ``damper`` driven by the record: its internal states at every sample
+    ``(len(state_names), len(record))`` and its force there (N)."""
     substeps = substeps or substeps_for(damper, [record])
     sample = record_step_function(damper, record.sample_time, substeps)
     run = sample.mapaccum("record", len(record) - 1, [0], [0])
     last = damper.function()
-    states, forces = run(record_initial_state(damper, record, offset), record_inputs(record), casadi.DM(0, 1))
-    states = np.asarray(states)
-    final_state = states[:, -1] if states.size else np.zeros(0)
-    final = last(final_state, record.displacement[-1], record.velocity[-1], record.command[-1])[1]
-    return np.append(np.asarray(forces).ravel(), float(final))
+    start = record_initial_state(damper, record, offset)
+    states, forces = run(start, record_inputs(record), casadi.DM(0, 1))
+    count = len(damper.state_names)
+    states = np.hstack([np.reshape(np.asarray(start, float), (count, 1)),
+                        np.asarray(states).reshape(count, len(record) - 1)])
+    final = last(states[:, -1], record.displacement[-1], record.velocity[-1], record.command[-1])[1]
+    return states, np.append(np.asarray(forces).ravel(), float(final))
 
 
 # -- errors -------------------------------------------------------------------------

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -10,10 +11,11 @@ import numpy as np
 from ..dampers import Damper
 from ..fileio import atomic_write, figure_format
 from .fit import Identification
-from .model import PREYIELD_VELOCITY, holdout_start, parameter_unit, parameter_values
+from .model import PREYIELD_VELOCITY, FitEvaluation, holdout_start, parameter_unit, parameter_values
+from .residual import ResidualFit
 from .validate import Score
 
-__all__ = ["command_levels", "damper_file_text", "draw_loops", "held_out_text", "write_damper_file"]
+__all__ = ["GreyBox", "command_levels", "damper_file_text", "draw_loops", "held_out_text", "write_damper_file"]
 
 
 # -- the figure ---------------------------------------------------------------------------
@@ -106,14 +108,16 @@ def _loops(row, record, window: slice, chosen: np.ndarray, force: np.ndarray, da
 
 # -- the file ---------------------------------------------------------------------------
 def damper_file_text(result: Identification, source: str, command_line: str, date: str,
-                     validation: Sequence[Score] = ()) -> str:
+                     validation: Sequence[Score] = (), residual: GreyBox | None = None) -> str:
     """The damper parameter file of a fit, in the format :func:`mrcontrol.dampers.load_damper` reads.
 
     Every parameter in SI with its unit; a fitted one with its bounds and standard error
     (in a comment on its line and in ``[meta].notes``), a held one marked so. With a block
     bootstrap, each ``FIT:`` line ends with the bootstrap's interval and standard error (the one
     :func:`mrcontrol.study.uncertainty.standard_errors` reads: the last on the line). The errors of
-    each ``validation`` record (:mod:`~.validate`) follow, one ``VALIDATION:`` note each.
+    each ``validation`` record (:mod:`~.validate`) follow, one ``VALIDATION:`` note each. With a
+    ``residual`` (:class:`GreyBox`) the file is the grey box: ``model = "grey_box"``, the physical
+    model's keys as its ``[physical]`` table, the network's as ``[network]``, and the grey box's errors.
     """
     damper = result.damper
     values = parameter_values(damper)
@@ -169,13 +173,69 @@ def damper_file_text(result: Identification, source: str, command_line: str, dat
                      f"standard deviation, the interval their {boot.level * 100:g} % percentiles"
                      + (f" ({boot.failed} refits failed and are left out)." if boot.failed else "."))
     notes += [score.note() for score in validation]
+    name = result.model
+    if residual is not None:
+        lines = [f"# grey_box damper: a {result.model} model identified by mrcontrol identify from measured records, "
+                 "plus a residual network fitted to its force error; SI units.", lines[1],
+                 'model = "grey_box"', "", "[physical]", *lines[2:], "", "[network]",
+                 *residual.lines()]
+        notes += residual.notes()
+        name = f"grey_box ({result.model} and a {residual.fit.hidden}-unit residual network)"
     lines += ["", "[meta]",
-              f'name = "{result.model} identified from {", ".join(Path(r.file).name for r in result.records)}"',
+              f'name = "{name} identified from {", ".join(Path(r.file).name for r in result.records)}"',
               f"source = {_toml_string(source)}",
               "notes = ["]
     lines += [f"  {_toml_string(note)}," for note in notes]
     lines += ["]", f"# written {date}", ""]
     return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class GreyBox:
+    """A fitted residual (:class:`~.residual.ResidualFit`) with the grey box's errors on the fit's samples and
+    on each validation record: what a grey-box file writes beside its physical model's."""
+
+    fit: ResidualFit
+    evaluation: FitEvaluation
+    validation: tuple[Score, ...] = ()
+
+    def lines(self) -> list[str]:
+        """The ``[network]`` table's keys."""
+        network = self.fit.network
+
+        def numbers(values) -> str:
+            return "[" + ", ".join(repr(float(v)) for v in values) + "]"
+        return ["inputs = [" + ", ".join(f'"{name}"' for name in network.inputs) + "]   "
+                "# SI: m, m/s, the command's unit, the states' own",
+                f"input_mean = {numbers(network.input_mean)}",
+                f"input_scale = {numbers(network.input_scale)}",
+                f"input_low = {numbers(network.input_low)}   # the range fitted: each input held within it",
+                f"input_high = {numbers(network.input_high)}",
+                f"hidden_weights = {numbers(network.hidden_weights)}   # {self.fit.hidden} rows of "
+                f"{len(network.inputs)}",
+                f"hidden_bias = {numbers(network.hidden_bias)}",
+                f"output_weights = {numbers(network.output_weights)}",
+                f"output_bias = {float(network.output_bias)!r}",
+                f"output_scale = {float(network.output_scale)!r}   # N",
+                ]
+
+    def notes(self) -> list[str]:
+        """The grey box's ``FIT:`` notes and its ``VALIDATION:`` ones."""
+        fit, evaluation = self.fit, self.evaluation
+        return [f"FIT: residual network (mrcontrol.identify.residual): {fit.hidden} tanh units of "
+                f"{', '.join(fit.inputs)}, fitted on the physical model's {fit.samples} fitted samples "
+                f"(rmse {fit.rmse_before:.4g} -> {fit.rmse_after:.4g} N), {fit.evaluations} evaluations, "
+                f"{fit.seconds:.1f} s; it adds at most {fit.network.residual_bound():.4g} N to the physical force.",
+                f"FIT: grey box errors: fit rmse {evaluation.fit.rmse:.4g} N (nrmse {evaluation.fit.nrmse:.4g}), "
+                f"held-out rmse {evaluation.holdout.rmse:.4g} N (nrmse {evaluation.holdout.nrmse:.4g}), pre-yield "
+                f"rmse {evaluation.preyield.rmse:.4g} N (the physical model's alone: the FIT lines above).",
+                *(f"GREY BOX {score.note()}" for score in self.validation)]
+
+    def to_json(self) -> dict:
+        """The ``residual`` entry of ``mrcontrol identify --residual N --json``."""
+        return {**self.fit.to_json(), "fit": self.evaluation.fit.to_json(),
+                "holdout": self.evaluation.holdout.to_json(), "preyield": self.evaluation.preyield.to_json(),
+                "validation": [score.to_json() for score in self.validation]}
 
 
 def held_out_text(result: Identification) -> str:
@@ -194,7 +254,7 @@ def _toml_string(text: str) -> str:
 
 
 def write_damper_file(path: str | Path, result: Identification, source: str, command_line: str, date: str,
-                      validation: Sequence[Score] = ()) -> None:
+                      validation: Sequence[Score] = (), residual: GreyBox | None = None) -> None:
     """Write :func:`damper_file_text` whole or not at all."""
     with atomic_write(path) as stream:
-        stream.write(damper_file_text(result, source, command_line, date, validation))
+        stream.write(damper_file_text(result, source, command_line, date, validation, residual))
