@@ -235,6 +235,7 @@ def test_the_cache_key_is_the_optimums_not_the_warm_starts():
     assert key(objective={**RIDE, "force": 2e-6}) != base
     assert key(options=BoundOptions(shooting="single")) != base
     assert key(options=BoundOptions(shooting="ddp", max_iterations=10)) != base
+    assert key(options=BoundOptions(shooting="ddp", tolerance=1e-5)) != base
 
 
 def test_a_study_reads_its_bound_back_whatever_the_warm_start(monkeypatch, tmp_path, solve_counter):
@@ -261,6 +262,8 @@ def test_a_study_reads_its_bound_back_whatever_the_warm_start(monkeypatch, tmp_p
     ({"shooting": "ddp", "hessian": "gauss-newton"}, "hessian 'gauss-newton' is multiple shooting's"),
     ({"shooting": "ddp", "hessian": "limited-memory"}, "shooting = 'ddp' takes none"),
     ({"shooting": "newton"}, "shooting must be one of multiple, single, ddp"),
+    ({"tolerance": 1e-6}, "tolerance is single shooting's and iLQR's"),
+    ({"shooting": "single", "tolerance": 1.5}, r"tolerance must be a fraction of the objective in \(0, 1\)"),
 ])
 def test_bad_ddp_options_are_refused(keys, words):
     with pytest.raises(UserError, match=words):
@@ -303,3 +306,19 @@ def test_the_half_cars_two_held_commands_agree_with_single_shooting():
     assert np.all((ddp.commands >= limits[0][:, None]) & (ddp.commands <= limits[1][:, None]))
     assert ddp.objective < objective_value(study.run(scenario, "MR-LQG", options=RunOptions(compile=False)),
                                            bound.problem.objective)
+
+
+@pytest.mark.parametrize("shooting", ["single", "ddp"])
+def test_a_looser_tolerance_stops_sooner_and_above_the_tighter_optimum(shooting):
+    """The design key ``tolerance``: on 0.3 s of the Shen damper, 1e-3 of the objective stops in fewer iterations
+    than the default, at an objective no lower than the default's and within 1 % of it (each solver's stopping
+    rule: an iteration gaining less than that fraction)."""
+    loop = ClosedLoop(SOSTHENE, dampers={"wheel": SHEN}, controller=Passive())
+    time, road = iso_road(loop, 0.3)
+    tight = solve_bound(loop, time, road, RIDE, options=BoundOptions(shooting=shooting))
+    loose = solve_bound(loop, time, road, RIDE, options=BoundOptions(shooting=shooting, tolerance=1e-3))
+    assert loose.iterations < tight.iterations
+    assert tight.objective <= loose.objective * (1 + 1e-9)
+    assert loose.objective == pytest.approx(tight.objective, rel=1e-2)
+    study = load_study(ROOT / "designs/stutz2011.toml").with_values({"designs.bound.tolerance": 1e-6})
+    assert study.designs["bound"].controller.options.tolerance == 1e-6

@@ -160,6 +160,14 @@ def test_a_grey_box_file_with_a_bad_network_is_refused_naming_the_key(grey_file,
         load_damper(bad)
 
 
+def test_a_negative_residual_is_refused_in_one_line_before_the_fit(grey_file, capsys):
+    csv = grey_file[0] / "rig.csv"
+    assert main(["identify", str(csv), "--model", "bingham", "--columns", COLUMNS, "--residual", "-2"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.endswith("--residual: expected a number of hidden units (0: none), got -2")
+    assert "Traceback" not in error and len(error.splitlines()) == 1
+
+
 def test_the_shipped_grey_box_runs_compiled_in_the_closed_loop_and_its_inverse():
     """models/dampers/dyke_grey_box.toml (identify --residual 16 on Dyke's record) in place of the identified
     damper of designs/identified_quarter.toml: compiled and on the virtual machine alike, and other than the

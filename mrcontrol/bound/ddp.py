@@ -25,7 +25,8 @@ dropped). Each iteration is
    decreased after an accepted step and increased after a failed search, by the schedule of Tassa et al.'s
    iLQG code (factor 1.6, growing while it fails; ``mu`` within ``[MU_MIN, MU_MAX]``).
 
-It stops where a full step (``alpha = 1``) improves the objective by less than :data:`DDP_TOLERANCE` of it,
+It stops where a full step (``alpha = 1``) improves the objective by less than :data:`DDP_TOLERANCE` of it
+(the design's ``tolerance``, if given),
 or where the model expects less than that (docs/controllers.md: measured). As in single shooting every iterate
 is a run the evaluator could make (the commands within range, the states those of the step run forward): no
 trial state leaves the stiff damper's dynamics; unlike it, each iteration takes a Newton-like step in all
@@ -337,6 +338,7 @@ def solve_window(window: Window, options: BoundOptions, compile: bool = False, s
         raise UserError("clairvoyant bound: the periodic optimum needs shooting = 'multiple': its start state is "
                         "a variable")
     hold, max_iterations = options.command_hold, options.max_iterations
+    tolerance = options.tolerance or DDP_TOLERANCE
     steps = window.steps
     block = blocks(steps, hold)
     warm = held(window.commands, hold)[:, block]
@@ -365,7 +367,7 @@ def solve_window(window: Window, options: BoundOptions, compile: bool = False, s
         step, gain, linear, quadratic = sweeps.backward(states, commands, mu)
         if not (math.isfinite(linear) and math.isfinite(quadratic)):
             raise UserError(f"clairvoyant bound: the backward sweep met a non-finite cost-to-go ({steps} samples)")
-        if -(linear + quadratic) <= DDP_TOLERANCE * abs(cost):   # the model expects no gain (a cost of 0: none)
+        if -(linear + quadratic) <= tolerance * abs(cost):   # the model expects no gain (a cost of 0: none)
             status = "Solve_Succeeded"
             break
         accepted = False
@@ -391,7 +393,7 @@ def solve_window(window: Window, options: BoundOptions, compile: bool = False, s
         factor = min(factor / MU_FACTOR, 1 / MU_FACTOR)
         mu = max(mu * factor, MU_MIN)
         # (a short step's small gain says the search was cut, not that the optimum is near)
-        if alpha == 1.0 and improvement < DDP_TOLERANCE * abs(cost):
+        if alpha == 1.0 and improvement < tolerance * abs(cost):
             status = "Solve_Succeeded"
             break
     values = offset[:, None] + span[:, None] * commands[:, :steps]

@@ -125,6 +125,11 @@ class BoundOptions:
         commands alone) or ``ddp`` (box-constrained iLQR on the commands alone, its own Gauss-Newton
         model of the objective); for the last two ``max_iterations`` is the solver's limit and
         ``hessian`` does not apply.
+    tolerance : float, optional
+        ``single`` and ``ddp``: the solver stops where an iteration improves the objective by less than this
+        fraction of it (default :data:`~mrcontrol.bound.single.SINGLE_TOLERANCE`,
+        :data:`~mrcontrol.bound.ddp.DDP_TOLERANCE`); a looser one stops sooner, above the bound by about as
+        much (docs/controllers.md measures it on the rigid half car).
     """
 
     window: float | None = None
@@ -135,6 +140,7 @@ class BoundOptions:
     command_hold: int = 1
     solver_substeps: int | None = None
     shooting: str = "multiple"
+    tolerance: float | None = None
 
     def __post_init__(self):
         window, overlap = self.window, self.overlap
@@ -156,6 +162,14 @@ class BoundOptions:
             solver = "L-BFGS-B" if self.shooting == "single" else "iLQR: its own Gauss-Newton model"
             raise UserError(f"clairvoyant: hessian {self.hessian!r} is multiple shooting's (IPOPT's); shooting = "
                             f"{self.shooting!r} takes none ({solver})")
+        if self.tolerance is not None:
+            if self.shooting == "multiple":
+                raise UserError("clairvoyant: tolerance is single shooting's and iLQR's (L-BFGS-B's ftol, iLQR's "
+                                "stop); multiple shooting (IPOPT) has its own")
+            if not (math.isfinite(self.tolerance) and 0 < self.tolerance < 1):
+                raise UserError(f"clairvoyant: tolerance must be a fraction of the objective in (0, 1), got "
+                                f"{self.tolerance!r}")
+            object.__setattr__(self, "tolerance", float(self.tolerance))
         object.__setattr__(self, "smoothing", float(self.smoothing))
         object.__setattr__(self, "command_hold", int(self.command_hold))
         if self.solver_substeps is not None:
@@ -179,6 +193,8 @@ class BoundOptions:
             arguments["hessian"] = section.string("hessian", choices=HESSIANS)
         if "shooting" in section:
             arguments["shooting"] = section.string("shooting", choices=SHOOTINGS)
+        if "tolerance" in section:
+            arguments["tolerance"] = section.positive("tolerance", "")
         return cls(**arguments)
 
     def solver_keys(self) -> dict[str, Any]:

@@ -147,8 +147,8 @@ def solve_window(window: Window, options: BoundOptions, compile: bool = False, s
     history: list[float] = []
     result = scipy.optimize.minimize(cost, start, jac=True, method="L-BFGS-B", bounds=bounds,
                                      callback=lambda intermediate_result: history.append(intermediate_result.fun),
-                                     options={"maxiter": max_iterations, "maxcor": 20, "ftol": SINGLE_TOLERANCE,
-                                              "gtol": 1e-9})
+                                     options={"maxiter": max_iterations, "maxcor": 20,
+                                              "ftol": options.tolerance or SINGLE_TOLERANCE, "gtol": 1e-9})
     values = commands_of(result.x)
     iterations = int(result.get("nit", 0))   # (none where every command is fixed)
     status = "Solve_Succeeded" if result.success else ("Maximum_Iterations_Exceeded" if iterations >= max_iterations

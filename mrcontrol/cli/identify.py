@@ -119,7 +119,7 @@ def run(args) -> int:
     from ..dampers import MODELS as DAMPER_MODELS, load_damper
 
     if args.residual < 0:
-        raise UserError(f"--residual: expected a number of hidden units of at least 1, got {args.residual}")
+        raise UserError(f"--residual: expected a number of hidden units (0: none), got {args.residual}")
     if args.split and args.holdout is not None:
         raise UserError("--split: scores the split's upper part, give either --split or --holdout")
     if args.out:

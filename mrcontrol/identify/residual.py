@@ -155,7 +155,7 @@ def fit_residual(damper: Damper, records: list[Record], fitted: list[np.ndarray]
     from scipy.optimize import least_squares
 
     if hidden < 1:
-        raise UserError(f"--residual: expected at least 1 hidden unit, got {hidden}")
+        raise UserError(f"residual network: expected at least 1 hidden unit, got {hidden}")
     inputs = tuple(inputs or default_inputs(damper))
     started = time.perf_counter()
     offsets = offsets or (0.0,) * len(records)
@@ -166,8 +166,8 @@ def fit_residual(damper: Damper, records: list[Record], fitted: list[np.ndarray]
         targets.append((record.force - force)[mask])
     features, target = np.vstack(rows), np.concatenate(targets)
     if len(target) <= 2 * hidden * (len(inputs) + 2):
-        raise UserError(f"--residual {hidden}: {len(target)} fitted samples are too few for its "
-                        f"{hidden * (len(inputs) + 2) + 1} weights")
+        raise UserError(f"residual network of {hidden} hidden units: {len(target)} fitted samples are too few for "
+                        f"its {hidden * (len(inputs) + 2) + 1} weights")
     mean, scale = features.mean(axis=0), features.std(axis=0)
     scale = np.where(scale > 0, scale, 1.0)   # an input constant over the fitted samples: centred only
     spread = float(target.std()) or 1.0
