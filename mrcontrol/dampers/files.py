@@ -131,13 +131,11 @@ def _grey_box(section: params.Section) -> Damper:
     (:class:`~mrcontrol.dampers.ResidualNetwork`), inside the physical model's current-driver lag if it has one."""
     physical = _damper(section.section("physical"))
     network = section.section("network")
-    values: dict[str, Any] = {"inputs": network.strings("inputs"), "input_mean": network.numbers("input_mean", ""),
-              "input_scale": network.numbers("input_scale", ""), "input_low": network.numbers("input_low", ""),
-              "input_high": network.numbers("input_high", ""),
-              "hidden_weights": network.numbers("hidden_weights", ""),
-              "hidden_bias": network.numbers("hidden_bias", ""),
-              "output_weights": network.numbers("output_weights", ""),
-              "output_bias": network.number("output_bias", ""), "output_scale": network.positive("output_scale", "N")}
+    values: dict[str, Any] = {"inputs": network.strings("inputs")}
+    for key in ("input_mean", "input_scale", "input_low", "input_high", "hidden_weights", "hidden_bias",
+                "output_weights"):
+        values[key] = network.numbers(key, "")   # each input's own SI unit (docs/dampers.md)
+    values.update(output_bias=network.number("output_bias", ""), output_scale=network.positive("output_scale", "N"))
     network.done()
     section.done()
     with _where(section):   # behind a lag the residual reads the lagged command, as the physical model does

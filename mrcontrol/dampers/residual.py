@@ -4,8 +4,8 @@
 network's inputs — the stroke ``x``, the stroke velocity ``v``, the command ``u`` the physical model
 sees and any of its internal states (the Bouc-Wen variable ``h``, the internal displacement ``y``) —
 each held within the range it was fitted on and standardised by ``m`` and ``d`` (the fitting samples'
-mean and spread), ``W1, b1`` a hidden layer of
-``tanh`` units, ``w2, b2`` the output layer and ``s`` the force scale (N). The residual adds no state:
+mean and spread), ``W1, b1`` a hidden layer of ``tanh`` units, ``w2, b2`` the output layer and ``s``
+the force scale (N). The residual adds no state:
 the physical model's dynamics are kept as they are, so its sub-step, its state limits and its
 inverse model still hold, and the whole is CasADi operations, so that it runs inside the compiled
 closed loop and the generic inverse model (:meth:`~mrcontrol.dampers.Damper.inverse_command`). Its
@@ -108,8 +108,7 @@ class ResidualNetwork(Damper):
                 raise UserError(f"expected {size} numbers ({count} inputs, {hidden} hidden units), got {len(values)}",
                                 parameter=key)
         values = (*self.input_mean, *self.input_scale, *self.input_low, *self.input_high, *self.hidden_weights,
-                  *self.hidden_bias,
-                  *self.output_weights, self.output_bias, self.output_scale)
+                  *self.hidden_bias, *self.output_weights, self.output_bias, self.output_scale)
         if hidden == 0 or not all(math.isfinite(v) for v in values):
             raise UserError("expected finite numbers and at least one hidden unit", parameter="network")
         if min(self.input_scale) <= 0 or self.output_scale <= 0:
