@@ -10,8 +10,8 @@ the first 70 % to fit, the next 15 % to choose (the network's epochs), the last 
   standardised on the fitting part; its epochs chosen by the error on the choosing part (the weights of the best
   epoch kept); and the same network without the actuator acceleration ``A``, which no car's ECU has;
 - **the grey boxes** (``identify --residual N``, :mod:`mrcontrol.identify.residual`): the fitted modified Bouc-Wen
-  model plus a residual network of 4, 8 or 16 ``tanh`` units of its stroke, velocity, lagged command and states,
-  fitted on the same first 70 %; the size to take is the one of least error on the choosing part;
+  model plus a residual network of 4, 8 or 16 ``tanh`` units of its stroke, velocity, lagged command and
+  hysteretic state, fitted on the same first 70 %; the size to take is the one of least error on the choosing part;
 - **the physical models** of ``mrcontrol identify``: the modified Bouc-Wen model with voltage dependence and the
   Bingham model, fitted on the first 70 % (``holdout = 0.3``, decimated to the fit's rate, as ``identify`` does),
   then run over the whole record from its start (a causal model: its state carried) and scored at the record's

@@ -194,7 +194,7 @@ def test_the_shipped_grey_box_runs_compiled_in_the_closed_loop_and_its_inverse()
     def force(state, stroke, velocity, psi):
         return float(function(np.append(state[:2], psi), stroke, velocity, psi)[1])
 
-    worst, excursions = 0.0, []   # measured: worst 3 N; excursions up to 347 N (docs/dampers.md)
+    worst, excursions = 0.0, []   # measured: worst 1.35 N; excursions up to 461 N (docs/dampers.md)
     for _ in range(100):
         state = np.array([generator.uniform(-0.02, 0.02), generator.uniform(-0.01, 0.01), generator.uniform(low, high)])
         stroke, velocity = generator.uniform(-0.02, 0.02), generator.uniform(-0.3, 0.3)

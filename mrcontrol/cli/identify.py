@@ -61,8 +61,9 @@ def add_parser(subparsers) -> None:
                         help="the bootstrap's contiguous blocks per record (default 20)")
     parser.add_argument("--residual", type=int, default=0, metavar="N",
                         help="the grey box: after the physical fit, fit a network of N tanh units of the stroke, "
-                             "velocity, command and the model's states to its force error on the same samples, and "
-                             "score the sum beside it; --out writes it (model = 'grey_box', docs/dampers.md)")
+                             "velocity, command and the model's bounded states to its force error on the same "
+                             "samples, and score the sum beside it; --out writes it (model = 'grey_box', "
+                             "docs/dampers.md)")
     parser.add_argument("--start", metavar="DAMPER.toml",
                         help="damper file to start from (default: the model's file in models/dampers/, "
                              "spencer1997.toml for modified_bouc_wen_voltage; docs/dampers.md)")

@@ -3,7 +3,8 @@
 After :func:`~.fit.identify` the physical model is fixed; driven by the measured displacement and
 command, its states and force along each record do not depend on any force added to it (a damper's
 force is its output, not an input of its states). So the residual ``F_measured - F_physical`` is a plain
-regression on each sample's stroke, stroke velocity, (lagged) command and the model's internal states,
+regression on each sample's stroke, stroke velocity, (lagged) command and the model's bounded states
+(:func:`default_inputs`),
 fitted on the same samples the physical model was (the held-out tail or a split's scored part never
 seen), and the grey box (:class:`~mrcontrol.dampers.ResidualNetwork`) is the physical model plus it,
 scored like any damper.
@@ -98,13 +99,21 @@ class ResidualFit:
 
 
 def default_inputs(damper: Damper) -> tuple[str, ...]:
-    """Stroke, stroke velocity, the command the physical model sees and each of its states.
+    """Stroke, stroke velocity, the command the physical model sees and each of its states that has an invariant
+    range (:meth:`~mrcontrol.dampers.Damper.state_limits`: the Bouc-Wen variable).
+
+    A state without one is left out: the modified Bouc-Wen model's internal displacement ``y`` carries the initial
+    ``y - x`` fitted to the record (0.1 m on Dyke's, a mode of minutes), so its value on the rig says nothing of
+    its value in a car, which starts at rest; the hysteretic variable means the same in both.
 
     >>> from mrcontrol.dampers import load_damper
     >>> default_inputs(load_damper("spencer1997"))
-    ('stroke', 'velocity', 'command', 'y', 'h')
+    ('stroke', 'velocity', 'command', 'h')
     """
-    return ("stroke", "velocity", "command", *physical_part(damper).state_names)
+    inner = physical_part(damper)
+    bounded = [name for name, (low, high) in zip(inner.state_names, inner.state_limits())
+               if np.isfinite(low) and np.isfinite(high)]
+    return ("stroke", "velocity", "command", *bounded)
 
 
 def _features(damper: Damper, record: Record, states: np.ndarray, inputs: tuple[str, ...]) -> np.ndarray:
