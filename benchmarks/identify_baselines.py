@@ -127,7 +127,7 @@ def physical(columns: dict) -> list[dict]:
             continue
         for hidden in GREY_BOX_UNITS:   # the grey box: the same physical fit plus a residual on the same samples
             fit = identify.fit_residual(result.damper, list(result.records), list(result.masks[0]), hidden,
-                                        offsets=result.offsets)
+                                        offsets=result.offsets, substeps=result.substeps)
             dampers.append((f"grey box: {model} + {hidden} tanh units of {', '.join(fit.inputs)}, fitted on the "
                             f"first 70 % ({hidden * (len(fit.inputs) + 2) + 1} weights)", fit.damper,
                             result.seconds + fit.seconds))

@@ -20,6 +20,7 @@ import pytest
 from mrcontrol import identify
 from mrcontrol.cli import main
 from mrcontrol.dampers import CommandLag, ResidualNetwork, load_damper
+from mrcontrol.errors import UserError
 from mrcontrol.params import ParameterError
 from mrcontrol.study import RunOptions, load_study
 
@@ -103,6 +104,13 @@ def test_a_residual_fitted_on_a_known_model_reaches_the_noise_floor():
     assert np.sqrt(np.mean(before**2)) > 10 * floor
     assert np.sqrt(np.mean(after**2)) < 1.2 * floor
     assert fit.rmse_after < 0.2 * fit.rmse_before
+
+
+def test_fit_residual_refuses_an_input_the_model_has_not():
+    bingham = load_damper("spencer1997_bingham")
+    record, _ = synthetic_record(bingham, 9, duration=0.5)
+    with pytest.raises(UserError, match=r"expected inputs among stroke, velocity, command, got \['speed'\]"):
+        identify.fit_residual(bingham, [record], [np.ones(len(record), bool)], 2, inputs=("speed",))
 
 
 @pytest.fixture(scope="module")
@@ -194,7 +202,7 @@ def test_the_shipped_grey_box_runs_compiled_in_the_closed_loop_and_its_inverse()
     def force(state, stroke, velocity, psi):
         return float(function(np.append(state[:2], psi), stroke, velocity, psi)[1])
 
-    worst, excursions = 0.0, []   # measured: worst 1.35 N; excursions up to 461 N (docs/dampers.md)
+    worst, excursions = 0.0, []   # measured: worst 1.35 N; excursions up to 460 N (docs/dampers.md)
     for _ in range(100):
         state = np.array([generator.uniform(-0.02, 0.02), generator.uniform(-0.01, 0.01), generator.uniform(low, high)])
         stroke, velocity = generator.uniform(-0.02, 0.02), generator.uniform(-0.3, 0.3)

@@ -174,7 +174,7 @@ def _grey_box(result, checks, args):
     from .. import identify
 
     fit = identify.fit_residual(result.damper, list(result.records), list(result.masks[0]), args.residual,
-                                offsets=result.offsets)
+                                offsets=result.offsets, substeps=result.substeps)
     predicted = tuple(identify.simulate(fit.damper, record, result.substeps, offset)
                       for record, offset in zip(result.records, result.offsets))
     evaluation = identify.score(list(result.records), predicted, masks=(list(result.masks[0]), list(result.masks[1])))

@@ -137,7 +137,7 @@ def _network(weights: np.ndarray, count: int, hidden: int) -> tuple[np.ndarray, 
 
 def fit_residual(damper: Damper, records: list[Record], fitted: list[np.ndarray], hidden: int = 8,
                  inputs: tuple[str, ...] | None = None, offsets: tuple[float, ...] | None = None,
-                 seed: int = 0) -> ResidualFit:
+                 seed: int = 0, substeps: int | None = None) -> ResidualFit:
     """Fit a ``hidden``-unit residual network to ``damper``'s force error on the ``fitted`` samples.
 
     Parameters
@@ -156,6 +156,9 @@ def fit_residual(damper: Damper, records: list[Record], fitted: list[np.ndarray]
         Per record, the physical model's initial ``y - x`` (:attr:`~.fit.Identification.offsets`).
     seed : int
         Seed of the initial weights.
+    substeps : int, optional
+        RK4 sub-steps a sample of the physical model's trajectory (default :func:`~.model.substeps_for` the
+        records; the fit's own, :attr:`~.fit.Identification.substeps`, where there is one).
 
     Returns
     -------
@@ -166,11 +169,14 @@ def fit_residual(damper: Damper, records: list[Record], fitted: list[np.ndarray]
     if hidden < 1:
         raise UserError(f"residual network: expected at least 1 hidden unit, got {hidden}")
     inputs = tuple(inputs or default_inputs(damper))
+    known = ("stroke", "velocity", "command", *physical_part(damper).state_names)
+    if any(name not in known for name in inputs):
+        raise UserError(f"residual network: expected inputs among {', '.join(known)}, got {list(inputs)!r}")
     started = time.perf_counter()
     offsets = offsets or (0.0,) * len(records)
     rows, targets = [], []
     for record, mask, offset in zip(records, fitted, offsets):
-        states, force = trajectory(damper, record, offset=offset)
+        states, force = trajectory(damper, record, substeps, offset)
         rows.append(_features(damper, record, states, inputs)[mask])
         targets.append((record.force - force)[mask])
     features, target = np.vstack(rows), np.concatenate(targets)
