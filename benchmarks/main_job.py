@@ -50,11 +50,17 @@ def c_run_ms(repeats: int) -> float:
 
 
 def report_seconds(cache: Path, out: Path) -> float:
-    """Wall time of ``mrcontrol report`` in a fresh process on the cache folder ``cache``."""
+    """Wall time of ``mrcontrol report`` in a fresh process on the cache folder ``cache``; the process dies with
+    this script however it ends (SIGKILL included: ``mrcontrol.execution``'s worker set-up, the kernel's
+    parent-death signal), and with it its own workers."""
+    from mrcontrol import execution
+
     environment = {**os.environ, "MRCONTROL_CACHE_DIR": str(cache)}
+    parent = os.getpid()
     started = time.perf_counter()
     subprocess.run([sys.executable, "-m", "mrcontrol", "report", DESIGN, "--out", str(out)], cwd=ROOT,
-                   env=environment, check=True, stdout=subprocess.DEVNULL)
+                   env=environment, check=True, stdout=subprocess.DEVNULL,
+                   preexec_fn=lambda: execution._worker_signals(parent))
     return time.perf_counter() - started
 
 
