@@ -203,21 +203,22 @@ def _table(result, scores=(), grey=None) -> str:
                       else f" {'':>12} {'':>27}")
         lines.append(f"{name:>16} {value:>14.6g} {error}  {unit}")
     lines.append(f"{'':>16} {'rmse [N]':>14} {'nrmse':>12} {'pre-yield rmse [N]':>19}")
-    for label, errors in (("fit", evaluation.fit), ("holdout", evaluation.holdout),
-                          (f"pre-yield (<{identify.PREYIELD_VELOCITY:g} m/s)", evaluation.preyield)):
-        lines.append(f"{label:>16} {errors.rmse:>14.2f} {errors.nrmse:>12.4f}")
-    for score in scores:
-        lines.append(f"{'validation':>16} {score.errors.rmse:>14.2f} {score.errors.nrmse:>12.4f} "
-                     f"{score.preyield.rmse:>19.2f}  {score.file} (not fitted)")
+    lines += _error_lines(evaluation, scores)
     if grey is not None:
         fit = grey.fit
         lines.append(f"grey box: the model above plus {fit.hidden} tanh units of {', '.join(fit.inputs)} "
                      f"({fit.evaluations} evaluations, {fit.seconds:.1f} s; at most "
                      f"{fit.network.residual_bound():.4g} N added)")
-        for label, errors in (("fit", grey.evaluation.fit), ("holdout", grey.evaluation.holdout),
-                              (f"pre-yield (<{identify.PREYIELD_VELOCITY:g} m/s)", grey.evaluation.preyield)):
-            lines.append(f"{label:>16} {errors.rmse:>14.2f} {errors.nrmse:>12.4f}")
-        for score in grey.validation:
-            lines.append(f"{'validation':>16} {score.errors.rmse:>14.2f} {score.errors.nrmse:>12.4f} "
-                         f"{score.preyield.rmse:>19.2f}  {score.file} (not fitted)")
+        lines += _error_lines(grey.evaluation, grey.validation)
     return "\n".join(lines)
+
+
+def _error_lines(evaluation, scores) -> list[str]:
+    """The fit, held-out and pre-yield errors of a fit's evaluation, then each validation record's."""
+    from .. import identify
+
+    lines = [f"{label:>16} {errors.rmse:>14.2f} {errors.nrmse:>12.4f}"
+             for label, errors in (("fit", evaluation.fit), ("holdout", evaluation.holdout),
+                                   (f"pre-yield (<{identify.PREYIELD_VELOCITY:g} m/s)", evaluation.preyield))]
+    return lines + [f"{'validation':>16} {score.errors.rmse:>14.2f} {score.errors.nrmse:>12.4f} "
+                    f"{score.preyield.rmse:>19.2f}  {score.file} (not fitted)" for score in scores]

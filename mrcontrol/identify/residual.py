@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from ..dampers import CommandLag, Damper, ResidualNetwork
-from ..dampers.residual import grey_box, physical_part
+from ..dampers.residual import INPUTS, grey_box, physical_part
 from ..errors import UserError
 from .model import trajectory
 from .records import Record
@@ -113,7 +113,7 @@ def default_inputs(damper: Damper) -> tuple[str, ...]:
     inner = physical_part(damper)
     bounded = [name for name, (low, high) in zip(inner.state_names, inner.state_limits())
                if np.isfinite(low) and np.isfinite(high)]
-    return ("stroke", "velocity", "command", *bounded)
+    return (*INPUTS, *bounded)
 
 
 def _features(damper: Damper, record: Record, states: np.ndarray, inputs: tuple[str, ...]) -> np.ndarray:
@@ -169,7 +169,7 @@ def fit_residual(damper: Damper, records: list[Record], fitted: list[np.ndarray]
     if hidden < 1:
         raise UserError(f"residual network: expected at least 1 hidden unit, got {hidden}")
     inputs = tuple(inputs or default_inputs(damper))
-    known = ("stroke", "velocity", "command", *physical_part(damper).state_names)
+    known = (*INPUTS, *physical_part(damper).state_names)
     if any(name not in known for name in inputs):
         raise UserError(f"residual network: expected inputs among {', '.join(known)}, got {list(inputs)!r}")
     started = time.perf_counter()
