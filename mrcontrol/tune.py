@@ -47,7 +47,7 @@ from .study.kinds import KINDS
 from .study.objectives import Constraint, Expression, parse_constraint, parse_objective
 from .tables import Table
 
-__all__ = ["EVALUATIONS", "PENALTY", "Bound", "TuneResult", "parse_bound", "tune", "tuned_file"]
+__all__ = ["EVALUATIONS", "PENALTY", "Bound", "TuneResult", "parse_bound", "relocated", "tune", "tuned_file"]
 
 #: what an infeasible candidate scores, times (1 + its total violation)
 PENALTY = 1e6
@@ -421,22 +421,10 @@ def _moved(value: str, source: Path, target: Path) -> str:
     return Path(os.path.relpath(absolute, target)).as_posix()
 
 
-def tuned_file(path: str | Path, design: str, parameters: Mapping[str, float], out: str | Path,
-               note: str = "") -> None:
-    """Write the design file ``path`` with ``parameters`` set in ``design``'s table to ``out``.
-
-    Every relative path (``model``, ``[dampers]``, ``design_model``, a scenario's ``model``
-    and a CSV road's ``file``) is rewritten for ``out``'s folder, so that ``simulate`` and
-    ``report`` read the new file unchanged; ``note`` joins ``[meta] notes``. Written whole
-    or not at all (TOML by tomli-w; the comments of the original are not kept).
-    """
-    import tomli_w
-
-    path, out = Path(path), Path(out)
-    if not out.resolve().parent.is_dir():
-        raise UserError(f"{out}: no folder {out.resolve().parent}", parameter="out")
-    data = copy.deepcopy(params.read_toml(path))
-    source, target = path.resolve().parent, out.resolve().parent
+def relocated(document: dict, source: Path, target: Path) -> dict:
+    """A copy of design ``document`` read from folder ``source`` with every relative path (``model``, ``[dampers]``,
+    ``design_model``, a scenario's ``model`` and a CSV road's ``file``) rewritten for a file in folder ``target``."""
+    data = copy.deepcopy(document)
     if isinstance(data.get("model"), str):
         data["model"] = _moved(data["model"], source, target)
     for site, value in list(data.get("dampers", {}).items()):
@@ -453,6 +441,24 @@ def tuned_file(path: str | Path, design: str, parameters: Mapping[str, float], o
         road = table.get("road")
         if isinstance(road, dict) and isinstance(road.get("file"), str):
             road["file"] = _moved(road["file"], source, target)
+    return data
+
+
+def tuned_file(path: str | Path, design: str, parameters: Mapping[str, float], out: str | Path,
+               note: str = "") -> None:
+    """Write the design file ``path`` with ``parameters`` set in ``design``'s table to ``out``.
+
+    Every relative path (``model``, ``[dampers]``, ``design_model``, a scenario's ``model``
+    and a CSV road's ``file``) is rewritten for ``out``'s folder, so that ``simulate`` and
+    ``report`` read the new file unchanged; ``note`` joins ``[meta] notes``. Written whole
+    or not at all (TOML by tomli-w; the comments of the original are not kept).
+    """
+    import tomli_w
+
+    path, out = Path(path), Path(out)
+    if not out.resolve().parent.is_dir():
+        raise UserError(f"{out}: no folder {out.resolve().parent}", parameter="out")
+    data = relocated(params.read_toml(path), path.resolve().parent, out.resolve().parent)
     for name, value in parameters.items():
         key = name.split(".", 2)[2] if name.startswith(f"designs.{design}.") else name
         data["designs"][design][key] = float(value)

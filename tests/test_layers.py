@@ -601,7 +601,7 @@ def test_checker_reads_only_the_layers_table():
     with pytest.raises(ValueError, match="Layers"):
         parse_layers("# no layers here\n")
     pairs = read_layers()
-    assert layer_map(pairs)["errors"] == 1 and layer_map(pairs)["cli"] == 8
+    assert layer_map(pairs)["errors"] == 1 and layer_map(pairs)["cli"] == 9
     assert len(pairs) == len(layer_map(pairs)), "a unit is listed twice in docs/architecture.md"
 
 

@@ -26,7 +26,7 @@ __all__ = ["COMMANDS", "add_compile_option", "add_design_option", "add_executor_
 
 #: The command modules, in the order ``mrcontrol --help`` lists them.
 COMMANDS = ("modes", "simulate", "gain", "bench", "comfort", "road", "damper", "damper_score", "report", "sweep",
-            "tune", "pareto", "cache", "check", "identify", "export", "robust", "examples")
+            "tune", "pareto", "benchmark", "cache", "check", "identify", "export", "robust", "examples")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -205,9 +205,11 @@ _STYLE = ("body{font-family:sans-serif;max-width:72em;margin:2em auto;padding:0 
           "tr:target{background:#ffd}")
 
 
-def to_html(blocks: Sequence, title: str) -> str:
-    """A standalone HTML page of ``blocks`` (images are relative links)."""
+def to_html(blocks: Sequence, title: str, script: str = "") -> str:
+    """A standalone HTML page of ``blocks`` (images are relative links), ``script`` (JavaScript) at its end."""
     body = "\n".join(block.html() for block in _checked(blocks))
+    if script:
+        body += f"\n<script>{script}</script>"
     return (f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n<title>{html.escape(title)}</title>\n'
             f"<style>{_STYLE}</style>\n</head>\n<body>\n{body}\n</body>\n</html>\n")
 
