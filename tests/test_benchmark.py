@@ -223,6 +223,10 @@ def test_the_command_refuses_bad_input_in_one_line(tmp_path, capsys):
     assert main(["benchmark", str(tiny(tmp_path)), "--out", str(taken)]) == 2
     err = capsys.readouterr().err
     assert "--out" in err and "not a leaderboard folder" in err and (taken / "notes.txt").exists()
+    assert main(["benchmark", str(tiny(tmp_path)), "--vehicle", "lorry", "--out", str(tmp_path / "new")]) == 2
+    err = capsys.readouterr().err
+    assert "--vehicle" in err and "no vehicle 'lorry'; vehicles: shen_quarter" in err
+    assert not (tmp_path / "new").exists()
 
 
 def test_the_command_writes_the_leaderboard(tmp_path, capsys):

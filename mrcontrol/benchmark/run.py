@@ -6,7 +6,10 @@ For each vehicle of the suite (:mod:`mrcontrol.benchmark.suite`) and each family
    and run for a moment on each road (loops on CasADi's virtual machine): a design the vehicle cannot take (a law
    of signals it has not, a damper it does not carry) is refused there, and the cell says the refusal.
 2. **Tuned** by :func:`mrcontrol.tune.tune` over its free gains, with the protocol's objective and constraints,
-   on the training seeds of every random road, with the same number of evaluations as every other family.
+   on the training seeds of every random road, with the same number of evaluations as every other family. The
+   candidates run on CasADi's virtual machine (CHOICE: a candidate's gains are constants of its loop, so a
+   compiled candidate is a C compile for a handful of runs; on the quick suite, measured from an empty cache,
+   the tunes took 52 s instead of 223 s, the whole run 146 s instead of 323 s).
 3. **Scored** with the tuned gains on every road: each held-out seed of a random road, and once a deterministic
    road (a bump), every design of the vehicle on the same road realisation (:meth:`Study.evaluate`: the baseline,
    the bound and every family side by side), one task per realisation on the run options' executor.
@@ -195,7 +198,7 @@ def _vehicle(suite: Suite, vehicle: SuiteVehicle, families: list[str], evaluatio
         progress = stage(f"{vehicle.name}: tune {family}", evaluations)
         result = tune(study, family, bounds, protocol.objective, constraints, train, evaluations=evaluations,
                       realisations=len(protocol.train_seeds), seed=protocol.seed,
-                      options=replace(options, progress=None), progress=progress)
+                      options=replace(options, progress=None, compile=False), progress=progress)
         results[family], ranges[family] = result, bounds
         tuned.update(result.parameters)
     scored = study.with_values(tuned).with_overrides(seed=protocol.test_seeds[0])
@@ -222,9 +225,9 @@ def _vehicle(suite: Suite, vehicle: SuiteVehicle, families: list[str], evaluatio
 
 
 def run_benchmark(suite: Suite, quick: bool = False, options: RunOptions | None = None,
-                  stage: Stages | None = None, command: str = "") -> Leaderboard:
+                  stage: Stages | None = None, command: str = "", vehicles: list[str] | None = None) -> Leaderboard:
     """Tune and score every family of ``suite`` on every vehicle (``quick``: the vehicles and families marked
-    ``quick``, with ``quick_evaluations``).
+    ``quick``, with ``quick_evaluations``; ``vehicles``: only these, in the suite's order).
 
     ``options``: how and where the runs are made (each tune's generations and each road's realisations are
     batches on its executor); ``stage(label, total)`` gives the progress callback of each stage (a tune, a
@@ -232,19 +235,24 @@ def run_benchmark(suite: Suite, quick: bool = False, options: RunOptions | None 
     """
     options = options or RunOptions()
     stage = stage or (lambda label, total: None)
-    vehicles = [v for v in suite.vehicles.values() if v.quick or not quick]
+    unknown = [name for name in vehicles or () if name not in suite.vehicles]
+    if unknown:
+        raise UserError(f"{suite.file}: no vehicle '{unknown[0]}'; vehicles: {', '.join(suite.vehicles)}",
+                        parameter="vehicles")
+    chosen = [v for v in suite.vehicles.values() if (v.quick or not quick) and (not vehicles or v.name in vehicles)]
     families = [name for name, family in suite.families.items() if family.quick or not quick]
-    if not vehicles:
-        raise UserError(f"{suite.file}: no vehicle is marked quick = true", parameter="quick")
+    if not chosen:
+        raise UserError(f"{suite.file}: no vehicle of {', '.join(vehicles or suite.vehicles)} is marked quick = true",
+                        parameter="quick")
     evaluations = suite.protocol.quick_evaluations if quick else suite.protocol.evaluations
     start = time.perf_counter()
     cells: dict[tuple[str, str], Cell] = {}
     tuned, scenarios = {}, []
-    for vehicle in vehicles:
+    for vehicle in chosen:
         found, values, evaluated = _vehicle(suite, vehicle, families, evaluations, options, stage)
         cells.update({(cell.vehicle, cell.family): cell for cell in found})
         tuned[vehicle.name] = values
         scenarios += evaluated
     seconds = time.perf_counter() - start
-    return Leaderboard(suite, quick, evaluations, tuple(v.name for v in vehicles), tuple(families), cells, tuned,
+    return Leaderboard(suite, quick, evaluations, tuple(v.name for v in chosen), tuple(families), cells, tuned,
                        tuple(scenarios), seconds, command)

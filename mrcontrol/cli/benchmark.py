@@ -30,6 +30,8 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--quick", action="store_true",
                         help="the vehicles and families marked quick, with the protocol's quick_evaluations (CI)")
     parser.add_argument("--out", required=True, metavar="DIR", help="folder to write (replaced whole)")
+    parser.add_argument("--vehicle", dest="vehicles", action="append", metavar="NAME",
+                        help="only this vehicle of the suite (repeatable)")
     parser.add_argument("--workers", type=workers_type, default=os.cpu_count() or 1, metavar="N",
                         help="processes (default: the CPU count; 1 runs here)")
     add_executor_option(parser)
@@ -46,6 +48,7 @@ def run(args) -> int:
     out = check_leaderboard_folder(args.out)   # before anything runs
     suite = read_suite(args.suite)
     command = shlex.join(["mrcontrol", "benchmark", args.suite] + (["--quick"] if args.quick else [])
+                         + [word for name in args.vehicles or () for word in ("--vehicle", name)]
                          + ["--out", args.out])
 
     def stage(label: str, total: int):
@@ -54,7 +57,7 @@ def run(args) -> int:
 
     with guarded("benchmark", args.out), executor_from(args.executor, args.workers) as executor:
         options = RunOptions(compile=compile_choice(args), executor=executor)
-        leaderboard = run_benchmark(suite, args.quick, options, stage, command)
+        leaderboard = run_benchmark(suite, args.quick, options, stage, command, args.vehicles)
         for line in leaderboard.write(out):
             print(f"mrcontrol benchmark: {line}", file=sys.stderr)
     print(f"{len(leaderboard.families)} families on {len(leaderboard.vehicles)} vehicles in "
