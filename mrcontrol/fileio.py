@@ -37,7 +37,7 @@ from .limits import MEMORY_ENV, file_limit
 _FULL = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
 
 __all__ = ["FIGURE_FORMATS", "atomic_directory", "atomic_write", "check_folder_writable", "check_input_file",
-           "check_output_file", "figure_format", "finite_number",
+           "check_output_file", "check_replaceable_folder", "figure_format", "finite_number",
            "numeric_table", "read_csv_rows", "read_csv_rows_of", "read_numeric_csv", "read_text", "written_together"]
 
 
@@ -55,6 +55,24 @@ def check_folder_writable(folder: Path, shown: str | os.PathLike) -> None:
         os.unlink(probe)
     if _free_bytes(folder) == 0:   # an empty file takes no block: a full disk still makes one
         raise UserError(f"{shown}: cannot write into {folder} ({os.strerror(errno.ENOSPC)})")
+
+
+def check_replaceable_folder(out: str | os.PathLike, marker: str, what: str, parameter: str) -> Path:
+    """``out`` if a command may write its folder there (checked before anything runs): a new folder in a writable
+    folder, an empty folder, or ``what`` written before (a folder holding the file ``marker``), which is replaced;
+    else one line naming ``out`` and the command's ``parameter``."""
+    path = Path(out)
+    if path.exists() and (not path.is_dir() or (any(path.iterdir()) and not (path / marker).is_file())):
+        raise UserError(f"{path} exists and is not {what} (no {marker}); give a new folder or remove it",
+                        parameter=parameter)
+    parent = path.resolve().parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise UserError(f"{path}: cannot write into {parent}", parameter=parameter)
+    try:
+        check_folder_writable(parent, path)
+    except UserError as error:
+        raise UserError(error.problem, parameter=parameter) from None
+    return path
 
 
 def _free_bytes(folder: Path) -> int | None:

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import UserError
-from ..fileio import atomic_directory, atomic_write, check_folder_writable
+from ..fileio import atomic_directory, atomic_write, check_replaceable_folder
 from ..report.document import Heading, Items, Paragraph, Table, to_html, to_markdown
 from ..study import load_study
 from ..tables import Table as DataTable
@@ -70,18 +70,7 @@ document.querySelectorAll("table").forEach(function (table) {
 def check_leaderboard_folder(out: str | os.PathLike) -> Path:
     """``out`` if a leaderboard may be written there (checked before anything runs): a new folder in a writable
     folder, an empty folder or a previous leaderboard (a ``leaderboard.json``)."""
-    path = Path(out)
-    if path.exists() and (not path.is_dir() or (any(path.iterdir()) and not (path / "leaderboard.json").is_file())):
-        raise UserError(f"{path} exists and is not a leaderboard folder (no leaderboard.json); give a new folder or "
-                        "remove it", parameter="out")
-    parent = path.resolve().parent
-    if not parent.is_dir():
-        raise UserError(f"{path}: no folder {parent}", parameter="out")
-    try:
-        check_folder_writable(parent, path)
-    except UserError as error:
-        raise UserError(error.problem, parameter="out") from None
-    return path
+    return check_replaceable_folder(out, "leaderboard.json", "a leaderboard folder", "out")
 
 
 def _number(value: float, digits: int = 3) -> str:
@@ -142,12 +131,11 @@ class Leaderboard:
                     rows.append(base)
                     continue
                 for road, figures in (cell.roads or {}).items():
-                    row = {**base, "road": road}
+                    row = {**base, "road": road, "realisations": figures["a_w_ratio"].count}
                     for name, _ in FIGURES:
                         value = figures[name]
                         row[f"{name}_mean"] = None if value is None else value.mean
                         row[f"{name}_std"] = None if value is None else value.std
-                        row["realisations"] = figures["a_w_ratio"].count
                     rows.append(row)
         return rows
 

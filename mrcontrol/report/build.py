@@ -22,7 +22,7 @@ import numpy as np
 from .. import params
 from ..errors import UserError
 from ..execution import run_tasks
-from ..fileio import atomic_directory, check_folder_writable
+from ..fileio import atomic_directory, check_replaceable_folder
 from ..results import Evaluation, ScenarioResult
 from ..roads import Bump
 from ..study import RunOptions, Study, pick_scenarios
@@ -283,18 +283,7 @@ def _jsonable(value):
 def check_report_folder(out_dir: str | os.PathLike) -> Path:
     """``out_dir`` if a report may be written there (checked before anything runs): a new folder
     in a writable folder, an empty folder or a previous report (a ``results.json``)."""
-    out = Path(out_dir)
-    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / "results.json").is_file())):
-        raise UserError(f"{out} exists and is not a report folder (no results.json); "
-                        "give a new folder or remove it", parameter="out_dir")
-    parent = out.resolve().parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise UserError(f"{out}: cannot write into {parent}", parameter="out_dir")
-    try:
-        check_folder_writable(parent, out)
-    except UserError as error:
-        raise UserError(error.problem, parameter="out_dir") from None
-    return out
+    return check_replaceable_folder(out_dir, "results.json", "a report folder", "out_dir")
 
 
 def write_report(report: Report, out_dir: str | os.PathLike) -> Path:
