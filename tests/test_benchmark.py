@@ -195,6 +195,7 @@ def test_the_leaderboard_folder_holds_every_file(board):
     assert "| `skyhook` |" in text and "n/a" in text and "the suite says so" in text
     html = (out / "leaderboard.html").read_text()
     assert "<script>" in html and "sort by this column" in html
+    assert "<table>" in leaderboard._repr_html_() and leaderboard.table().column("family")[0] == "passive_hard"
     rows = list(csv.DictReader((out / "leaderboard.csv").open()))
     assert {(row["family"], row["road"]) for row in rows if row["applies"] == "True"} == {
         (family, road) for family in ("passive_hard", "skyhook") for road in ("iso_c_20", "bump")}

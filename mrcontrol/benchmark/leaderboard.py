@@ -139,6 +139,13 @@ class Leaderboard:
                     rows.append(row)
         return rows
 
+    def table(self) -> DataTable:
+        """:meth:`rows` as a :class:`~mrcontrol.tables.Table` (``to_pandas()``, CSV, Parquet)."""
+        return DataTable.from_dicts(self.rows(), keys=3, caption=self.suite.name)
+
+    def _repr_html_(self) -> str:
+        return "\n".join(block.html() for block in self.blocks())
+
     # -- the tables --------------------------------------------------------------------------------------------
     def _text(self, cell: Cell, road: str) -> str:
         if not cell.applies:
@@ -241,7 +248,7 @@ class Leaderboard:
                 stream.write(self.html())
             with atomic_write(folder / "leaderboard.json") as stream:
                 stream.write(json.dumps(self.to_json(), indent=1) + "\n")
-            table = DataTable.from_dicts(self.rows(), keys=3, caption=self.suite.name)
+            table = self.table()
             table.write_csv(folder / "leaderboard.csv")
             try:
                 import_pyarrow("leaderboard.parquet")
