@@ -238,3 +238,32 @@ def test_the_command_writes_the_leaderboard(tmp_path, capsys):
     assert data["quick"] and data["protocol"]["evaluations"] == 5      # quick_evaluations
     assert "leaderboard.md" in capsys.readouterr().out
 
+
+
+def test_an_interrupted_benchmark_resumes_to_the_uninterrupted_leaderboard(tmp_path, capsys, monkeypatch):
+    """Ctrl-C during the scoring keeps the finished tasks (the tunes' batches and the first realisations) in
+    OUT.journal; --resume reads them back, runs the rest, and writes the uninterrupted leaderboard."""
+    import mrcontrol.benchmark.run
+
+    suite = tiny(tmp_path)
+    arguments = ["benchmark", str(suite), "--workers", "1", "--no-compile", "--quiet"]
+    assert main([*arguments, "--out", str(tmp_path / "whole")]) == 0
+    original, calls = mrcontrol.benchmark.run.score_realisation, []
+
+    def interrupted(*task):
+        if len(calls) == 2:
+            raise KeyboardInterrupt   # Ctrl-C during the third realisation
+        calls.append(task[1:3])
+        return original(*task)
+
+    monkeypatch.setattr(mrcontrol.benchmark.run, "score_realisation", interrupted)
+    out = tmp_path / "resumed"
+    assert main([*arguments, "--out", str(out)]) == 130
+    assert "the same command with --resume runs the rest" in capsys.readouterr().err and not out.exists()
+    calls.clear()
+    assert main([*arguments, "--out", str(out), "--resume"]) == 0
+    assert len(calls) == 2 and ("iso_c_20", 0) not in calls     # the realisations kept were not run again
+    whole = timeless(json.loads((tmp_path / "whole/leaderboard.json").read_text()))
+    resumed = timeless(json.loads((out / "leaderboard.json").read_text()))
+    assert {key: value for key, value in resumed.items() if key != "command"} == {
+        key: value for key, value in whole.items() if key != "command"}

@@ -30,6 +30,7 @@ set()
 from __future__ import annotations
 
 import copy
+import hashlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +38,7 @@ from pathlib import Path
 from .. import params
 from ..errors import UserError
 from ..params import ParameterError, Section
+from ..study import Study
 
 __all__ = ["BASELINE", "POPULATION", "TYRE", "Family", "Gain", "Protocol", "Suite", "SuiteVehicle", "read_suite"]
 
@@ -143,6 +145,16 @@ class Suite:
         document["scenarios"] = {road: {**copy.deepcopy(table), "seed": self.protocol.train_seeds[0]}
                                  for road, table in entry.roads.items()}
         return document
+
+    def fingerprint(self) -> str:
+        """A digest of everything a benchmark of this suite reads: the suite file's bytes (every family's table)
+        and the fingerprint of each vehicle's study with its baseline alone (:meth:`mrcontrol.study.Study.fingerprint`:
+        its car, dampers, roads and their files); what a run's journal is checked against."""
+        digest = hashlib.sha256(self.file.read_bytes())
+        for name, vehicle in self.vehicles.items():
+            digest.update(name.encode() + b"\0")
+            digest.update(Study.from_document(self.document(name, []), vehicle.file).fingerprint().encode())
+        return digest.hexdigest()
 
     def design_table(self, vehicle: str, family: str) -> dict:
         """The design table of ``family`` on ``vehicle``: the family's keys, the vehicle's on top, each free gain

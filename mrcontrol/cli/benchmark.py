@@ -7,7 +7,7 @@ import shlex
 import sys
 
 from . import add_compile_option, add_executor_option, compile_choice
-from .guard import guarded
+from .guard import add_resume_option, guarded, run_identity
 from .progress import Progress, add_quiet_option
 from .sweep import workers_type
 
@@ -36,6 +36,7 @@ def add_parser(subparsers) -> None:
                         help="processes (default: the CPU count; 1 runs here)")
     add_executor_option(parser)
     add_compile_option(parser)
+    add_resume_option(parser)
     add_quiet_option(parser)
     parser.set_defaults(run=run)
 
@@ -55,8 +56,10 @@ def run(args) -> int:
         return Progress(total, label=label, unit="runs" if label.endswith("score") else "candidates",
                         quiet=args.quiet)
 
-    with guarded("benchmark", args.out), executor_from(args.executor, args.workers) as executor:
-        options = RunOptions(compile=compile_choice(args), executor=executor)
+    identity = run_identity("benchmark", args, suite, RunOptions(compile=compile_choice(args)).compiles(None))
+    with guarded("benchmark", args.out, identity, args.resume, "runs") as journal, \
+            executor_from(args.executor, args.workers) as executor:
+        options = RunOptions(compile=compile_choice(args), executor=executor, journal=journal)
         leaderboard = run_benchmark(suite, args.quick, options, stage, command, args.vehicles)
         for line in leaderboard.write(out):
             print(f"mrcontrol benchmark: {line}", file=sys.stderr)

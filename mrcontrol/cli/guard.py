@@ -33,7 +33,8 @@ def add_resume_option(parser) -> None:
 
 def run_identity(command: str, args, study, compiled: bool) -> str:
     """A digest of what the run of ``command`` computes: the study's :meth:`~mrcontrol.study.Study.fingerprint`
-    (the design file, its models, roads and overrides), every option that changes a result, and whether
+    (the design file, its models, roads and overrides; a benchmark suite's
+    :meth:`~mrcontrol.benchmark.suite.Suite.fingerprint`), every option that changes a result, and whether
     the loops are ``compiled``; what a journal is checked against."""
     settings = sorted((name, repr(value)) for name, value in vars(args).items() if name not in _NOT_THE_RUN)
     return hashlib.sha256(repr((command, study.fingerprint(), settings, bool(compiled))).encode()).hexdigest()
