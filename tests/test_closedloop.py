@@ -252,3 +252,29 @@ def test_the_memory_budget_can_be_set(monkeypatch):
     monkeypatch.setenv(closedloop.MEMORY_ENV, "lots")
     with pytest.raises(UserError, match="expected a positive number of bytes, got 'lots'"):
         closedloop.memory_budget()
+
+
+def test_a_damper_jacobian_that_overflows_asks_for_more_substeps_not_a_traceback():
+    """Found by the benchmark's full suite: a run about to diverge recorded finite samples where the damper's state
+    Jacobian had already overflowed; the eigenvalues of an infinite matrix raised numpy's LinAlgError. Such a
+    sample counts as infinitely fast: the stretch is run again with SUBSTEP_GROWTH times the sub-steps."""
+    from types import SimpleNamespace
+
+    import casadi as ca
+
+    from mrcontrol.closedloop.substeps import SUBSTEP_GROWTH, UNSTABLE_SAMPLES, needed_substeps, rates_along
+
+    arguments = ca.SX.sym("a", 4)   # the damper's one state, stroke, velocity, command
+    jacobian = ca.Function("jacobian", [arguments], [-ca.exp(arguments[0])])   # d(state rate)/d(state)
+    names = ["wheel_damper_state", "stroke", "velocity", "wheel_command", "wheel_damper_rate_bound"]
+    loop = SimpleNamespace(rate_checks=[("wheel", jacobian, None, [0, 1, 2, 3])], signal_names=names,
+                           vehicle=SimpleNamespace(signal=lambda site, name: f"{site}_{name}"), sample_time=1e-3)
+    samples = 3 * UNSTABLE_SAMPLES
+    state = np.full(samples, 2.0)
+    state[UNSTABLE_SAMPLES:] = 800.0            # exp(800) overflows: the Jacobian is -inf there
+    recorded = np.vstack([state, np.zeros((3, samples)), np.full(samples, 1e9)])
+    rates = rates_along(loop, recorded)
+    assert rates[0] == pytest.approx(np.exp(2.0), rel=1e-12)     # |eigenvalue| of the 1x1 Jacobian -e^2
+    assert np.isinf(rates[UNSTABLE_SAMPLES:]).all()
+    needed, diverged, why = needed_substeps(loop, recorded, 2)
+    assert (needed, diverged) == (SUBSTEP_GROWTH * 2, False) and "stability limit" in why

@@ -112,7 +112,8 @@ def rate_checks(loop: ClosedLoop) -> list[tuple[str, ca.Function, ca.Function, l
 
 def rates_along(loop: ClosedLoop, recorded: np.ndarray, floor: float = 0.0) -> np.ndarray:
     """The fastest damper dynamics (1/s) at each recorded sample: the largest modulus of the
-    eigenvalues of the dampers' state Jacobians there (``recorded``: signals x samples).
+    eigenvalues of the dampers' state Jacobians there (``recorded``: signals x samples); ``inf`` where a
+    Jacobian is not finite.
 
     Each run records a bound of that modulus (``<site>_damper_rate_bound``, the largest
     absolute row sum of the Jacobian); where the bound is at most ``floor`` it is given
@@ -127,7 +128,12 @@ def rates_along(loop: ClosedLoop, recorded: np.ndarray, floor: float = 0.0) -> n
             chosen = fast[start: start + 4096]
             values = np.asarray(jacobian.map(len(chosen))(recorded[np.ix_(np.asarray(rows), chosen)]))
             values = values.T.reshape(-1, count, count).transpose(0, 2, 1)  # CasADi's column-major blocks
-            found[chosen] = np.abs(np.linalg.eigvals(values)).max(axis=1)
+            # a Jacobian that overflowed (a state blowing up before the run's samples do) is as fast as it gets
+            finite = np.isfinite(values).all(axis=(1, 2))
+            moduli = np.full(len(chosen), np.inf)
+            if finite.any():
+                moduli[finite] = np.abs(np.linalg.eigvals(values[finite])).max(axis=1)
+            found[chosen] = moduli
         rates = np.maximum(rates, found)
     return rates
 
@@ -143,7 +149,12 @@ def needed_substeps(loop: ClosedLoop, block: np.ndarray, substeps: int) -> tuple
     rates = rates_along(loop, block[:, : int(np.argmin(finite)) if diverged else None], RK4_STABILITY / h)
     rate = float(rates.max()) if rates.size else 0.0
     stretch = _longest_stretch(rates * h > RK4_STABILITY)
-    needed = substeps if stretch <= UNSTABLE_SAMPLES else math.ceil(loop.sample_time * rate / STABLE_RATE_STEP)
+    if stretch <= UNSTABLE_SAMPLES:
+        needed = substeps
+    elif math.isfinite(rate):
+        needed = math.ceil(loop.sample_time * rate / STABLE_RATE_STEP)
+    else:   # an overflowing Jacobian: as many more as a rerun may take
+        needed = SUBSTEP_GROWTH * substeps
     if diverged:
         return min(max(needed, 2 * substeps), SUBSTEP_GROWTH * substeps), True, "it diverged"
     why = (f"the damper's rate times the sub-step passed RK4's stability limit {RK4_STABILITY} over {stretch} "
