@@ -161,13 +161,27 @@ def test_the_cells_are_the_ratios_of_the_runs_on_the_held_out_seeds(board):
     assert found.low == pytest.approx(min(ratios), rel=1e-9) and found.high == pytest.approx(max(ratios), rel=1e-9)
 
 
-def test_a_gain_at_the_edge_of_its_range_is_marked(tmp_path):
-    """A range of c_sky from 0 to 1 N s/m: the best is at an end, or within 1 % of it (the protocol's edge)."""
-    leaderboard = run_benchmark(read_suite(tiny(tmp_path, 0.0, 1.0)), options=FAST)
+def test_a_gain_at_the_edge_of_its_range_is_marked(board):
+    """A tuned gain within the protocol's edge (1 % of its range's span) of an end is marked, in the cell and in the
+    tables; one inside is not."""
+    import dataclasses
+
+    from mrcontrol.benchmark.run import _edges
+    from mrcontrol.tune import Bound, TuneResult
+
+    bounds = [Bound("designs.skyhook.c_sky", 0.0, 1000.0), Bound("designs.hybrid.alpha", 0.0, 1.0)]
+    for c_sky, alpha, marked in [(0.0, 0.5, ("c_sky",)), (995.0, 0.5, ("c_sky",)), (500.0, 0.011, ()),
+                                 (500.0, 0.009, ("alpha",)), (989.0, 1.0, ("alpha",))]:
+        result = TuneResult("x", {"designs.skyhook.c_sky": c_sky, "designs.hybrid.alpha": alpha}, 0.0, {}, 1, 0.0)
+        assert _edges(result, bounds, 0.01) == marked, (c_sky, alpha)
+    leaderboard, _ = board
     cell = leaderboard.cell("shen_quarter", "skyhook")
-    value = cell.gains["designs.skyhook.c_sky"]
-    assert (cell.at_edge == ("c_sky",)) == (min(value, 1.0 - value) <= 0.01)
-    assert "†" in leaderboard.markdown() or not cell.at_edge
+    assert cell.at_edge == () and leaderboard.markdown().count("†") == 1      # the legend alone
+    edged = dataclasses.replace(leaderboard, cells={**leaderboard.cells, ("shen_quarter", "skyhook"):
+                                                    dataclasses.replace(cell, at_edge=("c_sky",))})
+    text = edged.markdown()
+    # the legend, the cell on each of the two roads and the gains table
+    assert f"c_sky = {cell.gains['designs.skyhook.c_sky']:.4g} †" in text and text.count("†") == 4
 
 
 def test_the_benchmark_is_reproducible_and_its_gate_fails_a_worse_design(board, tmp_path):

@@ -28,7 +28,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .. import execution
+from ..check import COMFORT_COMPARED
 from ..errors import UserError
+from ..indices import INDEX_NAMES
 from ..results import ScenarioResult
 from ..study import RunOptions, Study
 from ..tune import Bound, TuneResult, tune
@@ -40,8 +42,8 @@ __all__ = ["CHECK_DURATION", "Cell", "Statistics", "run_benchmark", "score_reali
 #: s: how long each family runs on each road to see whether the vehicle takes it (before any tuning)
 CHECK_DURATION = 0.05
 
-#: ``stage(label, total) -> progress(done, total)``: what the command line shows of each stage
-Stages = Callable[[str, int], Callable[[int, int], None] | None]
+#: ``stage(label, total, unit) -> progress(done, total)``: what the command line shows of each stage
+Stages = Callable[[str, int, str], Callable[[int, int], None] | None]
 
 
 @dataclass(frozen=True)
@@ -167,9 +169,9 @@ def _mean_result(name: str, runs: list[ScenarioResult]) -> dict:
     for entry in runs[0].designs:
         found = [run.design(entry.name) for run in runs]
         indices = {s: {index: float(np.mean([getattr(d.signals[s].indices, index) for d in found]))
-                       for index in ("rms", "max", "d_rms")} for s in entry.signals}
+                       for index in INDEX_NAMES} for s in entry.signals}
         comfort = {s: {index: float(np.mean([getattr(d.comfort[s], index) for d in found]))
-                       for index in ("a_w", "vdv", "mtvv")} for s in entry.comfort}
+                       for index in COMFORT_COMPARED} for s in entry.comfort}
         fractions = [d.achieved_fraction for d in found]
         design: dict = {"name": entry.name, "indices": indices, "comfort": comfort}
         if all(f is not None for f in fractions):
@@ -195,7 +197,7 @@ def _vehicle(suite: Suite, vehicle: SuiteVehicle, families: list[str], evaluatio
         if not gains or not train:
             continue
         bounds = [Bound(f"designs.{family}.{gain.key}", gain.low, gain.high) for gain in gains]
-        progress = stage(f"{vehicle.name}: tune {family}", evaluations)
+        progress = stage(f"{vehicle.name}: tune {family}", evaluations, "candidates")
         result = tune(study, family, bounds, protocol.objective, constraints, train, evaluations=evaluations,
                       realisations=len(protocol.train_seeds), seed=protocol.seed,
                       options=replace(options, progress=None, compile=False), progress=progress)
@@ -206,7 +208,7 @@ def _vehicle(suite: Suite, vehicle: SuiteVehicle, families: list[str], evaluatio
              for offset in range(len(protocol.test_seeds) if scenario.random else 1)]
     worker = options.for_tasks()
     found = execution.run_tasks(score_realisation, [(scored, road, offset, worker) for road, offset in tasks],
-                                options.executor, stage(f"{vehicle.name}: score", len(tasks)), options.journal)
+                                options.executor, stage(f"{vehicle.name}: score", len(tasks), "runs"), options.journal)
     by_road: dict[str, list[ScenarioResult]] = {}
     for (road, _), entry in zip(tasks, found):
         by_road.setdefault(road, []).append(entry)
@@ -230,11 +232,11 @@ def run_benchmark(suite: Suite, quick: bool = False, options: RunOptions | None 
     ``quick``, with ``quick_evaluations``; ``vehicles``: only these, in the suite's order).
 
     ``options``: how and where the runs are made (each tune's generations and each road's realisations are
-    batches on its executor); ``stage(label, total)`` gives the progress callback of each stage (a tune, a
+    batches on its executor); ``stage(label, total, unit)`` gives the progress callback of each stage (a tune, a
     vehicle's scoring); ``command`` is what the leaderboard says made it.
     """
     options = options or RunOptions()
-    stage = stage or (lambda label, total: None)
+    stage = stage or (lambda label, total, unit: None)
     unknown = [name for name in vehicles or () if name not in suite.vehicles]
     if unknown:
         raise UserError(f"{suite.file}: no vehicle '{unknown[0]}'; vehicles: {', '.join(suite.vehicles)}",

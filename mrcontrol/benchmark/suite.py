@@ -32,7 +32,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import params
@@ -85,6 +85,8 @@ class SuiteVehicle:
     quick: bool
     #: the comfort signals scored (the first is what ``a_w`` reads); empty: the file's
     comfort: tuple[str, ...] = ()
+    #: the design file's document, as read once (do not change it)
+    source: dict = field(default_factory=dict, repr=False, compare=False)
 
     def skipped(self, family: str) -> str | None:
         """Why ``family`` does not apply to this vehicle, as the suite says it (``None``: it may)."""
@@ -127,7 +129,7 @@ class Suite:
         baseline, each family's free gains at the middle of their ranges where neither table sets them, its
         random roads at the first training seed. Relative paths are the vehicle file's (load it with that path)."""
         entry = self.vehicles[vehicle]
-        source = params.read_toml(entry.file)
+        source = entry.source
         document = {key: copy.deepcopy(source[key]) for key in _KEPT if key in source}
         document["meta"] = {"name": f"{self.name}: {vehicle}",
                             "notes": [f"the benchmark of controllers (mrcontrol benchmark) on {entry.file.name}: "
@@ -233,7 +235,7 @@ def _vehicle(name: str, section: Section, folder: Path, families: dict[str, Fami
     quick = section.boolean("quick", False)
     comfort = section.strings("comfort", ())
     section.done()
-    return SuiteVehicle(name, file, tyres, roads, baseline, overrides, quick, comfort)
+    return SuiteVehicle(name, file, tyres, roads, baseline, overrides, quick, comfort, source)
 
 
 def read_suite(path: str | Path) -> Suite:

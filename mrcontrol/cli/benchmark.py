@@ -52,9 +52,8 @@ def run(args) -> int:
                          + [word for name in args.vehicles or () for word in ("--vehicle", name)]
                          + ["--out", args.out])
 
-    def stage(label: str, total: int):
-        return Progress(total, label=label, unit="runs" if label.endswith("score") else "candidates",
-                        quiet=args.quiet)
+    def stage(label: str, total: int, unit: str):
+        return Progress(total, label=label, unit=unit, quiet=args.quiet)
 
     identity = run_identity("benchmark", args, suite, RunOptions(compile=compile_choice(args)).compiles(None))
     with guarded("benchmark", args.out, identity, args.resume, "runs") as journal, \
