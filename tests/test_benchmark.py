@@ -13,7 +13,7 @@ from mrcontrol.benchmark import read_suite, run_benchmark
 from mrcontrol.check import compare, read_evaluation
 from mrcontrol.cli import main
 from mrcontrol.errors import UserError
-from mrcontrol.study import RunOptions, load_study
+from mrcontrol.study import RunOptions, Study, load_study
 
 ROOT = Path(__file__).resolve().parents[1]
 SUITE = ROOT / "benchmarks/suite.toml"
@@ -117,6 +117,8 @@ def test_the_shipped_suite_keeps_training_and_test_roads_apart():
     (("gains = {{ c_sky = [{low}, {high}] }}", "gains = {{ c_sky = [{high}, {low}] }}"), "LOW below HIGH"),
     (("tyres = [\"tyre_deflection\"]", "tyres = []"), "at least one tyre"),
     (("controllers_quarter.toml", "nowhere.toml"), "an existing design file"),
+    (("quick = true", "quick = true\nsubsteps = 0"),
+     "key 'vehicles.shen_quarter.substeps': expected a whole number >= 1"),
 ])
 def test_a_bad_suite_is_refused_naming_the_key(tmp_path, edit, words):
     text = TINY.replace(*edit).format(root=ROOT.as_posix(), low=0.0, high=1.0)
@@ -125,6 +127,19 @@ def test_a_bad_suite_is_refused_naming_the_key(tmp_path, edit, words):
     with pytest.raises(UserError, match=words.replace("(", r"\(").replace(".", r"\.")) as error:
         read_suite(path)
     assert str(path) in str(error.value)
+
+
+def test_a_vehicles_substeps_are_every_familys(tmp_path):
+    path = tmp_path / "suite.toml"
+    path.write_text(TINY.replace("quick = true", "quick = true\nsubsteps = 7").format(root=ROOT.as_posix(), low=0.0,
+                                                                                        high=1.0))
+    suite = read_suite(path)
+    families = ["passive_hard", "skyhook", "add"]
+    study = Study.from_document(suite.document("shen_quarter", families), suite.vehicles["shen_quarter"].file)
+    assert {name: study.designs[name].substeps for name in families} == dict.fromkeys(families, 7)
+    unset = Study.from_document(read_suite(tiny(tmp_path, name="unset.toml")).document("shen_quarter", families),
+                                suite.vehicles["shen_quarter"].file)
+    assert all(unset.designs[name].substeps != 7 for name in families)
 
 
 # -- the protocol -----------------------------------------------------------------------------------------------

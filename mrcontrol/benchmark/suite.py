@@ -10,7 +10,8 @@ A suite (``benchmarks/suite.toml``, schema in ``docs/benchmark.md``) names
   scenarios are not), the tyre signals, the roads (``[vehicles.NAME.roads.ROAD]``, scenario tables of a design
   file: the random ones are tuned and scored, the others only scored), the design the ratios are taken to
   (``baseline``, a design of the file; default the file's baseline), the comfort signals where the file scores
-  none or others (``comfort``; the first is what ``a_w`` reads), and per family keys of this vehicle
+  none or others (``comfort``; the first is what ``a_w`` reads), the RK4 sub-steps of every family's design
+  (``substeps``; default each design's), and per family keys of this vehicle
   (``[vehicles.NAME.families.FAMILY]``; ``skip = "why"`` where the family does not apply);
 - ``[families.NAME]``: a design table (``controller``, ``actuation`` and its keys) and ``gains = { KEY = [LOW,
   HIGH] }``, the free gains its tune searches; ``quick = false`` leaves it out of ``--quick``.
@@ -85,6 +86,8 @@ class SuiteVehicle:
     quick: bool
     #: the comfort signals scored (the first is what ``a_w`` reads); empty: the file's
     comfort: tuple[str, ...] = ()
+    #: RK4 sub-steps of every family's design on this vehicle (``None``: each design's default)
+    substeps: int | None = None
     #: the design file's document, as read once (do not change it)
     source: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -140,6 +143,8 @@ class Suite:
                                                                   if t not in scoring.get("signals", [])]
         if entry.comfort:
             scoring["comfort"] = list(entry.comfort)
+        if entry.substeps is not None:
+            document["substeps"] = entry.substeps
         designs = {BASELINE: copy.deepcopy(source["designs"][entry.baseline])}
         for name in self.families if families is None else families:
             designs[name] = self.design_table(vehicle, name)
@@ -234,8 +239,9 @@ def _vehicle(name: str, section: Section, folder: Path, families: dict[str, Fami
         overrides[family] = copy.deepcopy(table.data)
     quick = section.boolean("quick", False)
     comfort = section.strings("comfort", ())
+    substeps = section.integer("substeps", minimum=1) if "substeps" in section else None
     section.done()
-    return SuiteVehicle(name, file, tyres, roads, baseline, overrides, quick, comfort, source)
+    return SuiteVehicle(name, file, tyres, roads, baseline, overrides, quick, comfort, substeps, source)
 
 
 def read_suite(path: str | Path) -> Suite:
