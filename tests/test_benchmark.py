@@ -142,6 +142,27 @@ def test_a_vehicles_substeps_are_every_familys(tmp_path):
     assert all(unset.designs[name].substeps != 7 for name in families)
 
 
+@pytest.mark.parametrize("key, options, compiled", [
+    ("", RunOptions(), False),                              # the tunes on CasADi's virtual machine by default
+    ("tune_compiled = true", RunOptions(), None),           # compiled as the scoring is (None: the file's, else C)
+    ("tune_compiled = true", RunOptions(compile=False), False),   # --no-compile holds for the tunes too
+])
+def test_a_vehicle_says_whether_its_tunes_run_compiled(tmp_path, monkeypatch, key, options, compiled):
+    path = tmp_path / "suite.toml"
+    path.write_text(TINY.replace("quick = true", f"quick = true\n{key}").format(root=ROOT.as_posix(), low=0.0,
+                                                                                 high=1.0))
+    seen = []
+
+    def recording(*args, options, **kwargs):
+        seen.append(options.compile)
+        raise KeyboardInterrupt   # the option is what this checks, not the tune
+
+    monkeypatch.setattr("mrcontrol.benchmark.run.tune", recording)
+    with pytest.raises(KeyboardInterrupt):
+        run_benchmark(read_suite(path), options=options)
+    assert seen == [compiled]
+
+
 # -- the protocol -----------------------------------------------------------------------------------------------
 def test_every_family_is_tuned_or_says_why_it_does_not_apply(board):
     leaderboard, _ = board

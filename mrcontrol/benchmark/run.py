@@ -9,7 +9,9 @@ For each vehicle of the suite (:mod:`mrcontrol.benchmark.suite`) and each family
    on the training seeds of every random road, with the same number of evaluations as every other family. The
    candidates run on CasADi's virtual machine (CHOICE: a candidate's gains are constants of its loop, so a
    compiled candidate is a C compile for a handful of runs; on the quick suite, measured from an empty cache,
-   the tunes took 52 s instead of 223 s, the whole run 146 s instead of 323 s).
+   the tunes took 52 s instead of 223 s, the whole run 146 s instead of 323 s), compiled on a vehicle whose
+   suite says ``tune_compiled = true`` (where a candidate's runs cost more than its compile: long, fast-sampled
+   records).
 3. **Scored** with the tuned gains on every road: each held-out seed of a random road, and once a deterministic
    road (a bump), every design of the vehicle on the same road realisation (:meth:`Study.evaluate`: the baseline,
    the bound and every family side by side), one task per realisation on the run options' executor.
@@ -200,7 +202,8 @@ def _vehicle(suite: Suite, vehicle: SuiteVehicle, families: list[str], evaluatio
         progress = stage(f"{vehicle.name}: tune {family}", evaluations, "candidates")
         result = tune(study, family, bounds, protocol.objective, constraints, train, evaluations=evaluations,
                       realisations=len(protocol.train_seeds), seed=protocol.seed,
-                      options=replace(options, progress=None, compile=False), progress=progress)
+                      options=replace(options, progress=None, compile=options.compile if vehicle.tune_compiled
+                                      and options.compile is not False else False), progress=progress)
         results[family], ranges[family] = result, bounds
         tuned.update(result.parameters)
     scored = study.with_values(tuned).with_overrides(seed=protocol.test_seeds[0])

@@ -11,7 +11,8 @@ A suite (``benchmarks/suite.toml``, schema in ``docs/benchmark.md``) names
   file: the random ones are tuned and scored, the others only scored), the design the ratios are taken to
   (``baseline``, a design of the file; default the file's baseline), the comfort signals where the file scores
   none or others (``comfort``; the first is what ``a_w`` reads), the RK4 sub-steps of every family's design
-  (``substeps``; default each design's), and per family keys of this vehicle
+  (``substeps``; default each design's), whether its tunes' candidates run compiled (``tune_compiled``; default
+  on CasADi's virtual machine), and per family keys of this vehicle
   (``[vehicles.NAME.families.FAMILY]``; ``skip = "why"`` where the family does not apply);
 - ``[families.NAME]``: a design table (``controller``, ``actuation`` and its keys) and ``gains = { KEY = [LOW,
   HIGH] }``, the free gains its tune searches; ``quick = false`` leaves it out of ``--quick``.
@@ -88,6 +89,8 @@ class SuiteVehicle:
     comfort: tuple[str, ...] = ()
     #: RK4 sub-steps of every family's design on this vehicle (``None``: each design's default)
     substeps: int | None = None
+    #: whether the tunes' candidates run compiled on this vehicle (default: on CasADi's virtual machine)
+    tune_compiled: bool = False
     #: the design file's document, as read once (do not change it)
     source: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -240,8 +243,10 @@ def _vehicle(name: str, section: Section, folder: Path, families: dict[str, Fami
     quick = section.boolean("quick", False)
     comfort = section.strings("comfort", ())
     substeps = section.integer("substeps", minimum=1) if "substeps" in section else None
+    tune_compiled = section.boolean("tune_compiled", False)
     section.done()
-    return SuiteVehicle(name, file, tyres, roads, baseline, overrides, quick, comfort, substeps, source)
+    return SuiteVehicle(name, file, tyres, roads, baseline, overrides, quick, comfort, substeps, tune_compiled,
+                        source)
 
 
 def read_suite(path: str | Path) -> Suite:
