@@ -132,10 +132,10 @@ def _refusal(suite: Suite, vehicle: SuiteVehicle, family: str, families: list[st
             return f"it starts from {other}, which does not apply ({why})"
     try:
         study = Study.from_document(suite.document(vehicle.name, needed + [family]), vehicle.file)
-        moment = RunOptions(compile=False, duration=CHECK_DURATION)
+        moment, loops = RunOptions(compile=False, duration=CHECK_DURATION), {}   # each loop built once, every road
         for road in study.scenarios:
             if family in study.designs_on(road):
-                study.run(study.scenarios[road], family, None, None, moment)
+                study.run(study.scenarios[road], family, loops, None, moment)
     except UserError as error:
         return str(error).replace(f"{vehicle.file}: ", "")
     return None
