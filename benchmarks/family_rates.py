@@ -1,18 +1,19 @@
 """The sample rate each family of the benchmark needs (issue 26, "sampling as a design choice").
 
-Each causal family of the suite's quick vehicles (the quarter cars) is run with its tuned gains (a leaderboard's
-JSON: by default the committed quick baseline; a family it has no gains for, the full suite's MPCs, at the middle
-of its ranges) on the first training realisation of each random road, sampled at 1, 2, 5 and 10 kHz; each run is
-compared with the same family at the fastest rate. Printed for each family: the relative change of its a_w (the
+Each causal family that applies to a vehicle of the suite (by default the quick ones, the quarter cars) is run
+with its tuned gains (a leaderboard's JSON: by default the committed quick baseline; a family it has no gains for,
+such as the full suite's MPCs or any family of the bigger cars, at the middle of its ranges) on the first training
+realisation of each random road, sampled at each rate (by default 1, 2, 5 and 10 kHz); each run is compared with
+the same family at the fastest rate. Printed for each family: the relative change of its a_w (the
 vehicle's first comfort signal) and of its worst tyre's deflection rms at each rate, and the rate it needs: the
 lowest rate at which both are within ``--within`` (CHOICE: 1 %) of the fastest rate's.
 
 The runs are compiled (the suite scores compiled loops); a family's sub-steps are the vehicle's at every rate
 (the RK4 sub-step shrinks with the sample time).
 
-    PYTHONPATH=. python benchmarks/family_rates.py [--rate HZ ...] [--within 0.01] [--json OUT]
+    PYTHONPATH=. python benchmarks/family_rates.py [--vehicle NAME ...] [--rate HZ ...] [--within 0.01] [--json OUT]
 
-The table of docs/benchmark.md ("Sampling as a design choice") was made with it.
+The table of docs/benchmark.md ("The rate each family needs") was made with it.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import json
 import time
 from pathlib import Path
 
-from mrcontrol.benchmark.run import _refusal
+from mrcontrol.benchmark.run import refusal
 from mrcontrol.benchmark.suite import read_suite
 from mrcontrol.study import RunOptions, Study
 from mrcontrol.study.candidates import score_run
@@ -43,7 +44,7 @@ def measure(vehicle: str, rates: list[float], gains: dict, within: float) -> lis
     every = list(suite.families)
     families = [name for name, family in suite.families.items()
                 if family.table["controller"] not in ("clairvoyant", "preview")
-                and _refusal(suite, entry, name, every) is None]
+                and refusal(suite, entry, name, every) is None]
     study = Study.from_document(suite.document(vehicle, families), entry.file)
     roads = [road for road, scenario in study.scenarios.items() if scenario.random]
     signal = study.comfort[0]

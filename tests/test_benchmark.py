@@ -153,12 +153,15 @@ def test_a_vehicle_says_whether_its_tunes_run_compiled(tmp_path, monkeypatch, ke
                                                                                  high=1.0))
     seen = []
 
+    class Stop(BaseException):
+        """The option is what this checks, not the tune."""
+
     def recording(*args, options, **kwargs):
         seen.append(options.compile)
-        raise KeyboardInterrupt   # the option is what this checks, not the tune
+        raise Stop
 
     monkeypatch.setattr("mrcontrol.benchmark.run.tune", recording)
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(Stop):
         run_benchmark(read_suite(path), options=options)
     assert seen == [compiled]
 

@@ -39,7 +39,7 @@ from ..tune import Bound, TuneResult, tune
 from .leaderboard import Leaderboard
 from .suite import BASELINE, Suite, SuiteVehicle
 
-__all__ = ["CHECK_DURATION", "Cell", "Statistics", "run_benchmark", "score_realisation"]
+__all__ = ["CHECK_DURATION", "Cell", "Statistics", "refusal", "run_benchmark", "score_realisation"]
 
 #: s: how long each family runs on each road to see whether the vehicle takes it (before any tuning)
 CHECK_DURATION = 0.05
@@ -119,20 +119,32 @@ def _requires(table: dict, families: list[str]) -> list[str]:
     return [start] if isinstance(start, str) and start in families else []
 
 
-def _refusal(suite: Suite, vehicle: SuiteVehicle, family: str, families: list[str]) -> str | None:
-    """Why ``family`` does not apply to ``vehicle`` (the suite's word, or the refusal of its design), or None."""
+def refusal(suite: Suite, vehicle: SuiteVehicle, family: str, families: list[str]) -> str | None:
+    """Why ``family`` does not apply to ``vehicle`` (the suite's word, or the refusal of its design), or None.
+
+    Its design is built on the vehicle and run for :data:`CHECK_DURATION` on each road (loops on CasADi's virtual
+    machine), after the designs it starts from (a bound's warm start); ``families`` are the suite's.
+
+    Examples
+    --------
+    >>> from mrcontrol.benchmark import read_suite
+    >>> suite = read_suite("benchmarks/suite.toml")
+    >>> refusal(suite, suite.vehicles["shen_quarter"], "mr_lqg", list(suite.families))[:35]
+    'designed for the seat half car of s'
+    """
     skipped = vehicle.skipped(family)
     if skipped is not None:
         return skipped
     table = suite.design_table(vehicle.name, family)
     needed = _requires(table, families)
     for other in needed:
-        why = _refusal(suite, vehicle, other, families)
+        why = refusal(suite, vehicle, other, families)
         if why is not None:
             return f"it starts from {other}, which does not apply ({why})"
     try:
         study = Study.from_document(suite.document(vehicle.name, needed + [family]), vehicle.file)
-        moment, loops = RunOptions(compile=False, duration=CHECK_DURATION), {}   # each loop built once, every road
+        moment = RunOptions(compile=False, duration=CHECK_DURATION)
+        loops: dict = {}   # each loop built once, for every road
         for road in study.scenarios:
             if family in study.designs_on(road):
                 study.run(study.scenarios[road], family, loops, None, moment)
@@ -186,7 +198,7 @@ def _vehicle(suite: Suite, vehicle: SuiteVehicle, families: list[str], evaluatio
              stage: Stages) -> tuple[list[Cell], dict, list[dict]]:
     """The cells of ``vehicle``, its tuned document's values and its roads' mean evaluations."""
     protocol = suite.protocol
-    reasons = {family: _refusal(suite, vehicle, family, families) for family in families}
+    reasons = {family: refusal(suite, vehicle, family, families) for family in families}
     applying = [family for family in families if reasons[family] is None]
     study = Study.from_document(suite.document(vehicle.name, applying), vehicle.file)
     train = [road for road, scenario in study.scenarios.items() if scenario.random]
