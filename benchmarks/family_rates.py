@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 from mrcontrol.benchmark.run import refusal
-from mrcontrol.benchmark.suite import read_suite
+from mrcontrol.benchmark.suite import Suite, read_suite
 from mrcontrol.study import RunOptions, Study
 from mrcontrol.study.candidates import score_run
 
@@ -38,8 +38,7 @@ def tuned_gains(path: str) -> dict[tuple[str, str], dict[str, float]]:
     return {(cell["vehicle"], cell["family"]): cell["gains"] for cell in cells if cell["applies"]}
 
 
-def measure(vehicle: str, rates: list[float], gains: dict, within: float) -> list[dict]:
-    suite = read_suite(SUITE)
+def measure(suite: Suite, vehicle: str, rates: list[float], gains: dict, within: float) -> list[dict]:
     entry = suite.vehicles[vehicle]
     every = list(suite.families)
     families = [name for name, family in suite.families.items()
@@ -81,9 +80,10 @@ def main() -> None:
     parser.add_argument("--json", help="write the rows here")
     args = parser.parse_args()
     rates = sorted(args.rate or [1000.0, 2000.0, 5000.0, 10000.0])
-    vehicles = args.vehicle or [name for name, v in read_suite(SUITE).vehicles.items() if v.quick]
+    suite = read_suite(SUITE)
+    vehicles = args.vehicle or [name for name, v in suite.vehicles.items() if v.quick]
     gains = tuned_gains(args.gains)
-    rows = [row for vehicle in vehicles for row in measure(vehicle, rates, gains, args.within)]
+    rows = [row for vehicle in vehicles for row in measure(suite, vehicle, rates, gains, args.within)]
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
 

@@ -214,8 +214,9 @@ def _vehicle(suite: Suite, vehicle: SuiteVehicle, families: list[str], evaluatio
         progress = stage(f"{vehicle.name}: tune {family}", evaluations, "candidates")
         result = tune(study, family, bounds, protocol.objective, constraints, train, evaluations=evaluations,
                       realisations=len(protocol.train_seeds), seed=protocol.seed,
-                      options=replace(options, progress=None, compile=options.compile if vehicle.tune_compiled
-                                      and options.compile is not False else False), progress=progress)
+                      options=replace(options, progress=None,
+                                      compile=options.compile if vehicle.tune_compiled else False),
+                      progress=progress)
         results[family], ranges[family] = result, bounds
         tuned.update(result.parameters)
     scored = study.with_values(tuned).with_overrides(seed=protocol.test_seeds[0])
