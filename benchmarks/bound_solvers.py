@@ -14,16 +14,18 @@ each solver asked in one process, one after the other, on the same inputs:
 - ``quarter_active``: the bound ``bound_active`` of the same file (+-600 N ideal actuator); reference
   IPOPT's.
 
-Solvers: ``ddp`` (``shooting = "ddp"``, :mod:`mrcontrol.bound.ddp`), ``single`` (``shooting = "single"``,
-L-BFGS-B) and ``ipopt`` (``shooting = "multiple"``, the exact Hessian), each with the file's other
-options (its ``command_hold``, smoothing, sub-steps). The compiled sweeps are built (or loaded from the
-cache folder) before the clock starts: ``build_seconds`` is that, a solve's ``seconds`` the rest. For
-each: the objective (the true model's on the commands found), its relative distance to the reference,
-iterations, status, wall time, and its time as a ratio of the first solver's (this two-core machine is
-shared: ratios in one run are what compares).
+Solvers: ``exponential`` (single shooting on the exponential integrator's step at one sub-step a sample,
+``solver_integrator = "exponential"``), ``single`` (``shooting = "single"``, L-BFGS-B on the evaluator's RK4
+step), ``ddp`` (``shooting = "ddp"``, :mod:`mrcontrol.bound.ddp`) and ``ipopt`` (``shooting = "multiple"``,
+the exact Hessian), each with the file's other options (its ``command_hold``, smoothing, tolerance; the last
+three on the evaluator's RK4 step and sub-steps). The compiled sweeps are built (or loaded from the cache
+folder) before the clock starts: ``build_seconds`` is that, a solve's ``seconds`` the rest. For each: the
+objective (the true model's on the commands found), its relative distance to the reference, iterations,
+status, wall time, and its time as a ratio of the first solver's (this two-core machine is shared: ratios in
+one run are what compares).
 
     MRCONTROL_CACHE_DIR=/tmp/mrcache python benchmarks/bound_solvers.py [--case half|quarter_mr|quarter_active|all]
-        [--solvers ddp,single,ipopt] [--duration S] [--max-iterations N] [--no-compile] [--json]
+        [--solvers exponential,single,ddp,ipopt] [--duration S] [--max-iterations N] [--no-compile] [--json]
 """
 
 from __future__ import annotations
@@ -46,7 +48,12 @@ ROOT = Path(__file__).resolve().parents[1]
 CASES = {"half": ("stutz2011.toml", "bound", "paved_rigid", 15.54261),
          "quarter_mr": ("controllers_quarter.toml", "bound_mr", "iso_c_20", 4.01780),
          "quarter_active": ("controllers_quarter.toml", "bound_active", "iso_c_20", None)}
-SHOOTING = {"ddp": "ddp", "single": "single", "ipopt": "multiple"}
+SHOOTING = {"ddp": "ddp", "single": "single", "exponential": "single", "ipopt": "multiple"}
+#: each solver's step: the evaluator's RK4 at the file's solver sub-steps, or (``exponential``) single shooting
+#: on the exponential integrator's step at one sub-step a sample (``solver_integrator``)
+RK4_STEP = {"solver_integrator": None, "solver_substeps": None}
+STEP = {"ddp": RK4_STEP, "single": RK4_STEP, "exponential": {"solver_integrator": "exponential", "solver_substeps": 1},
+        "ipopt": RK4_STEP}
 
 
 def inputs(file: str, design: str, scenario_name: str, duration: float | None):
@@ -78,10 +85,11 @@ def build(solver: str, loop, objective, options: BoundOptions, compile: bool) ->
         from mrcontrol.bound.ddp import ddp_functions
 
         ddp_functions(loop, rows, options.smoothing, options.solver_substeps, compile)
-    elif solver == "single":
+    elif solver in ("single", "exponential"):
         from mrcontrol.bound.single import sweep_functions
 
-        sweep_functions(loop, rows, options.smoothing, options.solver_substeps, compile)
+        sweep_functions(loop, rows, options.smoothing, options.solver_substeps, compile, options.solver_integrator,
+                        loop.parameters())
     return time.perf_counter() - started
 
 
@@ -94,10 +102,10 @@ def run_case(name: str, solvers: list[str], duration: float | None, max_iteratio
                     "commands": len(loop.sites), "substeps": loop.substeps, "command_hold": options.command_hold,
                     "reference": reference if duration is None else None, "solvers": {}}
     for solver in solvers:
-        chosen = dataclasses.replace(options, shooting=SHOOTING[solver], hessian="exact")
+        chosen = dataclasses.replace(options, shooting=SHOOTING[solver], hessian="exact", **STEP[solver])
         if max_iterations is not None:
             chosen = dataclasses.replace(chosen, max_iterations=max_iterations)
-        elif solver == "single":   # the file's limit is IPOPT's (300); L-BFGS-B takes up to 455 to converge here
+        elif SHOOTING[solver] == "single":   # the file's limit is IPOPT's (300); L-BFGS-B takes up to 455 here
             chosen = dataclasses.replace(chosen, max_iterations=1000)
         built = build(solver, loop, objective, chosen, compile)
         started = time.perf_counter()

@@ -236,6 +236,8 @@ def test_the_cache_key_is_the_optimums_not_the_warm_starts():
     assert key(options=BoundOptions(shooting="single")) != base
     assert key(options=BoundOptions(shooting="ddp", max_iterations=10)) != base
     assert key(options=BoundOptions(shooting="ddp", tolerance=1e-5)) != base
+    single = key(options=BoundOptions(shooting="single"))
+    assert key(options=BoundOptions(shooting="single", solver_integrator="exponential")) != single
 
 
 def test_a_study_reads_its_bound_back_whatever_the_warm_start(monkeypatch, tmp_path, solve_counter):
@@ -264,6 +266,9 @@ def test_a_study_reads_its_bound_back_whatever_the_warm_start(monkeypatch, tmp_p
     ({"shooting": "newton"}, "shooting must be one of multiple, single, ddp"),
     ({"tolerance": 1e-6}, "tolerance is single shooting's and iLQR's"),
     ({"shooting": "single", "tolerance": 1.5}, r"tolerance must be a fraction of the objective in \(0, 1\)"),
+    ({"solver_integrator": "exponential"}, "solver_integrator 'exponential' is single shooting's"),
+    ({"shooting": "ddp", "solver_integrator": "exponential"}, "shooting = 'ddp' integrates by RK4"),
+    ({"shooting": "single", "solver_integrator": "euler"}, "solver_integrator must be one of rk4, exponential"),
 ])
 def test_bad_ddp_options_are_refused(keys, words):
     with pytest.raises(UserError, match=words):
@@ -322,3 +327,32 @@ def test_a_looser_tolerance_stops_sooner_and_above_the_tighter_optimum(shooting)
     assert loose.objective == pytest.approx(tight.objective, rel=1e-2)
     study = load_study(ROOT / "designs/stutz2011.toml").with_values({"designs.bound.tolerance": 1e-6})
     assert study.designs["bound"].controller.options.tolerance == 1e-6
+
+
+def test_single_shooting_on_the_exponential_step_finds_the_rk4_bound_on_the_stiff_half_car():
+    """``solver_integrator = "exponential"``: seed 001's rigid half car (the stiff Lai & Liao dampers, RK4 at 10
+    sub-steps), the design file's bound on 0.1 s of the paved road from MR-LQG's commands, solved by L-BFGS-B on
+    the exponential step at one sub-step, scored on the evaluator's RK4: within 1e-5 of single shooting on the
+    evaluator's own step (measured 1.3e-9 below it; on the 10-s record 1.7e-6 above, docs/controllers.md), a
+    command sequence of its own (another model), and its solver-model objective not the true one. On CasADi's
+    virtual machine."""
+    from mrcontrol.study import RunOptions
+    from mrcontrol.study.runners import BOUND
+
+    study = load_study(ROOT / "designs/stutz2011.toml").with_overrides(duration=0.1)
+    scenario = study.scenarios["paved_rigid"]
+    loop = BOUND.loop(study, "bound", scenario.model)
+    time, road, _ = study.inputs(scenario, loop)
+    bound = study.designs["bound"].controller
+    warm = BOUND.warm_commands(study, scenario, "bound", loop, RunOptions(compile=False), None, None)
+    limits = BOUND.limits(study, "bound", loop)
+    options = dataclasses.replace(bound.options, solver_integrator="rk4", solver_substeps=None, tolerance=1e-9,
+                                  max_iterations=2000)
+    rk4 = solve_bound(loop, time, road, bound.problem.objective, warm, limits=limits, options=options)
+    exponential = solve_bound(loop, time, road, bound.problem.objective, warm, limits=limits,
+                              options=dataclasses.replace(options, solver_integrator="exponential", solver_substeps=1))
+    assert loop.substeps == 10
+    assert exponential.objective == pytest.approx(rk4.objective, rel=1e-5)
+    assert not np.array_equal(exponential.commands, rk4.commands)
+    assert exponential.model_objective != exponential.objective
+    assert np.all((exponential.commands >= limits[0][:, None]) & (exponential.commands <= limits[1][:, None]))

@@ -110,14 +110,17 @@ def test_a_perturbed_vehicle_gets_its_own_exponential_through_the_parameters():
 
 def test_a_passive_mr_quarter_car_agrees_with_converged_rk4():
     # The benchmark's quarter car with the Shen MR damper at its lowest current, 2 s of ISO road, at the
-    # default sub-step (5 a sample, from the damper's rate) against RK4 at 64 sub-steps (converged: its
-    # signals within 2e-12 of 32 sub-steps'). Tolerance 1e-6: what compiled and virtual-machine loops are
-    # held to (tests/test_compiled.py), so that any error of the method beyond rounding fails, and 5000
-    # times tighter than the issue's 0.5 %; measured 2.5e-10 (RK4 itself at 5 sub-steps: 1.4e-8).
+    # default sub-step against RK4 at 64 sub-steps (converged: its signals within 2e-12 of 32 sub-steps').
+    # The default is one sub-step a sample: the Bouc-Wen variable's damping diagonal is advanced exactly, and
+    # what is left explicit is slow (RK4 needs 5 for the damper's rate). Tolerance 1e-6: what compiled and
+    # virtual-machine loops are held to (tests/test_compiled.py), so that any error of the method beyond
+    # rounding fails, and 5000 times tighter than the issue's 0.5 %; measured 3.3e-8 on the signals' peaks
+    # (RK4 itself at 5 sub-steps: 1.4e-8).
     vehicle, damper = load_vehicle(QUARTER), load_damper(SHEN)
     loop = ClosedLoop(vehicle, dampers={"wheel": damper}, sample_time=1e-3, integrator="exponential")
     reference = ClosedLoop(vehicle, dampers={"wheel": damper}, sample_time=1e-3, substeps=64)
-    assert loop.substeps == 5
+    assert loop.substeps == 1
+    assert ClosedLoop(vehicle, dampers={"wheel": damper}, sample_time=1e-3).substeps == 5
     time = loop.time_grid(2.0)
     road = iso_road(loop, time)
     difference = largest_relative_difference(indices_of(loop.simulate(time, road)),
@@ -160,17 +163,45 @@ def test_the_loop_function_computes_its_data_from_the_parameters():
 
 def test_a_sub_step_costs_fewer_operations_than_rk4s_on_the_flexible_car():
     # What the exponential step saves, counted (not timed: the machine is shared): one sample of seed 001's
-    # MR-VSC on the flexible car at its 10 sub-steps, the integration alone (measured 18 118 operations
-    # against RK4's 31 230: 0.58; the time, mrcontrol bench: docs/closedloop.md).
+    # MR-VSC on the flexible car, the integration alone. At the design's 10 sub-steps: measured 23 042
+    # operations against RK4's 31 230 (0.74; 18 118 before the dampers' damping diagonal was taken in: its
+    # Jacobian and phi functions cost about 500 operations a sub-step); at one sub-step, which the damping
+    # diagonal allows on the stiff Lai & Liao dampers (tests below; RK4 takes ten), 5 252: 0.17 of RK4's ten
+    # (the time, mrcontrol bench: docs/closedloop.md).
     study = load_study(ROOT / "designs/stutz2011.toml")
     scenario = study.scenarios["paved_flexible"]
     rk4 = study.closed_loop("MR-VSC", scenario.model, options=RunOptions(compile=False))
     exponential = load_study(ROOT / "designs/stutz2011.toml", overrides={"integrator": "exponential"}).closed_loop(
         "MR-VSC", scenario.model, options=RunOptions(compile=False))
     assert exponential.integrator == "exponential" and exponential.substeps == rk4.substeps == 10
-    ours = sample_integration(exponential, 10).n_instructions()
     theirs = 10 * rk4.substep(10).n_instructions()
-    assert ours < 0.65 * theirs, (ours, theirs)
+    assert sample_integration(exponential, 10).n_instructions() < 0.8 * theirs
+    assert sample_integration(exponential, 1).n_instructions() < 0.2 * theirs
+
+
+def test_the_damping_diagonal_lets_one_sub_step_hold_the_stiff_bouc_wen_damper():
+    # Seed 001's rigid half car, MR-LQG on the paved road (the Lai & Liao dampers: their Bouc-Wen variable's
+    # rate reaches 7e4 1/s at the road's 3 m/s strokes, so RK4 takes 10 sub-steps of 20 us a 200-us sample).
+    # The exponential integrator takes the variable's damping diagonal exactly (ETDRK4 with it frozen over the
+    # sub-step): one sub-step a sample, against RK4 at 10 (converged: within 1e-7 of RK4 at 40 on the whole
+    # 10 s, benchmarks/integrator_accuracy.py). Measured on these 0.4 s: 1.6e-6 (7.7e-6 on the 10 s, the
+    # flexible car's smooth law within 1.3e-5, docs/closedloop.md); tolerance 1e-4, 50 times the error and
+    # 50 times under the issue's 0.5 %.
+    study = load_study(ROOT / "designs/stutz2011.toml").with_overrides(duration=0.4)
+    scenario = study.scenarios["paved_rigid"]
+
+    def scored(overrides):
+        changed = load_study(ROOT / "designs/stutz2011.toml", overrides=overrides).with_overrides(duration=0.4)
+        response = changed.run(changed.scenarios["paved_rigid"], "MR-LQG", options=RunOptions(compile=False))
+        names = ("body_acceleration", "pitch_acceleration", "front_suspension_deflection",
+                 "rear_suspension_deflection", "front_tyre_deflection", "rear_tyre_deflection", "front_damper_force")
+        return response, signal_indices({name: response[name] for name in names}, response.time[1] - response.time[0])
+
+    exponential, found = scored({"designs.MR-LQG.integrator": "exponential", "designs.MR-LQG.substeps": 1})
+    _, reference = scored({})
+    assert exponential.substeps == 1
+    assert largest_relative_difference(found, reference) < 1e-4
+    assert study.closed_loop("MR-LQG", scenario.model, options=RunOptions(compile=False)).substeps == 10
 
 
 def test_the_design_key_at_file_level_and_per_design():

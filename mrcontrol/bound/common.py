@@ -17,7 +17,7 @@ import numpy as np
 from ..closedloop import ClosedLoop
 from ..errors import UserError
 
-__all__ = ["IPOPT_OPTIONS", "Window", "blocks", "command_scaling", "held", "limits_of", "objectives",
+__all__ = ["IPOPT_OPTIONS", "Window", "blocks", "command_scaling", "held", "limits_of",
            "shooting_functions", "smoothed", "state_limits", "step_function", "trajectory", "warm_start"]
 
 #: IPOPT's options for every multiple-shooting NLP (``max_iter`` is the window's)
@@ -115,9 +115,14 @@ def smoothed(function: ca.Function, smoothing: float) -> ca.Function:
                        {"cse": True})
 
 
-def step_function(loop: ClosedLoop, substeps: int | None = None) -> ca.Function:
+def step_function(loop: ClosedLoop, substeps: int | None = None, integrator: str | None = None,
+                  parameters=None) -> ca.Function:
     """The evaluator's step as one SX function ``(state, command, now, after, parameters)``
-    (``substeps`` RK4 sub-steps: default the loop's)."""
+    (``substeps`` sub-steps: default the loop's; RK4, or with ``integrator = "exponential"``
+    :func:`exponential_step_function` for the plant of ``parameters``)."""
+    if integrator == "exponential":
+        return exponential_step_function(loop, substeps or loop.substeps, loop.parameters() if parameters is None
+                                         else parameters)
     rates, _ = loop.equations()
     state = ca.SX.sym("state", rates.size1_in(0))
     command = ca.SX.sym("command", rates.size1_in(1))
@@ -126,6 +131,40 @@ def step_function(loop: ClosedLoop, substeps: int | None = None) -> ca.Function:
     parameters = ca.SX.sym("parameters", rates.size1_in(3))
     return ca.Function("advance", [state, command, now, after, parameters],
                        [loop.advance(state, command, now, after, parameters, substeps)], {"cse": True})
+
+
+def exponential_step_function(loop: ClosedLoop, substeps: int, parameters) -> ca.Function:
+    """The step ``(state, command, now, after, parameters)`` of :func:`step_function` on the exponential
+    integrator (:func:`mrcontrol.closedloop.exponential.sample_integration`): the vehicle advanced exactly in
+    its own coordinates (the bound's state is the evaluator's, not modal), the dampers by ETDRK4 with their
+    damping diagonal exact, over ``substeps`` sub-steps; its matrices those of the plant of ``parameters``
+    (numbers, written into the function: another plant is another function).
+
+    >>> from mrcontrol.closedloop import ClosedLoop
+    >>> from mrcontrol.dampers import load_damper
+    >>> from mrcontrol.vehicles import load_vehicle
+    >>> loop = ClosedLoop(load_vehicle("models/sosthene2018_quarter.toml"),
+    ...                   dampers={"wheel": load_damper("models/dampers/shen2005.toml")}, compile=False)
+    >>> step = exponential_step_function(loop, 1, loop.parameters())
+    >>> moved = step(loop.initial_state()[:step.size1_in(0)], 1.0, 0.01, 0.01, loop.parameters())
+    >>> bool(np.all(np.isfinite(np.asarray(moved))))
+    True
+    """
+    import copy
+
+    from ..closedloop.exponential import exponential_data, sample_integration
+
+    own = copy.copy(loop)   # the loop as the exponential integrator sees it, in the vehicle's coordinates
+    own.__dict__.update(integrator="exponential", _modal=False, _layouts={})
+    integrate = sample_integration(own, substeps)
+    data = ca.DM(exponential_data(own, np.ravel(np.asarray(parameters, float)), substeps))
+    rates, _ = loop.equations()
+    state = ca.SX.sym("state", rates.size1_in(0))
+    command = ca.SX.sym("command", rates.size1_in(1))
+    now, after = ca.SX.sym("now", rates.size1_in(2)), ca.SX.sym("after", rates.size1_in(2))
+    values = ca.SX.sym("parameters", rates.size1_in(3))
+    return ca.Function("advance", [state, command, now, after, values],
+                       [integrate(state, command, now, after, values, data)], {"cse": True})
 
 
 def shooting_functions(loop: ClosedLoop, steps: int, smoothing: float = 0.0, substeps: int | None = None):
@@ -215,19 +254,3 @@ def warm_start(warm_commands, low: np.ndarray, high: np.ndarray, steps: int) -> 
     if warm.shape != (n_act, steps):
         raise UserError(f"clairvoyant bound: the warm start has shape {warm.shape}, expected {(n_act, steps)}")
     return warm
-
-
-def objectives(whole: Window, commands: np.ndarray, states, smoothing: float) -> list[float]:
-    """The objective of ``commands`` on the true model, and on the NLP's smoothed one where it differs."""
-    loop, steps = whole.loop, whole.steps
-    advance = step_function(loop)
-    smooth = smoothed(advance, smoothing) is not advance
-    costs = []
-    for level in ((0.0, smoothing) if smooth else (0.0,)):
-        _, signals_map, _ = shooting_functions(loop, steps, level)
-        x = trajectory(smoothed(advance, level), states[:, 0] if whole.periodic else whole.start_state,
-                       commands, whole.table, whole.parameters)
-        recorded = np.asarray(signals_map(x[:, :-1], commands, whole.table[:, :-1],
-                                          np.tile(whole.parameters[:, None], steps)))
-        costs.append(sum(weight * float(np.sum(np.square(recorded[row]))) for row, weight in whole.rows) / steps)
-    return costs

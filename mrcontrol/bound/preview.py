@@ -45,8 +45,9 @@ from ..closedloop import ClosedLoop
 from ..errors import UserError
 from ..execution import say_doing
 from . import ddp
-from .common import Window, limits_of, objectives, smoothed, step_function, warm_start
+from .common import Window, limits_of, smoothed, step_function, warm_start
 from .problem import BoundOptions, objective_rows
+from .solve import objectives
 
 __all__ = ["PreviewSolution", "preview_steps", "previewed_road", "riccati_terminal", "solve_preview"]
 
@@ -206,6 +207,6 @@ def solve_preview(loop: ClosedLoop, time, disturbances: dict, objective: dict, p
     finally:
         say_doing("")
     whole = Window(loop, loop.initial_state()[:n_state], commands, table, parameters, rows, (low, high), steps)
-    objective_value = objectives(whole, commands, None, 0.0)[0]
+    objective_value = objectives(whole, commands, None, 0.0, compile)[0]
     return PreviewSolution(commands, objective_value, clock.perf_counter() - started, float(seconds.mean()),
                            float(seconds.max()), iterations / steps)

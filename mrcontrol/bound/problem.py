@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ..closedloop.exponential import INTEGRATORS
 from ..errors import UserError
 from ..params import Section
 
@@ -118,8 +119,14 @@ class BoundOptions:
     command_hold : int
         Samples over which the NLP holds each command (1: every sample its own).
     solver_substeps : int, optional
-        RK4 sub-steps of the NLP's step (default the design's ``substeps``); the bound is always
+        Sub-steps of the NLP's step (default the design's ``substeps``); the bound is always
         scored and replayed on the evaluator's.
+    solver_integrator : str, optional
+        ``single`` shooting only: the integrator of the NLP's step (:data:`~mrcontrol.closedloop.INTEGRATORS`;
+        default the design's, RK4). ``exponential``: the vehicle advanced exactly and the dampers' damping
+        diagonal too (:mod:`mrcontrol.closedloop.exponential`), so that a stiff Bouc-Wen damper needs no RK4
+        sub-step of its own (on the rigid half car of seed 001 one sub-step a sample where RK4 takes ten:
+        docs/controllers.md); the commands found are scored and replayed on the evaluator's step.
     shooting : str
         :data:`SHOOTINGS`: ``multiple`` (IPOPT, the default), ``single`` (L-BFGS-B on the
         commands alone) or ``ddp`` (box-constrained iLQR on the commands alone, its own Gauss-Newton
@@ -141,6 +148,7 @@ class BoundOptions:
     solver_substeps: int | None = None
     shooting: str = "multiple"
     tolerance: float | None = None
+    solver_integrator: str | None = None
 
     def __post_init__(self):
         window, overlap = self.window, self.overlap
@@ -170,6 +178,13 @@ class BoundOptions:
                 raise UserError(f"clairvoyant: tolerance must be a fraction of the objective in (0, 1), got "
                                 f"{self.tolerance!r}")
             object.__setattr__(self, "tolerance", float(self.tolerance))
+        if self.solver_integrator is not None:
+            if self.solver_integrator not in INTEGRATORS:
+                raise UserError(f"clairvoyant: solver_integrator must be one of {', '.join(INTEGRATORS)}, got "
+                                f"{self.solver_integrator!r}")
+            if self.shooting != "single" and self.solver_integrator != "rk4":
+                raise UserError(f"clairvoyant: solver_integrator {self.solver_integrator!r} is single shooting's; "
+                                f"shooting = {self.shooting!r} integrates by RK4")
         object.__setattr__(self, "smoothing", float(self.smoothing))
         object.__setattr__(self, "command_hold", int(self.command_hold))
         if self.solver_substeps is not None:
@@ -195,6 +210,8 @@ class BoundOptions:
             arguments["shooting"] = section.string("shooting", choices=SHOOTINGS)
         if "tolerance" in section:
             arguments["tolerance"] = section.positive("tolerance", "")
+        if "solver_integrator" in section:
+            arguments["solver_integrator"] = section.string("solver_integrator", choices=INTEGRATORS)
         return cls(**arguments)
 
     def solver_keys(self) -> dict[str, Any]:

@@ -20,7 +20,7 @@ from ..errors import UserError
 from .common import Window, blocks, command_scaling, held, smoothed, step_function
 from .problem import BoundOptions
 
-__all__ = ["CHUNK", "SINGLE_TOLERANCE", "solve_window", "sweep", "sweep_functions"]
+__all__ = ["CHUNK", "SINGLE_TOLERANCE", "forward", "solve_window", "sweep", "sweep_functions"]
 
 #: single shooting stops where an iteration improves the objective by less than this fraction of it
 #: (L-BFGS-B's ``ftol``): on the rigid half car's paved road, about 100 iterations, within 1e-6 of the
@@ -32,7 +32,8 @@ SINGLE_TOLERANCE = 1e-8
 CHUNK = 500
 
 
-def sweep_functions(loop, rows, smoothing: float, substeps: int | None, compile: bool):
+def sweep_functions(loop, rows, smoothing: float, substeps: int | None, compile: bool, integrator: str | None = None,
+                    parameters=None):
     """The single-shooting sweep's two functions over a chunk of :data:`CHUNK` samples (both
     mapped over it, in C with ``compile``, kept in the on-disk cache of :mod:`mrcontrol.compiled`):
 
@@ -44,8 +45,10 @@ def sweep_functions(loop, rows, smoothing: float, substeps: int | None, compile:
       over each sample, ``lam_k = d(cost_k + lam_{k+1}' x_{k+1}) / dx_k``, and the gradient in
       each command (each sample's reverse mode on its own step: no sweep is run twice).
 
-    The step is the evaluator's (``substeps`` RK4 sub-steps, default the loop's), :func:`smoothed`
-    by ``smoothing``."""
+    The step is the evaluator's (``substeps`` sub-steps, default the loop's; RK4, or the exponential
+    integrator for the plant of ``parameters``: :func:`~mrcontrol.bound.common.step_function`),
+    :func:`smoothed` by ``smoothing``."""
+    values = parameters
     rates, signals = loop.equations()
     n, m = rates.size1_in(0), rates.size1_in(1)
     state, command = ca.SX.sym("state", n), ca.SX.sym("command", m)
@@ -54,7 +57,8 @@ def sweep_functions(loop, rows, smoothing: float, substeps: int | None, compile:
     adjoint = ca.SX.sym("adjoint", n)
     recorded = smoothed(signals, smoothing)(state, command, now, parameters)
     cost = sum(weights[i] * recorded[row] ** 2 for i, (row, _) in enumerate(rows))
-    step = smoothed(step_function(loop, substeps), smoothing)(state, command, now, after, parameters)
+    step = smoothed(step_function(loop, substeps, integrator, values), smoothing)(state, command, now, after,
+                                                                                parameters)
     stage = ca.Function("bound_stage", [state, command, now, after, parameters, weights], [step, cost], {"cse": True})
     lagrangian = cost + ca.dot(adjoint, step)
     stage_adjoint = ca.Function("bound_stage_adjoint", [adjoint, state, command, now, after, parameters, weights],
@@ -78,36 +82,85 @@ def sweep_functions(loop, rows, smoothing: float, substeps: int | None, compile:
     return forward, backward
 
 
-def sweep(functions, start_state, commands, table, parameters, weights) -> tuple[float, np.ndarray]:
-    """The cost of ``commands`` ``(m, steps)`` from ``start_state`` and its gradient in them: a
-    forward sweep over the chunks (keeping the states), then a backward one (the adjoint carried
-    from the record's end to its start)."""
-    forward, backward = functions
+def _padded(commands, table, weights):
+    """The sweep's inputs over whole chunks, column-major (each chunk one block of memory): commands and
+    disturbances padded with their last column, the weights per residual and sample (0 on the padding)."""
     steps = commands.shape[1]
     chunks = -(-steps // CHUNK)
     pad = chunks * CHUNK - steps
-    padded = [np.pad(a, ((0, 0), (0, pad)), mode="edge") for a in (commands, table[:, :steps], table[:, 1:steps + 1])]
-    weight = np.zeros((len(weights), chunks * CHUNK))
+    padded = [np.asfortranarray(np.pad(a, ((0, 0), (0, pad)), mode="edge"))
+              for a in (commands, table[:, :steps], table[:, 1:steps + 1])]
+    weight = np.zeros((len(weights), chunks * CHUNK), order="F")
     weight[:, :steps] = np.reshape(weights, (-1, 1))
     padded.append(weight)
-    states = np.empty((len(start_state), chunks * CHUNK + 1))
+    return chunks, padded
+
+
+def _view(block: np.ndarray):
+    """The memory of a column-major block, for CasADi's function buffer (read or written in place)."""
+    return block.ravel(order="F").data
+
+
+def _buffer(function: ca.Function):
+    """``function``'s buffer and its call, made once per function (a millisecond each)."""
+    if not hasattr(function, "_sweep_buffer"):
+        function._sweep_buffer = function.buffer()
+    return function._sweep_buffer
+
+
+def forward(functions, start_state, commands, table, parameters, weights) -> tuple[float, np.ndarray]:
+    """The cost of ``commands`` ``(m, steps)`` from ``start_state`` (:func:`sweep_functions`' forward sweep)
+    and the states at each sample (``n, steps + 1``, the padding after)."""
+    chunks, padded = _padded(commands, table, weights)
+    return _forward(functions[0], chunks, padded, start_state, parameters)
+
+
+def _forward(function, chunks, padded, start_state, parameters) -> tuple[float, np.ndarray]:
+    buffer, evaluate = _buffer(function)
+    states = np.empty((len(start_state), chunks * CHUNK + 1), order="F")
     states[:, 0] = start_state
+    values = np.ascontiguousarray(np.ravel(parameters), dtype=float)
+    cost = np.zeros(1)
     total = 0.0
     for k in range(chunks):
         part = slice(k * CHUNK, (k + 1) * CHUNK)
-        after_each, cost = forward(states[:, k * CHUNK], *[a[:, part] for a in padded[:3]], parameters,
-                                   padded[3][:, part])
-        states[:, k * CHUNK + 1:(k + 1) * CHUNK + 1] = np.asarray(after_each)
-        total += float(cost)
-    gradient = np.empty((commands.shape[0], chunks * CHUNK))
-    adjoint = np.zeros(len(start_state))
-    for k in reversed(range(chunks)):
-        backwards = slice((k + 1) * CHUNK - 1, k * CHUNK - 1 if k else None, -1)
-        adjoint_start, gradients = backward(adjoint, states[:, backwards], *[a[:, backwards] for a in padded[:3]],
-                                            parameters, padded[3][:, backwards])
-        adjoint = np.asarray(adjoint_start).ravel()
-        gradient[:, backwards] = np.asarray(gradients)
-    return total, gradient[:, :steps]
+        buffer.set_arg(0, _view(states[:, k * CHUNK]))
+        for index, array in enumerate(padded[:3], start=1):
+            buffer.set_arg(index, _view(array[:, part]))
+        buffer.set_arg(4, values.data)
+        buffer.set_arg(5, _view(padded[3][:, part]))
+        buffer.set_res(0, _view(states[:, k * CHUNK + 1:(k + 1) * CHUNK + 1]))
+        buffer.set_res(1, cost.data)
+        evaluate()
+        total += float(cost[0])
+    return total, states
+
+
+def sweep(functions, start_state, commands, table, parameters, weights) -> tuple[float, np.ndarray]:
+    """The cost of ``commands`` ``(m, steps)`` from ``start_state`` and its gradient in them: a
+    forward sweep over the chunks (keeping the states), then a backward one (the adjoint carried
+    from the record's end to its start), each chunk's inputs and outputs read and written in place
+    by CasADi's function buffers (no conversion through DM)."""
+    steps = commands.shape[1]
+    chunks, padded = _padded(commands, table, weights)
+    total, states = _forward(functions[0], chunks, padded, start_state, parameters)
+    # the backward sweep reads every input in reverse sample order: reversed once, then chunk by chunk
+    reversed_inputs = [np.asfortranarray(states[:, chunks * CHUNK - 1::-1])]
+    reversed_inputs += [np.asfortranarray(array[:, ::-1]) for array in padded]
+    gradient = np.empty((commands.shape[0], chunks * CHUNK), order="F")   # in reverse sample order
+    adjoints = [np.zeros(len(start_state)), np.zeros(len(start_state))]
+    values = np.ascontiguousarray(np.ravel(parameters), dtype=float)
+    buffer, evaluate = _buffer(functions[1])
+    for j in range(chunks):
+        part = slice(j * CHUNK, (j + 1) * CHUNK)
+        buffer.set_arg(0, adjoints[j % 2].data)
+        for index, array in zip((1, 2, 3, 4, 6), reversed_inputs):
+            buffer.set_arg(index, _view(array[:, part]))
+        buffer.set_arg(5, values.data)
+        buffer.set_res(0, adjoints[(j + 1) % 2].data)
+        buffer.set_res(1, _view(gradient[:, part]))
+        evaluate()
+    return total, np.ascontiguousarray(gradient[:, ::-1][:, :steps])
 
 
 def solve_window(window: Window, options: BoundOptions, compile: bool = False, stages: dict | None = None):
@@ -126,7 +179,7 @@ def solve_window(window: Window, options: BoundOptions, compile: bool = False, s
     stages = {} if stages is None else stages
     if "sweep" not in stages:
         stages["sweep"] = sweep_functions(window.loop, window.rows, options.smoothing, options.solver_substeps,
-                                          compile)
+                                          compile, options.solver_integrator, window.parameters)
     weights = np.array([weight for _, weight in window.rows]) / window.total_steps
 
     def commands_of(v):

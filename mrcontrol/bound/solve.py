@@ -18,7 +18,7 @@ from ..closedloop import ClosedLoop
 from ..errors import UserError
 from ..execution import say_doing
 from . import ddp, exact, single, structured
-from .common import Window, limits_of, objectives, smoothed, step_function, trajectory, warm_start
+from .common import Window, limits_of, smoothed, step_function, trajectory, warm_start
 from .problem import HESSIANS, SHOOTINGS, BoundOptions, objective_rows
 
 __all__ = ["BoundSolution", "solve_bound", "solve_window"]
@@ -90,7 +90,7 @@ def _windows(whole: Window, options: BoundOptions, compile: bool) -> tuple[np.nd
     advance = step_function(loop)
     # the next window starts where the true model is, not the NLP's
     true_start = smoothed(advance, options.smoothing) is not advance or options.solver_substeps not in (
-        None, loop.substeps)
+        None, loop.substeps) or options.solver_integrator not in (None, "rk4")
     state, states = whole.start_state, None
     stages: dict = {}
     count = 1 + -(-max(0, steps - length) // keep)   # the windows: each moves on by keep, the last reaches the end
@@ -164,5 +164,20 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
     rows = objective_rows(loop.signal_names, set(loop.sites), objective)
     whole = Window(loop, loop.initial_state()[:n_state], warm, table, parameters, rows, (low, high), steps, periodic)
     commands, states, iterations, status = _windows(whole, options, compile)
-    costs = objectives(whole, commands, states, options.smoothing)
+    costs = objectives(whole, commands, states, options.smoothing, compile)
     return BoundSolution(commands, costs[0], status, iterations, clock.perf_counter() - started, costs[-1])
+
+
+def objectives(whole: Window, commands: np.ndarray, states, smoothing: float, compile: bool = False) -> list[float]:
+    """The objective of ``commands`` on the true model, and on the NLP's smoothed one where it differs: the
+    forward sweep of single shooting (:func:`mrcontrol.bound.single.forward`) on the loop's own step, compiled
+    with ``compile`` (one library per loop, in the cache folder)."""
+    loop, steps = whole.loop, whole.steps
+    advance = step_function(loop)
+    start = states[:, 0] if whole.periodic else whole.start_state
+    weights = np.array([weight for _, weight in whole.rows]) / steps
+    costs = []
+    for level in ((0.0, smoothing) if smoothed(advance, smoothing) is not advance else (0.0,)):
+        functions = single.sweep_functions(loop, whole.rows, level, None, compile)
+        costs.append(single.forward(functions, start, commands, whole.table, whole.parameters, weights)[0])
+    return costs

@@ -15,16 +15,23 @@ linear part ``L = diag(A, 0)`` and the nonlinear part ``(B_f w, g)``:
     f1 = phi1 - 3 phi2 + 4 phi3, f2 = phi2 - 2 phi3, f3 = -phi2 + 4 phi3 (at Lh),
 
 with ``phi_k`` the functions of the exponential integrators (``phi_k(0) = 1/k!``). On the dampers'
-states (``L = 0`` there) it is the classical RK4 step of the RK4 path, its stages reading the
-vehicle's outputs at ``a``, ``b`` and ``c``; on the vehicle it is exact for the linear part, the
-dampers' forces at the stages entering through ``phi_k(Ah) B_f``. The disturbance (linear in time
+states the linear part is their **damping diagonal** ``D = min(diag(dg/dzeta), 0)``, frozen at the
+sub-step's start (each state's own rate where it damps: the Bouc-Wen variable's approach to its bound,
+a voltage lag), the stages reading the vehicle's outputs at ``a``, ``b`` and ``c`` (where ``D = 0``
+the classical RK4 step of the RK4 path); on the vehicle it is exact for the linear part, the
+dampers' forces at the stages entering through ``phi_k(Ah) B_f``. The damping diagonal is what lets
+a stiff hysteresis take a sub-step its rate does not limit: the Lai & Liao dampers of seed 001,
+whose Bouc-Wen variable reaches 7e4 1/s at 3 m/s strokes (RK4: 10 sub-steps of a 200-us sample),
+hold at one (docs/closedloop.md measures it on every scenario); what it leaves explicit is the
+rest of the dampers' Jacobian (:func:`~mrcontrol.closedloop.substeps.rate_checks`), the yield
+transition of the hysteresis above all, where the variable's own rate is positive. The disturbance (linear in time
 between samples) enters linearly: its exact response (first-order hold, C. F. Van Loan, "Computing
 integrals involving the matrix exponential", IEEE Trans. Autom. Control 23(3), 1978) is added to the
 outputs at the stages' times and to the state at the sample's end. A damper-free loop (a passive
 design, ideal actuators) is then integrated exactly whatever the sub-step; with dampers the method
 is of fourth order (tests/test_integrator.py measures it) and its explicit part is the dampers and
-their coupling alone, so that the sub-step follows the dampers' rates
-(:func:`mrcontrol.closedloop.substeps.default_substeps`), never the vehicle's modes.
+their coupling alone, less their damping diagonals, so that the sub-step follows what is left of the
+dampers' rates (:func:`mrcontrol.closedloop.substeps.default_substeps`), never the vehicle's modes.
 
 The vehicle is advanced in modal coordinates (``A = T J T^-1``, ``J`` block-diagonal with 2 x 2
 blocks: each pair of complex conjugate or real eigenvalues), where ``Phi(h)`` is block-diagonal and
@@ -54,6 +61,7 @@ A passive quarter car (no damper of its own: the exact solution), one sample of 
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import casadi as ca
@@ -311,6 +319,39 @@ def exponential_data(loop: ClosedLoop, values: np.ndarray, substeps: int) -> np.
     return layout.values(matrices)
 
 
+#: below this ``|d h|`` the scalar phi functions come from the Taylor series of ``phi3`` (the closed
+#: forms cancel), with this many terms (the first left out below 2e-16 of it at 0.5)
+_PHI_SERIES = 0.5
+_PHI_TERMS = 12
+
+
+def _scalar_phi(z):
+    """``e^z, phi1(z), phi2(z), phi3(z)`` elementwise of an SX column ``z <= 0``: where
+    ``|z| <`` :data:`_PHI_SERIES` from ``phi3``'s Taylor series ``sum_j z^j / (j + 3)!`` (Horner) by
+    ``phi_k = z phi_(k+1) + 1/k!``, else by the closed forms ``phi_(k+1) = (phi_k - 1/k!) / z``."""
+    exponential = ca.exp(z)
+    series = 1 / math.factorial(_PHI_TERMS + 2)
+    for j in range(_PHI_TERMS - 2, -1, -1):
+        series = series * z + 1 / math.factorial(j + 3)
+    small = [None, None, None, series]
+    for k in (2, 1):
+        small[k] = z * small[k + 1] + 1 / math.factorial(k)
+    closed = [exponential, (exponential - 1) / z]
+    for k in (1, 2):
+        closed.append((closed[k] - 1 / math.factorial(k)) / z)
+    near = ca.fabs(z) < _PHI_SERIES
+    return [exponential] + [ca.if_else(near, small[k], closed[k]) for k in (1, 2, 3)]
+
+
+def _damping_diagonal(dampers: ca.Function) -> ca.Function:
+    """``(zeta, y, command, parameters) -> min(diag(dg/dzeta), 0)``: each damper state's own rate where
+    it damps (the Bouc-Wen variable's stiff approach to its bound), zero where it does not."""
+    symbols = [ca.SX.sym(name, dampers.size1_in(i)) for i, name in enumerate(("zeta", "y", "command", "parameters"))]
+    rates = dampers(*symbols)[0]
+    diagonal = ca.diag(ca.jacobian(rates, symbols[0]))
+    return ca.Function("damping_diagonal", symbols, [ca.fmin(diagonal, 0)], {"cse": True})
+
+
 def _substep(loop: ClosedLoop, layout: Layout) -> ca.Function:
     """One ETDRK4 sub-step (module docstring): ``(carried, command, road, road_outputs, data, parameters) ->
     carried``, where ``carried`` is the vehicle's state (modal where it is advanced in modal coordinates,
@@ -333,21 +374,39 @@ def _substep(loop: ClosedLoop, layout: Layout) -> ca.Function:
         road_outputs, [0, q * 2 * p, q * 4 * p]))
     free_half = ca.mtimes(matrices["outputs_half"], z)
     free_end = ca.mtimes(matrices["outputs_transition"], z)
+    # the dampers' own stiffness taken into the linear part: each state's diagonal rate, where it
+    # damps (d <= 0), frozen over the sub-step (ETDRK4 on zeta' = d zeta + (g - d zeta))
+    decay = _damping_diagonal(dampers)(zeta, y, command, parameters)
+    whole, phi1, phi2, phi3 = _scalar_phi(decay * h)
+    half, phi1_half = _scalar_phi(decay * h / 2)[:2]
+    step_half = h / 2 * phi1_half
+
+    def remainder(rate, at):
+        return rate - decay * at
+
     k1, w1 = dampers(zeta, y, command, parameters)
-    k2, w2 = dampers(zeta + h / 2 * k1, free_half + ca.mtimes(matrices["outputs_half_force"], w1) + road_middle,
+    n1 = remainder(k1, zeta)
+    zeta_a = half * zeta + step_half * n1
+    k2, w2 = dampers(zeta_a, free_half + ca.mtimes(matrices["outputs_half_force"], w1) + road_middle,
                      command, parameters)
-    k3, w3 = dampers(zeta + h / 2 * k2, free_half + ca.mtimes(matrices["outputs_half_force"], w2) + road_middle,
+    n2 = remainder(k2, zeta_a)
+    zeta_b = half * zeta + step_half * n2
+    k3, w3 = dampers(zeta_b, free_half + ca.mtimes(matrices["outputs_half_force"], w2) + road_middle,
                      command, parameters)
+    n3 = remainder(k3, zeta_b)
     y_c = (free_end + ca.mtimes(matrices["outputs_end_force"], w1)
            + ca.mtimes(matrices["outputs_half_force"], 2 * w3 - w1) + road_end)
-    k4, w4 = dampers(zeta + h * k3, y_c, command, parameters)
+    zeta_c = half * zeta_a + step_half * (2 * n3 - n1)
+    k4, w4 = dampers(zeta_c, y_c, command, parameters)
+    n4 = remainder(k4, zeta_c)
 
     def weighted(prefix: str):
         return (ca.mtimes(matrices[prefix + "force_start"], w1) + ca.mtimes(matrices[prefix + "force_middle"], w2 + w3)
                 + ca.mtimes(matrices[prefix + "force_end"], w4))
 
     following = ca.vertcat(ca.mtimes(matrices["transition"], z) + weighted(""),
-                           zeta + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4),
+                           whole * zeta + h * ((phi1 - 3 * phi2 + 4 * phi3) * n1 + 2 * (phi2 - 2 * phi3) * (n2 + n3)
+                                               + (4 * phi3 - phi2) * n4),
                            free_end + weighted("outputs_") + road_end)
     return ca.Function("exponential_substep", [carried, command, road, road_outputs, data, parameters],
                        [following], ["carried", "command", "road", "road_outputs", "data", "parameters"],

@@ -65,22 +65,26 @@ def default_substeps(loop: ClosedLoop) -> int:
     viscous slope there).
 
     With the exponential integrator (``loop.integrator``) the vehicle's own modes are integrated
-    exactly and do not count: the linearisation less the vehicle's state matrix (the dampers'
-    states and their coupling with the vehicle, which the splitting treats explicitly) is held to
-    ``rate * h <=`` :data:`COUPLING_STABLE_RATE_STEP`."""
-    rates = [model.fastest_rate(max_velocity=ASSUMED_STROKE_VELOCITY) for model in loop.dampers.values()]
+    exactly and do not count, nor do the dampers' damping diagonals: the linearisation less the
+    vehicle's state matrix and those diagonals (the rest of the dampers' dynamics and their coupling
+    with the vehicle, which the splitting treats explicitly) is held to ``rate * h <=``
+    :data:`COUPLING_STABLE_RATE_STEP`."""
+    exponential = loop.integrator == "exponential"
+    rates = [model.fastest_rate(max_velocity=ASSUMED_STROKE_VELOCITY, explicit=exponential)
+             for model in loop.dampers.values()]
     rates_function, _ = loop.equations()
     state = ca.SX.sym("state", rates_function.size1_in(0))
     command = ca.SX.sym("command", rates_function.size1_in(1))
     jacobian = ca.Function("jacobian", [state, command], [ca.jacobian(rates_function(
         state, command, np.zeros(rates_function.size1_in(2)), loop.parameters()), state)])
-    exponential = loop.integrator == "exponential"
     n = loop.plant.nstates
     for corner in loop.command_limits():
         matrix = np.asarray(jacobian(loop.initial_state()[: state.numel()],
                                      np.nan_to_num(corner, posinf=0.0, neginf=0.0)))
         if exponential:   # the vehicle is advanced exactly: only the dampers and their coupling count
             matrix[:n, :n] -= np.asarray(loop.plant.A, float)
+            damping = np.arange(n, len(matrix))   # and the dampers' damping diagonal
+            matrix[damping, damping] -= np.minimum(matrix[damping, damping], 0.0)
             scale = STABLE_RATE_STEP / COUPLING_STABLE_RATE_STEP
         else:
             scale = 1.0
@@ -92,7 +96,9 @@ def rate_checks(loop: ClosedLoop) -> list[tuple[str, ca.Function, ca.Function, l
     """For each damper with internal states: its site, the Jacobian of its state derivative
     with respect to its state and a bound of that Jacobian's spectral radius (its largest
     absolute row sum), as functions of ``[state; stroke; velocity; command]``, and the rows
-    of the recorded signals that hold those."""
+    of the recorded signals that hold those. With the exponential integrator the Jacobian is
+    the part its sub-step treats explicitly: less its damping diagonal
+    (:mod:`mrcontrol.closedloop.exponential`)."""
     checks = []
     for site, model in loop.actuator_models.items():
         if model is None or not model.state_names:
@@ -101,6 +107,8 @@ def rate_checks(loop: ClosedLoop) -> list[tuple[str, ca.Function, ca.Function, l
         derivative, _ = model.equations(state, stroke, velocity, command)
         arguments = ca.vertcat(state, stroke, velocity, command)
         matrix = ca.jacobian(ca.vec(derivative), state)
+        if loop.integrator == "exponential":   # the damping diagonal is advanced exactly: the rest is explicit
+            matrix = matrix - ca.diag(ca.fmin(ca.diag(matrix), 0))
         jacobian = ca.Function("jacobian", [arguments], [ca.vec(matrix)])
         bound = ca.Function("rate_bound", [arguments], [ca.mmax(ca.sum2(ca.fabs(matrix)))])
         _, stroke_name, velocity_name = loop.sites[site]

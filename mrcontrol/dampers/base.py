@@ -322,13 +322,16 @@ class Damper(abc.ABC):
         """
         return [(-max_stroke, max_stroke)] * len(self.state_names)
 
-    def fastest_rate(self, max_stroke: float = 0.1, max_velocity: float = 1.0, points: int = 5) -> float:
+    def fastest_rate(self, max_stroke: float = 0.1, max_velocity: float = 1.0, points: int = 5,
+                     explicit: bool = False) -> float:
         """Estimate of the fastest internal dynamics (1/s), for choosing an RK4 sub-step.
 
         The largest modulus of the eigenvalues of ``d(state_derivative)/d(state)`` over a
         grid of ``points`` values of each of stroke (±``max_stroke``), velocity
         (±``max_velocity``), command (its range) and each internal state (its
-        working range). 0 for a model without internal states.
+        working range). 0 for a model without internal states. ``explicit``: of that
+        Jacobian less its damping diagonal (``min(diag, 0)``), the part the exponential
+        integrator's sub-step treats explicitly (:mod:`mrcontrol.closedloop.exponential`).
 
         Examples
         --------
@@ -341,8 +344,10 @@ class Damper(abc.ABC):
             return 0.0
         state, stroke, velocity, command = self.argument_symbols()
         derivative, _ = self.equations(state, stroke, velocity, command)
-        jacobian = casadi.Function("jacobian", [state, stroke, velocity, command],
-                                   [casadi.jacobian(casadi.vec(derivative), state)])
+        matrix = casadi.jacobian(casadi.vec(derivative), state)
+        if explicit:
+            matrix = matrix - casadi.diag(casadi.fmin(casadi.diag(matrix), 0))
+        jacobian = casadi.Function("jacobian", [state, stroke, velocity, command], [matrix])
         axes = [np.linspace(-max_stroke, max_stroke, points),
                 np.linspace(-max_velocity, max_velocity, points),
                 np.linspace(*self.command_range, points)]

@@ -37,10 +37,12 @@ A clairvoyant design table reads::
     # hessian = "gauss-newton"       # IPOPT's Hessian: "exact" (default), "gauss-newton", "limited-memory"
     # command_hold = 5               # samples: the command is one NLP variable per block (the replay
     #                                # plays it sample by sample on the evaluator)
-    # solver_substeps = 5            # RK4 sub-steps of the NLP's step (default the design's)
+    # solver_substeps = 5            # sub-steps of the NLP's step (default the design's)
     # shooting = "single"            # "multiple" (default: IPOPT on states and commands), "single"
     #                                # (the commands alone, L-BFGS-B on the adjoint gradient) or "ddp"
     #                                # (the commands alone, box-constrained iLQR)
+    # solver_integrator = "exponential"  # single shooting: the NLP's step on the exponential integrator
+    #                                # (default RK4, the evaluator's); scored and replayed on the evaluator's
 
 A preview design table reads::
 
