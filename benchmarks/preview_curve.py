@@ -13,7 +13,11 @@ The compute of a controller sample (the solve over the horizon, its shift, the t
 included) is timed around each sample: its mean and largest.
 
     MRCONTROL_CACHE_DIR=/tmp/mrcache PYTHONPATH=. python benchmarks/preview_curve.py [--file F ...]
-        [--preview P ...] [--noise M] [--duration S] [--json OUT] [--plot PNG] [--results JSON ...]
+        [--preview P ...] [--noise M] [--duration S] [--solver-integrator rk4|exponential] [--solver-substeps N]
+        [--max-iterations N] [--json OUT] [--plot PNG] [--results JSON ...]
+
+(``--solver-integrator exponential --solver-substeps 1 --max-iterations 1``: the receding horizon on the
+exponential step at one sub-step, one iLQR iteration a sample, the real-time iteration.)
 
 (``--results``: draw ``--plot`` from earlier runs' ``--json``, e.g. the two files run side by side.)
 
@@ -39,7 +43,9 @@ FILES = {"designs/controllers_quarter.toml": ("bound_mr", "iso_c_20"),
 PREVIEWS = (0.0, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 
 
-def measure(path: str, previews, noise: float, duration: float | None) -> dict:
+def measure(path: str, previews, noise: float, duration: float | None, step: dict | None = None) -> dict:
+    """The curve of one design file; ``step``: the solver's ``solver_integrator``, ``solver_substeps`` and
+    ``max_iterations`` (default the evaluator's RK4 step, converged at every sample)."""
     bound_name, scenario_name = FILES[path]
     study = load_study(ROOT / path).with_overrides(duration=duration)
     scenario = study.scenarios[scenario_name]
@@ -53,7 +59,8 @@ def measure(path: str, previews, noise: float, duration: float | None) -> dict:
     loop = BOUND.loop(study, bound_name, scenario.model)
     moment, road, parameters = study.inputs(scenario, loop, roads)
     limits = BOUND.limits(study, bound_name, loop)
-    solver = BoundOptions(shooting="ddp", smoothing=study.designs[bound_name].controller.options.smoothing)
+    solver = BoundOptions(shooting="ddp", smoothing=study.designs[bound_name].controller.options.smoothing,
+                          **(step or {}))
     rows = []
     for preview in previews:
         for level in (0.0, noise) if noise else (0.0,):
@@ -104,6 +111,9 @@ def main() -> None:
     parser.add_argument("--preview", action="append", type=float, help="s (repeatable; default 0 to 1 s)")
     parser.add_argument("--noise", type=float, default=0.0, help="m rms: also run with this preview noise")
     parser.add_argument("--duration", type=float, help="the scenario's duration, s (default the file's)")
+    parser.add_argument("--solver-integrator", choices=("rk4", "exponential"), help="the receding horizon's step")
+    parser.add_argument("--solver-substeps", type=int, help="its sub-steps a sample (default the design's)")
+    parser.add_argument("--max-iterations", type=int, help="iLQR iterations a sample (1: the real-time iteration)")
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--plot", help="draw the curve here (PNG)")
     parser.add_argument("--results", action="append", help="an earlier run's --json to draw instead (repeatable)")
@@ -111,7 +121,11 @@ def main() -> None:
     if args.results:
         results = [result for path in args.results for result in json.loads(Path(path).read_text())]
     else:
-        results = [measure(path, args.preview or PREVIEWS, args.noise, args.duration) for path in args.file or FILES]
+        step = {key: value for key, value in (("solver_integrator", args.solver_integrator),
+                                              ("solver_substeps", args.solver_substeps),
+                                              ("max_iterations", args.max_iterations)) if value is not None}
+        results = [measure(path, args.preview or PREVIEWS, args.noise, args.duration, step)
+                   for path in args.file or FILES]
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2))
     if args.plot:

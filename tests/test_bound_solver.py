@@ -266,8 +266,7 @@ def test_a_study_reads_its_bound_back_whatever_the_warm_start(monkeypatch, tmp_p
     ({"shooting": "newton"}, "shooting must be one of multiple, single, ddp"),
     ({"tolerance": 1e-6}, "tolerance is single shooting's and iLQR's"),
     ({"shooting": "single", "tolerance": 1.5}, r"tolerance must be a fraction of the objective in \(0, 1\)"),
-    ({"solver_integrator": "exponential"}, "solver_integrator 'exponential' is single shooting's"),
-    ({"shooting": "ddp", "solver_integrator": "exponential"}, "shooting = 'ddp' integrates by RK4"),
+    ({"solver_integrator": "exponential"}, "solver_integrator 'exponential' is single shooting's and iLQR's"),
     ({"shooting": "single", "solver_integrator": "euler"}, "solver_integrator must be one of rk4, exponential"),
 ])
 def test_bad_ddp_options_are_refused(keys, words):

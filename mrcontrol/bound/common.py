@@ -17,7 +17,7 @@ import numpy as np
 from ..closedloop import ClosedLoop
 from ..errors import UserError
 
-__all__ = ["IPOPT_OPTIONS", "Window", "blocks", "command_scaling", "held", "limits_of",
+__all__ = ["IPOPT_OPTIONS", "Window", "blocks", "command_scaling", "evaluate_in_place", "held", "limits_of",
            "shooting_functions", "smoothed", "state_limits", "step_function", "trajectory", "warm_start"]
 
 #: IPOPT's options for every multiple-shooting NLP (``max_iter`` is the window's)
@@ -188,6 +188,34 @@ def state_limits(loop: ClosedLoop) -> tuple[np.ndarray, np.ndarray]:
             limits += model.state_limits()
     low, high = np.array(limits, float).reshape(-1, 2).T
     return low, high
+
+
+def evaluate_in_place(function: ca.Function, arguments, results) -> None:
+    """``function`` on the numpy ``arguments`` (arrays or numbers), its outputs written into the numpy
+    ``results``, through CasADi's function buffer (made once per function): no conversion through DM, which on
+    the sweeps' chunks costs more than the evaluation. An argument or result that is not one column-major
+    block of memory goes through a column-major copy.
+
+    >>> x = ca.SX.sym("x", 2, 3)
+    >>> doubled = ca.Function("doubled", [x], [2 * x])
+    >>> out = np.empty((2, 3), order="F")
+    >>> evaluate_in_place(doubled, [np.arange(6.0).reshape(2, 3)], [out])
+    >>> out.tolist()
+    [[0.0, 2.0, 4.0], [6.0, 8.0, 10.0]]
+    """
+    if not hasattr(function, "_in_place_buffer"):
+        function._in_place_buffer = function.buffer()
+    buffer, evaluate = function._in_place_buffer
+    kept = [np.asfortranarray(np.asarray(argument, dtype=float)) for argument in arguments]
+    for index, argument in enumerate(kept):
+        buffer.set_arg(index, argument.ravel(order="F").data)
+    written = [result if result.flags.f_contiguous else np.empty(result.shape, order="F") for result in results]
+    for index, result in enumerate(written):
+        buffer.set_res(index, result.ravel(order="F").data)
+    evaluate()
+    for result, done in zip(results, written):
+        if done is not result:
+            result[...] = done
 
 
 def trajectory(advance: ca.Function, start_state, commands, table, parameters) -> np.ndarray:

@@ -49,7 +49,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import UserError
-from .common import Window, blocks, command_scaling, held, smoothed, step_function
+from .common import evaluate_in_place, Window, blocks, command_scaling, held, smoothed, step_function
 from .problem import BoundOptions
 
 __all__ = ["CHUNK", "DDP_TOLERANCE", "MAX_COMMANDS", "MU_MAX", "MU_MIN", "box_qp", "ddp_functions", "solve_window"]
@@ -110,7 +110,8 @@ def box_qp(hessian: ca.SX, gradient: ca.SX, low: ca.SX, high: ca.SX, coupling: c
     return best_step, best_gain, best_value
 
 
-def ddp_functions(loop, rows, smoothing: float, substeps: int | None, compile: bool, chunk: int = CHUNK):
+def ddp_functions(loop, rows, smoothing: float, substeps: int | None, compile: bool, chunk: int = CHUNK,
+                  integrator: str | None = None, parameters=None):
     """The two sweeps over a chunk of ``chunk`` samples (module docstring), in scaled commands
     ``u = offset + span v``:
 
@@ -123,14 +124,15 @@ def ddp_functions(loop, rows, smoothing: float, substeps: int | None, compile: b
       chunk (``V_x, V_xx`` in the state, ``W_u, W_uu, W_ux`` in a held command) and, at each block's
       first sample, the step, the gain and the expected decrease's two terms ``k'Q_u`` and ``k'Q_uu k / 2``.
 
-    The step is the evaluator's (``substeps`` RK4 sub-steps, default the loop's), :func:`smoothed` by
-    ``smoothing``; with ``compile`` both in C (:func:`mrcontrol.compiled.compiled`)."""
+    The step is the evaluator's (``substeps`` sub-steps, default the loop's; RK4, or the exponential
+    integrator for the plant of ``parameters``: :func:`~mrcontrol.bound.common.step_function`),
+    :func:`smoothed` by ``smoothing``; with ``compile`` both in C (:func:`mrcontrol.compiled.compiled`)."""
     rates, _ = loop.equations()
     m = rates.size1_in(1)
     if m > MAX_COMMANDS:
         raise UserError(f"clairvoyant bound: shooting = 'ddp' solves its box QP for up to {MAX_COMMANDS} commands "
                         f"(3^m active sets); this loop has {m}: use shooting = 'single' or 'multiple'")
-    sym = _symbols(loop, rows, smoothing, substeps)
+    sym = _symbols(loop, rows, smoothing, step_function(loop, substeps, integrator, parameters))
     forward, backward = _chunks(sym, _forward_stage(sym), _backward_stage(sym), chunk)
     if compile:
         from ..compiled import compiled
@@ -139,7 +141,7 @@ def ddp_functions(loop, rows, smoothing: float, substeps: int | None, compile: b
     return forward, backward
 
 
-def _symbols(loop, rows, smoothing: float, substeps: int | None) -> SimpleNamespace:
+def _symbols(loop, rows, smoothing: float, step: ca.Function) -> SimpleNamespace:
     """The symbols of one sample shared by both sweeps' stages: the state, the scaled command and the
     constants, the smoothed step and residuals, and the sizes."""
     rates, signals = loop.equations()
@@ -150,7 +152,7 @@ def _symbols(loop, rows, smoothing: float, substeps: int | None) -> SimpleNamesp
     offset, span, weights = ca.SX.sym("offset", m), ca.SX.sym("span", m), ca.SX.sym("weights", n_r)
     v_low, v_high = ca.SX.sym("v_low", m), ca.SX.sym("v_high", m)
     u = offset + span * v
-    smooth_step = smoothed(step_function(loop, substeps), smoothing)
+    smooth_step = smoothed(step, smoothing)
     # a sample of no cost (every weight 0: the padding after a record's last sample) keeps its state,
     # so that the record's end state (a terminal cost's argument) is the padded chunk's last
     scored = ca.sum1(weights) > 0
@@ -288,20 +290,20 @@ class _Sweeps:
 
     def forward(self, states, commands, step, gain, alpha: float):
         """``(cost, states, commands)`` of the feedback law about ``(states, commands)`` (padded arrays)."""
-        new_states = np.empty_like(states)
+        new_states = np.empty(states.shape, order="F")
         new_states[:, 0] = self.start_state
-        new_commands = np.empty_like(commands)
+        new_commands = np.empty(commands.shape, order="F")
         total, v, chunk = 0.0, commands[:, 0].copy(), self.chunk
+        cost = np.zeros(1)
         for k in range(self.chunks):
             part = slice(k * chunk, (k + 1) * chunk)
-            after_each, applied, cost = self.forward_chunk(
+            evaluate_in_place(self.forward_chunk, [
                 new_states[:, k * chunk], v, states[:, part], commands[:, part], step[:, part], gain[:, part],
                 self.start[:, part], self.now[:, part], self.after[:, part], self.parameters, self.offset, self.span,
-                self.weights[:, part], self.v_low, self.v_high, alpha)
-            new_states[:, k * chunk + 1:(k + 1) * chunk + 1] = np.asarray(after_each)
-            new_commands[:, part] = np.asarray(applied)
+                self.weights[:, part], self.v_low, self.v_high, alpha],
+                [new_states[:, k * chunk + 1:(k + 1) * chunk + 1], new_commands[:, part], cost])
             v = new_commands[:, (k + 1) * chunk - 1]
-            total += float(cost)
+            total += float(cost[0])
         if self.terminal is not None:   # the padding keeps the state: the last column is the record's end
             end = new_states[:, -1]
             total += float(end @ self.terminal @ end)
@@ -315,17 +317,22 @@ class _Sweeps:
             terminal = 0.5 * (self.terminal + self.terminal.T)
             carried[0], carried[1] = 2 * terminal @ states[:, -1], np.ravel(2 * terminal, order="F")
         step, gain = np.empty((m, self.length)), np.empty((m * n, self.length))
-        linear = quadratic = 0.0
+        chunk_step, chunk_gain = np.empty((m, chunk), order="F"), np.empty((m * n, chunk), order="F")
+        linear, quadratic = np.zeros(1), np.zeros(1)
+        total_linear = total_quadratic = 0.0
         for k in reversed(range(self.chunks)):
             backwards = slice((k + 1) * chunk - 1, k * chunk - 1 if k else None, -1)
-            out = self.backward_chunk(*carried, states[:, backwards], commands[:, backwards], self.start[:, backwards],
-                                      self.now[:, backwards], self.after[:, backwards], self.parameters, self.offset,
-                                      self.span, self.weights[:, backwards], self.v_low, self.v_high, mu)
-            carried = [np.asarray(c).ravel() for c in out[:5]]
-            step[:, backwards], gain[:, backwards] = np.asarray(out[5]), np.asarray(out[6])
-            linear += float(out[7])
-            quadratic += float(out[8])
-        return step, gain, linear, quadratic
+            after = [np.empty_like(c) for c in carried]
+            evaluate_in_place(self.backward_chunk, [
+                *carried, states[:, backwards], commands[:, backwards], self.start[:, backwards],
+                self.now[:, backwards], self.after[:, backwards], self.parameters, self.offset, self.span,
+                self.weights[:, backwards], self.v_low, self.v_high, mu],
+                [*after, chunk_step, chunk_gain, linear, quadratic])
+            carried = after
+            step[:, backwards], gain[:, backwards] = chunk_step, chunk_gain
+            total_linear += float(linear[0])
+            total_quadratic += float(quadratic[0])
+        return step, gain, total_linear, total_quadratic
 
 
 def solve_window(window: Window, options: BoundOptions, compile: bool = False, stages: dict | None = None,
@@ -345,7 +352,8 @@ def solve_window(window: Window, options: BoundOptions, compile: bool = False, s
     offset, span, v_low, v_high = command_scaling(window.commands, window.limits)
     stages = {} if stages is None else stages
     if "ddp" not in stages:
-        stages["ddp"] = ddp_functions(window.loop, window.rows, options.smoothing, options.solver_substeps, compile)
+        stages["ddp"] = ddp_functions(window.loop, window.rows, options.smoothing, options.solver_substeps, compile,
+                                      integrator=options.solver_integrator, parameters=window.parameters)
     weights = np.array([weight for _, weight in window.rows]) / window.total_steps
     sweeps = _Sweeps(stages["ddp"], window, (offset, span, v_low, v_high), weights, block)
     n, m, length = sweeps.n, sweeps.m, sweeps.length

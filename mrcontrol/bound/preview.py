@@ -188,7 +188,7 @@ def solve_preview(loop: ClosedLoop, time, disturbances: dict, objective: dict, p
         advance = compiled(advance)
     # sweeps over chunks of the horizon (at most the bound's): no padded samples but at the record's end
     stages = {"ddp": ddp.ddp_functions(loop, rows, options.smoothing, options.solver_substeps, compile,
-                                       min(horizon, ddp.CHUNK))}
+                                       min(horizon, ddp.CHUNK), options.solver_integrator, parameters)}
     state = loop.initial_state()[:n_state]
     commands, seconds, iterations = np.empty((n_act, steps)), np.empty(steps), 0
     say_doing(f"preview control: {steps} samples, {horizon} ahead")

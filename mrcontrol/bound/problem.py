@@ -122,11 +122,12 @@ class BoundOptions:
         Sub-steps of the NLP's step (default the design's ``substeps``); the bound is always
         scored and replayed on the evaluator's.
     solver_integrator : str, optional
-        ``single`` shooting only: the integrator of the NLP's step (:data:`~mrcontrol.closedloop.INTEGRATORS`;
-        default the design's, RK4). ``exponential``: the vehicle advanced exactly and the dampers' damping
-        diagonal too (:mod:`mrcontrol.closedloop.exponential`), so that a stiff Bouc-Wen damper needs no RK4
-        sub-step of its own (on the rigid half car of seed 001 one sub-step a sample where RK4 takes ten:
-        docs/controllers.md); the commands found are scored and replayed on the evaluator's step.
+        ``single`` and ``ddp`` (and preview control) only: the integrator of the NLP's step
+        (:data:`~mrcontrol.closedloop.INTEGRATORS`; default the design's, RK4). ``exponential``: the vehicle
+        advanced exactly and the dampers' damping diagonal too (:mod:`mrcontrol.closedloop.exponential`), so
+        that a stiff Bouc-Wen damper needs no RK4 sub-step of its own (on the rigid half car of seed 001 one
+        sub-step a sample where RK4 takes ten: docs/controllers.md); the commands found are scored and replayed
+        on the evaluator's step.
     shooting : str
         :data:`SHOOTINGS`: ``multiple`` (IPOPT, the default), ``single`` (L-BFGS-B on the
         commands alone) or ``ddp`` (box-constrained iLQR on the commands alone, its own Gauss-Newton
@@ -182,18 +183,18 @@ class BoundOptions:
             if self.solver_integrator not in INTEGRATORS:
                 raise UserError(f"clairvoyant: solver_integrator must be one of {', '.join(INTEGRATORS)}, got "
                                 f"{self.solver_integrator!r}")
-            if self.shooting != "single" and self.solver_integrator != "rk4":
-                raise UserError(f"clairvoyant: solver_integrator {self.solver_integrator!r} is single shooting's; "
-                                f"shooting = {self.shooting!r} integrates by RK4")
+            if self.shooting == "multiple" and self.solver_integrator != "rk4":
+                raise UserError(f"clairvoyant: solver_integrator {self.solver_integrator!r} is single shooting's and "
+                                f"iLQR's; shooting = 'multiple' integrates by RK4")
         object.__setattr__(self, "smoothing", float(self.smoothing))
         object.__setattr__(self, "command_hold", int(self.command_hold))
         if self.solver_substeps is not None:
             object.__setattr__(self, "solver_substeps", int(self.solver_substeps))
 
     @classmethod
-    def from_section(cls, section: Section) -> BoundOptions:
-        """The solver's keys of a design table (each optional)."""
-        arguments: dict[str, Any] = {}
+    def from_section(cls, section: Section, shooting: str = "multiple") -> BoundOptions:
+        """The solver's keys of a design table (each optional; ``shooting`` where the table has none)."""
+        arguments: dict[str, Any] = {"shooting": shooting}
         if "window" in section:
             arguments["window"] = section.positive("window", "s")
         if "overlap" in section:

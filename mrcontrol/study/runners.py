@@ -55,7 +55,7 @@ A preview design table reads::
     # terminal = "riccati"           # the cost-to-go after the horizon: "none" (default) or the Riccati
     #                                # solution of the step linearised at rest
     # max_iterations = 300           # iLQR iterations per controller sample (it stops where it gains nothing)
-    # smoothing, command_hold, solver_substeps: as a clairvoyant design's
+    # smoothing, command_hold, solver_substeps, solver_integrator: as a clairvoyant design's
 """
 
 from __future__ import annotations
@@ -350,8 +350,7 @@ class Preview:
             if key in section:
                 raise section.error(key, "no such key in a preview design (one horizon at a time, by "
                                          "box-constrained iLQR from the lowest commands)")
-        options = BoundOptions.from_section(section)
-        return cls(problem, preview, noise, terminal, replace(options, shooting="ddp"))
+        return cls(problem, preview, noise, terminal, BoundOptions.from_section(section, shooting="ddp"))
 
 
 class PreviewRunner:
