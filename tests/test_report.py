@@ -185,6 +185,18 @@ def test_modes_of_the_model_in_the_report(produced):
 
 
 # -- whole or not at all ------------------------------------------------------------------------
+def test_figures_drawn_by_workers_equal_those_drawn_here(study_file, tmp_path):
+    # the report's figures are tasks of its executor (two worker processes here): byte for byte the same PNGs
+    built = build_report(load_study(study_file), realisations=1, scenarios=["iso_c"])
+    assert built.figures
+    here = write_report(built, tmp_path / "here")
+    with execution.executor_from("local", 2) as executor:
+        there = write_report(built, tmp_path / "there", executor)
+    for plan in built.figures:
+        assert (here / plan.filename).read_bytes() == (there / plan.filename).read_bytes()
+        assert (here / plan.filename).read_bytes().startswith(b"\x89PNG")
+
+
 def test_failure_while_writing_leaves_the_folder_untouched(study_file, tmp_path, monkeypatch):
     built = build_report(load_study(study_file), realisations=1, scenarios=["iso_c"])
     out = tmp_path / "out"
@@ -192,11 +204,11 @@ def test_failure_while_writing_leaves_the_folder_untouched(study_file, tmp_path,
     (out / "results.json").write_text("{}")                 # a previous report
     calls = []
 
-    def failing(plan, traces, path):
+    def failing(plan, traces, target):   # the figures are drawn into memory, then written with the rest
         calls.append(plan)
         if len(calls) == 2:
             raise RuntimeError("disk full")
-        path.write_bytes(b"png")
+        target.write(b"png")
 
     monkeypatch.setattr(report_figures, "draw_figure", failing)
     with pytest.raises(RuntimeError, match="disk full"):

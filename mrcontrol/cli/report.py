@@ -99,8 +99,8 @@ def run(args) -> int:
         with executor_from(args.executor, args.workers) as executor:
             report = build_report(study, args.realisations, args.scenario, command_line(args),
                                   replace(options, executor=executor), exports, exporter)
-        print_warnings(report.evaluation)
-        out = write_report(report, args.out_dir)
+            print_warnings(report.evaluation)
+            out = write_report(report, args.out_dir, executor)
     summary = report.summary()
     agreement = (f"published figures agreeing: {summary['agree']} of {summary['compared']}" if summary["compared"]
                  else "no published figures to compare")

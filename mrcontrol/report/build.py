@@ -9,6 +9,7 @@ whole or not at all.
 
 from __future__ import annotations
 
+import concurrent.futures
 import datetime
 import json
 import math
@@ -286,17 +287,21 @@ def check_report_folder(out_dir: str | os.PathLike) -> Path:
     return check_replaceable_folder(out_dir, "results.json", "a report folder", "out_dir")
 
 
-def write_report(report: Report, out_dir: str | os.PathLike) -> Path:
+def write_report(report: Report, out_dir: str | os.PathLike,
+                 executor: concurrent.futures.Executor | None = None) -> Path:
     """Write ``report`` into ``out_dir`` whole or not at all; returns the folder.
 
     An existing ``out_dir`` is replaced only if it holds a previous report (a ``results.json``)
-    or nothing; on any failure it is left as it was.
+    or nothing; on any failure it is left as it was. ``executor``: where the scenarios' figures are
+    drawn (a task each, :func:`~mrcontrol.report.figures.figure_png`; default here, one after another).
     """
     out = check_report_folder(out_dir)
     blocks = report.blocks()
+    pictures = run_tasks(drawing.figure_png, [(plan, report.traces[plan.scenario]) for plan in report.figures],
+                         executor)
     with atomic_directory(out) as folder:
-        for plan in report.figures:
-            drawing.draw_figure(plan, report.traces[plan.scenario], folder / plan.filename)
+        for plan, picture in zip(report.figures, pictures):
+            (folder / plan.filename).write_bytes(picture)
         if report.robustness is not None:
             found = report.robustness
             for scenario, designs in found.nominal.items():

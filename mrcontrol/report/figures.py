@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, BinaryIO
 
 import numpy as np
 
@@ -23,8 +23,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from .compare import Comparison
     from .runs import Trace
 
-__all__ = ["PSD_SEGMENT", "SLUG_LENGTH", "FigurePlan", "draw_comparison", "draw_figure", "draw_robustness", "psd",
-           "slug"]
+__all__ = ["PSD_SEGMENT", "SLUG_LENGTH", "FigurePlan", "draw_comparison", "draw_figure", "draw_robustness",
+           "figure_png", "psd", "slug"]
 
 #: length of a Welch segment, s (0.25 Hz resolution)
 PSD_SEGMENT = 4.0
@@ -72,8 +72,8 @@ def psd(values: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return welch_psd(values, dt, PSD_SEGMENT)
 
 
-def draw_figure(plan: FigurePlan, traces: dict[str, Trace], path: Path) -> None:
-    """Draw ``plan`` (one axis per signal, every design overlaid) into the PNG ``path``."""
+def draw_figure(plan: FigurePlan, traces: dict[str, Trace], path: Path | BinaryIO) -> None:
+    """Draw ``plan`` (one axis per signal, every design overlaid) into the PNG ``path`` (or a binary file)."""
     from matplotlib.figure import Figure
 
     figure = Figure(figsize=(8.0, 0.8 + 2.0 * len(plan.signals)), layout="constrained")
@@ -101,7 +101,17 @@ def draw_figure(plan: FigurePlan, traces: dict[str, Trace], path: Path) -> None:
     axes[0].legend(fontsize=8, loc="upper right", ncols=2 if len(plan.designs) > 6 else 1)
     axes[-1].set_xlabel("time (s)" if plan.kind == "time" else "frequency (Hz)")
     figure.suptitle(plan.title, fontsize=10)
-    figure.savefig(path, dpi=100)
+    figure.savefig(path, dpi=100, format="png")
+
+
+def figure_png(plan: FigurePlan, traces: dict[str, Trace]) -> bytes:
+    """:func:`draw_figure`'s PNG as bytes: a task a worker runs (the report's folder is written by the
+    process that holds it, so the figures reach it from any executor, a remote Dask worker too)."""
+    import io
+
+    buffer = io.BytesIO()
+    draw_figure(plan, traces, buffer)
+    return buffer.getvalue()
 
 
 def draw_comparison(comparisons: list[Comparison], tolerance: float, path: Path,
