@@ -355,3 +355,16 @@ def test_single_shooting_on_the_exponential_step_finds_the_rk4_bound_on_the_stif
     assert not np.array_equal(exponential.commands, rk4.commands)
     assert exponential.model_objective != exponential.objective
     assert np.all((exponential.commands >= limits[0][:, None]) & (exponential.commands <= limits[1][:, None]))
+
+
+def test_a_bound_on_an_exponential_loop_solves_and_scores_on_its_step():
+    # A loop on the exponential integrator (the Shen quarter car: one sub-step a sample, where RK4 takes five): the
+    # bound's step is the loop's own (not RK4 at the exponential's sub-step, as it was), so its objective is the
+    # evaluator's replay of its commands on the same loop, to rounding.
+    loop = ClosedLoop(SOSTHENE, dampers={"wheel": SHEN}, controller=Passive(), integrator="exponential")
+    assert loop.substeps == 1
+    time, road = iso_road(loop, 0.3)
+    found = solve_bound(loop, time, road, RIDE, options=BoundOptions(shooting="single"))
+    again = ClosedLoop(SOSTHENE, dampers={"wheel": SHEN}, controller=Playback(found.commands),
+                       integrator="exponential", substeps=1)
+    assert found.objective == pytest.approx(objective_value(again.simulate(time, road), RIDE), rel=1e-9)

@@ -118,9 +118,9 @@ def smoothed(function: ca.Function, smoothing: float) -> ca.Function:
 def step_function(loop: ClosedLoop, substeps: int | None = None, integrator: str | None = None,
                   parameters=None) -> ca.Function:
     """The evaluator's step as one SX function ``(state, command, now, after, parameters)``
-    (``substeps`` sub-steps: default the loop's; RK4, or with ``integrator = "exponential"``
-    :func:`exponential_step_function` for the plant of ``parameters``)."""
-    if integrator == "exponential":
+    (``substeps`` sub-steps: default the loop's; on ``integrator``, default the loop's: RK4, or
+    :func:`exponential_step_function` for the plant of ``parameters``, default the loop's)."""
+    if (integrator or loop.integrator) == "exponential":
         return exponential_step_function(loop, substeps or loop.substeps, loop.parameters() if parameters is None
                                          else parameters)
     rates, _ = loop.equations()
@@ -167,13 +167,15 @@ def exponential_step_function(loop: ClosedLoop, substeps: int, parameters) -> ca
                        [integrate(state, command, now, after, values, data)], {"cse": True})
 
 
-def shooting_functions(loop: ClosedLoop, steps: int, smoothing: float = 0.0, substeps: int | None = None):
-    """``(advance_map, signals_map, advance)`` over ``steps`` samples: the step (``substeps`` RK4
-    sub-steps, default the evaluator's) and the recorded signals, mapped over columns (both
-    :func:`smoothed` by ``smoothing``), and the evaluator's unsmoothed step."""
+def shooting_functions(loop: ClosedLoop, steps: int, smoothing: float = 0.0, substeps: int | None = None,
+                       parameters=None):
+    """``(advance_map, signals_map, advance)`` over ``steps`` samples: the step (``substeps``
+    sub-steps, default the evaluator's; :func:`step_function` for the plant of ``parameters``) and the
+    recorded signals, mapped over columns (both :func:`smoothed` by ``smoothing``), and the
+    evaluator's unsmoothed step."""
     _, signals = loop.equations()
-    advance = step_function(loop)
-    step = advance if substeps in (None, loop.substeps) else step_function(loop, substeps)
+    advance = step_function(loop, parameters=parameters)
+    step = advance if substeps in (None, loop.substeps) else step_function(loop, substeps, parameters=parameters)
     return smoothed(step, smoothing).map(steps), smoothed(signals, smoothing).map(steps), advance
 
 

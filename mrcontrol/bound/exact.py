@@ -35,7 +35,8 @@ def solve_window(window: Window, options: BoundOptions, compile: bool = False, s
     do not apply: the exact Hessian's NLP is built on CasADi's virtual machine)."""
     loop, hold = window.loop, options.command_hold
     n_act, steps = window.commands.shape
-    advance_map, signals_map, advance = shooting_functions(loop, steps, options.smoothing, options.solver_substeps)
+    advance_map, signals_map, advance = shooting_functions(loop, steps, options.smoothing, options.solver_substeps,
+                                                           window.parameters)
     block = blocks(steps, hold)
     n_blocks = int(block[-1]) + 1
     commands = held(window.commands, hold)

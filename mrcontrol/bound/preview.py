@@ -126,7 +126,7 @@ def riccati_terminal(loop: ClosedLoop, rows, weights, parameters, limits, smooth
     n, m, q = rates.size1_in(0), rates.size1_in(1), rates.size1_in(2)
     x, u = ca.SX.sym("x", n), ca.SX.sym("u", m)
     rest = np.zeros(q)
-    nxt = smoothed(step_function(loop), smoothing)(x, u, rest, rest, parameters)
+    nxt = smoothed(step_function(loop, parameters=parameters), smoothing)(x, u, rest, rest, parameters)
     recorded = smoothed(signals, smoothing)(x, u, rest, parameters)
     residual = ca.sqrt(ca.DM(weights)) * ca.vertcat(*[recorded[row] for row, _ in rows])
     low, high = limits
@@ -181,7 +181,7 @@ def solve_preview(loop: ClosedLoop, time, disturbances: dict, objective: dict, p
     weights = np.array([weight for _, weight in rows]) / horizon
     cost_to_go = riccati_terminal(loop, rows, weights, parameters, (low, high), options.smoothing) \
         if terminal else None
-    advance = step_function(loop)
+    advance = step_function(loop, parameters=parameters)
     if compile:
         from ..compiled import compiled
 

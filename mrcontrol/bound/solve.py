@@ -87,10 +87,10 @@ def _windows(whole: Window, options: BoundOptions, compile: bool) -> tuple[np.nd
     length = steps if options.window is None else max(1, int(round(options.window / loop.sample_time)))
     keep = steps if options.window is None else max(1, length - int(round(options.overlap / loop.sample_time)))
     commands, iterations, start, status = np.empty(whole.commands.shape), 0, 0, ""
-    advance = step_function(loop)
+    advance = step_function(loop, parameters=whole.parameters)
     # the next window starts where the true model is, not the NLP's
     true_start = smoothed(advance, options.smoothing) is not advance or options.solver_substeps not in (
-        None, loop.substeps) or options.solver_integrator not in (None, "rk4")
+        None, loop.substeps) or (options.solver_integrator or loop.integrator) != loop.integrator
     state, states = whole.start_state, None
     stages: dict = {}
     count = 1 + -(-max(0, steps - length) // keep)   # the windows: each moves on by keep, the last reaches the end
@@ -173,11 +173,11 @@ def objectives(whole: Window, commands: np.ndarray, states, smoothing: float, co
     forward sweep of single shooting (:func:`mrcontrol.bound.single.forward`) on the loop's own step, compiled
     with ``compile`` (one library per loop, in the cache folder)."""
     loop, steps = whole.loop, whole.steps
-    advance = step_function(loop)
+    advance = step_function(loop, parameters=whole.parameters)
     start = states[:, 0] if whole.periodic else whole.start_state
     weights = np.array([weight for _, weight in whole.rows]) / steps
     costs = []
     for level in ((0.0, smoothing) if smoothed(advance, smoothing) is not advance else (0.0,)):
-        functions = single.sweep_functions(loop, whole.rows, level, None, compile)
+        functions = single.sweep_functions(loop, whole.rows, level, None, compile, None, whole.parameters)
         costs.append(single.forward(functions, start, commands, whole.table, whole.parameters, weights)[0])
     return costs

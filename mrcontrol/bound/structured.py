@@ -21,16 +21,15 @@ from .problem import BoundOptions
 __all__ = ["gather", "solve_window", "stage_functions"]
 
 
-def stage_functions(loop, rows, smoothing: float, substeps: int | None, hessian: str):
-    """One sample of the structured NLP in scaled variables, as three SX functions of
-    ``(xi, v, now, after, parameters, state_scale, offset, span, weights)`` (``x = state_scale xi``,
-    ``u = offset + span v``, the residuals ``sqrt(weights) s``; the scales are inputs, so that the
-    functions are the same for every solve of a loop and :func:`mrcontrol.compiled.compiled`
-    finds them in its cache): ``value`` (the scaled next state and the residuals, whose squares
-    sum to the objective), ``step_jacobian`` (the next state's Jacobian in ``(xi, v)``, its
-    nonzeros) and ``residual_jacobian`` (the residuals' Jacobian and, for ``gauss-newton``, the
-    upper triangle of ``2 J_r' J_r``, both dense, column by column); and the sparsity of the
-    next state's Jacobian."""
+def stage_functions(loop, rows, smoothing: float, substeps: int | None, hessian: str, plant=None):
+    """One sample of the structured NLP in scaled variables, as three SX functions of ``(xi, v, now, after,
+    parameters, state_scale, offset, span, weights)`` (``x = state_scale xi``, ``u = offset + span v``, the
+    residuals ``sqrt(weights) s``; the scales are inputs, so that the functions are the same for every solve of
+    a loop and :func:`mrcontrol.compiled.compiled` finds them in its cache; ``plant``: the parameters whose
+    matrices an exponential loop's step holds): ``value`` (the scaled next state and the residuals, whose
+    squares sum to the objective), ``step_jacobian`` (the next state's Jacobian in ``(xi, v)``, its nonzeros)
+    and ``residual_jacobian`` (the residuals' Jacobian and, for ``gauss-newton``, the upper triangle of ``2 J_r'
+    J_r``, both dense, column by column); and the sparsity of the next state's Jacobian."""
     rates, signals = loop.equations()
     n, m = rates.size1_in(0), rates.size1_in(1)
     xi, v = ca.SX.sym("xi", n), ca.SX.sym("v", m)
@@ -41,7 +40,8 @@ def stage_functions(loop, rows, smoothing: float, substeps: int | None, hessian:
     inputs = [xi, v, now, after, parameters, state_scale, offset, span, weights]
     x = state_scale * xi
     u = offset + span * v
-    nxt = smoothed(step_function(loop, substeps), smoothing)(x, u, now, after, parameters) / state_scale
+    step = smoothed(step_function(loop, substeps, parameters=plant), smoothing)
+    nxt = step(x, u, now, after, parameters) / state_scale
     recorded = smoothed(signals, smoothing)(x, u, now, parameters)
     residual = ca.sqrt(weights) * ca.vertcat(*[recorded[row] for row, _ in rows])
     z = ca.vertcat(xi, v)
@@ -83,7 +83,7 @@ def _functions(window: Window, options: BoundOptions, compile: bool, stages: dic
     from one window to the next), the Jacobians compiled with ``compile``."""
     if "functions" not in stages:
         value, step_jacobian, residual_jacobian, next_sparsity = stage_functions(
-            window.loop, window.rows, options.smoothing, options.solver_substeps, options.hessian)
+            window.loop, window.rows, options.smoothing, options.solver_substeps, options.hessian, window.parameters)
         if compile:
             from ..compiled import compiled
 
@@ -172,7 +172,8 @@ def solve_window(window: Window, options: BoundOptions, compile: bool = False, s
     block = blocks(steps, hold)
     n_blocks = int(block[-1]) + 1
     warm = held(window.commands, hold)
-    guess = trajectory(step_function(window.loop), window.start_state, warm[:, block], window.table,
+    advance = step_function(window.loop, parameters=window.parameters)
+    guess = trajectory(advance, window.start_state, warm[:, block], window.table,
                        window.parameters)
     offset, span, v_low, v_high = command_scaling(window.commands, window.limits)
     state_scale = np.maximum(np.abs(guess).max(axis=1), 1e-6)
