@@ -21,10 +21,10 @@ throughput and how it scales; and the same batch on one road realisation per wor
 the simulation alone (a road realisation is a large FFT, bound by memory bandwidth,
 and scales worse than the simulation). It also measures the cost of 1, 10 and 100 s of
 road (realisation and simulation, on the default path) and the flexible half car of
-seed 001 (MR-VSC, 5 kHz) as its design file runs it (the exponential integrator at 4 sub-steps,
-docs/closedloop.md), on RK4 at 10 sub-steps (the reference path) and on the exponential integrator
-at one, against the quarter car per simulated second, measured in turn in one run
-(``flexible_over_quarter``, ``flexible_over_quarter_rk4`` and ``flexible_over_quarter_exponential``).
+seed 001 (MR-VSC, 5 kHz) as its design file runs it (RK4, 10 sub-steps), on the exponential integrator
+at one sub-step and at four (docs/closedloop.md), against the quarter car per simulated second,
+measured in turn in one run (``flexible_over_quarter``, ``flexible_over_quarter_exponential``,
+``flexible_over_quarter_exponential_4``).
 Run it with ``mrcontrol bench`` (``--json`` for scripts).
 """
 
@@ -285,18 +285,18 @@ def _per_horizon(loop, study, compile: bool, repeats: int) -> dict:
 FLEXIBLE_REPEATS = 5
 
 
-#: the flexible half car's paths: the design file's (the exponential integrator, 4 sub-steps), RK4 at the 10
-#: sub-steps it takes on the stiff dampers (the reference) and the exponential integrator at one sub-step
-FLEXIBLE_PATHS: dict[str, dict] = {"file": {},
-                                   "rk4": {"designs.MR-VSC.integrator": "rk4", "designs.MR-VSC.substeps": 10},
-                                   "exponential": {"designs.MR-VSC.substeps": 1}}
+#: the flexible half car's paths: the design file's (RK4 at the 10 sub-steps the stiff dampers take), the
+#: exponential integrator at one sub-step and at four (where the clipped sliding-mode law's peaks hold)
+FLEXIBLE_PATHS: dict[str, dict] = {
+    "file": {}, "exponential": {"designs.MR-VSC.integrator": "exponential", "designs.MR-VSC.substeps": 1},
+    "exponential_4": {"designs.MR-VSC.integrator": "exponential", "designs.MR-VSC.substeps": 4}}
 
 
 def _flexible_per_second(compile: bool, quarter, quarter_inputs) -> dict:
     """The flexible half car of seed 001 (MR-VSC on the paved road, 5 kHz) on each of :data:`FLEXIBLE_PATHS`
     against the quarter car, ms per simulated second: a 2-s flexible run on each and the benchmark's 10-s
     quarter-car run, in turn (a slow moment of a shared machine falls on all), medians; the largest index
-    difference of the file's path and of the one-sub-step path from RK4's."""
+    difference of the two exponential paths from the file's."""
     from mrcontrol.study import RunOptions, load_study, road_inputs
 
     loops, runs = {}, {}
@@ -319,15 +319,16 @@ def _flexible_per_second(compile: bool, quarter, quarter_inputs) -> dict:
             loop.simulate(time_grid, inputs)
             times[path].append((time.perf_counter() - start) / duration)
     per_second = {name: 1e3 * statistics.median(values) for name, values in times.items()}
-    dt = loops["rk4"][0].sample_time
+    dt = loops["file"][0].sample_time
     names = ("driver_acceleration", "seat_base_acceleration", "front_suspension_deflection", "front_tyre_deflection")
     from mrcontrol.indices import signal_indices
 
     found = {path: signal_indices({n: response[n] for n in names}, dt) for path, response in runs.items()}
     return {"quarter_car": per_second["quarter_car"], "flexible_half_car": per_second["file"],
-            "flexible_half_car_rk4": per_second["rk4"], "flexible_half_car_exponential": per_second["exponential"],
-            "difference": _worst_difference(found["file"], found["rk4"]),
-            "exponential_difference": _worst_difference(found["exponential"], found["rk4"])}
+            "flexible_half_car_exponential": per_second["exponential"],
+            "flexible_half_car_exponential_4": per_second["exponential_4"],
+            "difference": _worst_difference(found["exponential"], found["file"]),
+            "difference_4": _worst_difference(found["exponential_4"], found["file"])}
 
 
 def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compile: bool | None = None,
@@ -383,18 +384,19 @@ def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compi
         result["c_difference"] = abs(by_c[1] / ours["body_acceleration"]["rms"] - 1)
         result["default_over_c"] = result["ms_per_run"] / by_c[0]
 
-    _say("1, 10 and 100 s of road; the flexible half car on its file's path, RK4 and the exponential at 1")
+    _say("1, 10 and 100 s of road; the flexible half car on RK4 and on the exponential integrator at 1 and 4")
     result["horizons"] = _per_horizon(fast, study, default, repeats)
     flexible = _flexible_per_second(default, fast, (time_grid, inputs))
     result["ms_per_simulated_second"] = {name: flexible[name] for name in
-                                         ("quarter_car", "flexible_half_car", "flexible_half_car_rk4",
-                                          "flexible_half_car_exponential")}
+                                         ("quarter_car", "flexible_half_car", "flexible_half_car_exponential",
+                                          "flexible_half_car_exponential_4")}
     result["flexible_over_quarter"] = flexible["flexible_half_car"] / flexible["quarter_car"]
-    result["flexible_over_quarter_rk4"] = flexible["flexible_half_car_rk4"] / flexible["quarter_car"]
     result["flexible_over_quarter_exponential"] = flexible["flexible_half_car_exponential"] / flexible["quarter_car"]
-    result["flexible_exponential_speedup"] = flexible["flexible_half_car_rk4"] / flexible["flexible_half_car"]
-    result["flexible_difference"] = flexible["difference"]
-    result["flexible_exponential_difference"] = flexible["exponential_difference"]
+    result["flexible_over_quarter_exponential_4"] = (flexible["flexible_half_car_exponential_4"]
+                                                     / flexible["quarter_car"])
+    result["flexible_exponential_speedup"] = flexible["flexible_half_car"] / flexible["flexible_half_car_exponential"]
+    result["flexible_exponential_difference"] = flexible["difference"]
+    result["flexible_exponential_4_difference"] = flexible["difference_4"]
 
     if reference:
         _say("python-control and scipy (slow)")
@@ -451,12 +453,12 @@ def format_result(result: dict) -> str:
         ("c_ms_per_run", "per 10-s run, hand-written C (-O2)", "ms"),
         ("default_over_c", "default path / hand-written C", "x"),
         ("road_realisation_ms", "road realisation (per run)", "ms"),
-        ("flexible_over_quarter", "flexible half car (its file: exponential, 4 sub-steps) / quarter car per s", "x"),
-        ("flexible_over_quarter_rk4", "the same, flexible car on RK4 at 10 sub-steps", "x"),
+        ("flexible_over_quarter", "flexible half car (its file: RK4, 10 sub-steps) / quarter car per s", "x"),
         ("flexible_over_quarter_exponential", "the same, flexible car on the exponential integrator at 1", "x"),
-        ("flexible_exponential_speedup", "flexible half car, RK4 at 10 / its file's path", "x"),
-        ("flexible_difference", "largest index difference, its file's path vs RK4", ""),
+        ("flexible_over_quarter_exponential_4", "the same, the exponential integrator at 4", "x"),
+        ("flexible_exponential_speedup", "flexible half car, RK4 at 10 / exponential at 1", "x"),
         ("flexible_exponential_difference", "largest index difference, exponential at 1 vs RK4", ""),
+        ("flexible_exponential_4_difference", "largest index difference, exponential at 4 vs RK4", ""),
         ("python_control_ms_per_run", "python-control input_output_response", "ms"),
         ("scipy_ms_per_run", "scipy solve_ivp", "ms"),
         ("speedup_vs_python_control", "speed-up over python-control", "x"),

@@ -181,9 +181,8 @@ def test_a_divergence_at_a_set_sub_step_names_design_and_scenario():
 
 
 def test_seed_001_without_its_substeps_key_gives_the_same_indices():
-    """designs/stutz2011.toml pins the sub-steps of its MR designs (the exponential integrator: MR-LQG 1, MR-VSC 4);
-    without the key the sub-step follows the run and the indices agree within 0.5 % (issue 11), here over 0.6 s
-    of each road."""
+    """designs/stutz2011.toml sets substeps = 10 on its MR designs; without the key the sub-step
+    follows the run and the indices agree within 0.5 % (issue 11), here over 0.6 s of each road."""
     from dataclasses import replace
 
     study = load_study(ROOT / "designs/stutz2011.toml").with_overrides(duration=0.6)
@@ -191,8 +190,7 @@ def test_seed_001_without_its_substeps_key_gives_the_same_indices():
     for name in ("paved_rigid", "bump_rigid"):
         scenario = study.scenarios[name]
         for design in ("MR-LQG", "MR-VSC"):
-            assert study.designs[design].substeps == {"MR-LQG": 1, "MR-VSC": 4}[design]
-            assert study.designs[design].integrator == "exponential"
+            assert study.designs[design].substeps == 10
             found, pinned = free.run(scenario, design), study.run(scenario, design)
             assert largest_relative_difference(indices_of(found, study.signals),
                                                indices_of(pinned, study.signals)) < 0.005
