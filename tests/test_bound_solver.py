@@ -24,7 +24,7 @@ from mrcontrol.controllers import Passive, Playback
 from mrcontrol.dampers import load_damper
 from mrcontrol.errors import UserError
 from mrcontrol.roads import ISO8608Road
-from mrcontrol.study import load_study, road_inputs
+from mrcontrol.study import RunOptions, load_study, road_inputs
 from mrcontrol.vehicles import load_vehicle
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,6 +83,20 @@ def exact_lq(loop, time, road, objective):
     kkt = scipy.sparse.bmat([[hessian, dynamics.T], [dynamics, None]], format="csc")
     z = scipy.sparse.linalg.spsolve(kkt, np.concatenate([-gradient, right]))[: nx + nu]
     return float(np.sum(np.square(residual @ z + offset)) / steps), z[nx:].reshape(steps, m).T
+
+
+def half_car_bound(duration):
+    """The design file's bound of seed 001's rigid half car on ``duration`` s of the paved road, as its runner
+    sets it up: ``(study, scenario, loop, time, road, bound, warm, limits)``, the warm start MR-LQG's commands."""
+    from mrcontrol.study.runners import BOUND
+
+    study = load_study(ROOT / "designs/stutz2011.toml").with_overrides(duration=duration)
+    scenario = study.scenarios["paved_rigid"]
+    loop = BOUND.loop(study, "bound", scenario.model)
+    time, road, _ = study.inputs(scenario, loop)
+    warm = BOUND.warm_commands(study, scenario, "bound", loop, RunOptions(compile=False), None, None)
+    return (study, scenario, loop, time, road, study.designs["bound"].controller, warm,
+            BOUND.limits(study, "bound", loop))
 
 
 def test_ddp_gives_the_exact_finite_horizon_lq():
@@ -243,7 +257,6 @@ def test_the_cache_key_is_the_optimums_not_the_warm_starts():
 def test_a_study_reads_its_bound_back_whatever_the_warm_start(monkeypatch, tmp_path, solve_counter):
     # the design-file path: the same bound asked with another warm-start design is read back, not solved
     monkeypatch.setenv("MRCONTROL_CACHE_DIR", str(tmp_path))
-    from mrcontrol.study import RunOptions
 
     vm = RunOptions(compile=False)
     study = load_study(ROOT / "designs/savaresi2010.toml").with_overrides(duration=0.1)
@@ -290,16 +303,7 @@ def test_a_design_file_selects_ddp():
 def test_the_half_cars_two_held_commands_agree_with_single_shooting():
     # seed 001's rigid half car (20 states, two Lai & Liao dampers: the 2-command box QP), the design file's
     # bound (command_hold 5, Eq. 46) on 0.02 s of the paved road, from MR-LQG's commands: iLQR and L-BFGS-B
-    from mrcontrol.study import RunOptions
-    from mrcontrol.study.runners import BOUND
-
-    study = load_study(ROOT / "designs/stutz2011.toml").with_overrides(duration=0.02)
-    scenario = study.scenarios["paved_rigid"]
-    loop = BOUND.loop(study, "bound", scenario.model)
-    time, road, _ = study.inputs(scenario, loop)
-    bound = study.designs["bound"].controller
-    warm = BOUND.warm_commands(study, scenario, "bound", loop, RunOptions(compile=False), None, None)
-    limits = BOUND.limits(study, "bound", loop)
+    study, scenario, loop, time, road, bound, warm, limits = half_car_bound(0.02)
     ddp = solve_bound(loop, time, road, bound.problem.objective, warm, limits=limits,
                       options=dataclasses.replace(bound.options, shooting="ddp"))
     single = solve_bound(loop, time, road, bound.problem.objective, warm, limits=limits,
@@ -335,16 +339,7 @@ def test_single_shooting_on_the_exponential_step_finds_the_rk4_bound_on_the_stif
     evaluator's own step (measured 1.3e-9 below it; on the 10-s record 1.7e-6 above, docs/controllers.md), a
     command sequence of its own (another model), and its solver-model objective not the true one. On CasADi's
     virtual machine."""
-    from mrcontrol.study import RunOptions
-    from mrcontrol.study.runners import BOUND
-
-    study = load_study(ROOT / "designs/stutz2011.toml").with_overrides(duration=0.1)
-    scenario = study.scenarios["paved_rigid"]
-    loop = BOUND.loop(study, "bound", scenario.model)
-    time, road, _ = study.inputs(scenario, loop)
-    bound = study.designs["bound"].controller
-    warm = BOUND.warm_commands(study, scenario, "bound", loop, RunOptions(compile=False), None, None)
-    limits = BOUND.limits(study, "bound", loop)
+    study, scenario, loop, time, road, bound, warm, limits = half_car_bound(0.1)
     options = dataclasses.replace(bound.options, solver_integrator="rk4", solver_substeps=None, tolerance=1e-9,
                                   max_iterations=2000)
     rk4 = solve_bound(loop, time, road, bound.problem.objective, warm, limits=limits, options=options)
