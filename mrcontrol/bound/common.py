@@ -9,6 +9,7 @@ solves a window and returns ``(commands, states or None, stats)``.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import casadi as ca
@@ -17,8 +18,8 @@ import numpy as np
 from ..closedloop import ClosedLoop
 from ..errors import UserError
 
-__all__ = ["IPOPT_OPTIONS", "Window", "blocks", "command_scaling", "evaluate_in_place", "held", "limits_of",
-           "shooting_functions", "smoothed", "state_limits", "step_function", "trajectory", "warm_start"]
+__all__ = ["IPOPT_OPTIONS", "Window", "blocks", "buffer_of", "command_scaling", "evaluate_in_place", "held",
+           "limits_of", "shooting_functions", "smoothed", "state_limits", "step_function", "trajectory", "warm_start"]
 
 #: IPOPT's options for every multiple-shooting NLP (``max_iter`` is the window's)
 IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "tol": 1e-9, "acceptable_tol": 1e-6, "acceptable_iter": 5,
@@ -150,8 +151,6 @@ def exponential_step_function(loop: ClosedLoop, substeps: int, parameters) -> ca
     >>> bool(np.all(np.isfinite(np.asarray(moved))))
     True
     """
-    import copy
-
     from ..closedloop.exponential import exponential_data, sample_integration
 
     own = copy.copy(loop)   # the loop as the exponential integrator sees it, in the vehicle's coordinates
@@ -192,6 +191,15 @@ def state_limits(loop: ClosedLoop) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
+def buffer_of(function: ca.Function):
+    """``function``'s CasADi function buffer and its call, made once per function (a millisecond each) and
+    kept on it: the sweeps set every argument and result before each call (one process runs one solve at a
+    time: the toolbox's executors are processes)."""
+    if not hasattr(function, "_bound_buffer"):
+        function._bound_buffer = function.buffer()
+    return function._bound_buffer
+
+
 def evaluate_in_place(function: ca.Function, arguments, results) -> None:
     """``function`` on the numpy ``arguments`` (arrays or numbers), its outputs written into the numpy
     ``results``, through CasADi's function buffer (made once per function): no conversion through DM, which on
@@ -205,9 +213,7 @@ def evaluate_in_place(function: ca.Function, arguments, results) -> None:
     >>> out.tolist()
     [[0.0, 2.0, 4.0], [6.0, 8.0, 10.0]]
     """
-    if not hasattr(function, "_in_place_buffer"):
-        function._in_place_buffer = function.buffer()
-    buffer, evaluate = function._in_place_buffer
+    buffer, evaluate = buffer_of(function)
     kept = [np.asfortranarray(np.asarray(argument, dtype=float)) for argument in arguments]
     for index, argument in enumerate(kept):
         buffer.set_arg(index, argument.ravel(order="F").data)

@@ -123,11 +123,11 @@ class BoundOptions:
         scored and replayed on the evaluator's.
     solver_integrator : str, optional
         ``single`` and ``ddp`` (and preview control) only: the integrator of the NLP's step
-        (:data:`~mrcontrol.closedloop.INTEGRATORS`; default the design's, RK4). ``exponential``: the vehicle
-        advanced exactly and the dampers' damping diagonal too (:mod:`mrcontrol.closedloop.exponential`), so
-        that a stiff Bouc-Wen damper needs no RK4 sub-step of its own (on the rigid half car of seed 001 one
-        sub-step a sample where RK4 takes ten: docs/controllers.md); the commands found are scored and replayed
-        on the evaluator's step.
+        (:data:`~mrcontrol.closedloop.INTEGRATORS`; default the loop's own, RK4 unless the design says
+        otherwise). ``exponential``: the vehicle advanced exactly and the dampers' damping diagonal too
+        (:mod:`mrcontrol.closedloop.exponential`), so that a stiff Bouc-Wen damper needs no RK4 sub-step of its
+        own (on the rigid half car of seed 001 one sub-step a sample where RK4 takes ten: docs/controllers.md);
+        the commands found are scored and replayed on the evaluator's step.
     shooting : str
         :data:`SHOOTINGS`: ``multiple`` (IPOPT, the default), ``single`` (L-BFGS-B on the
         commands alone) or ``ddp`` (box-constrained iLQR on the commands alone, its own Gauss-Newton

@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import UserError
-from .common import Window, blocks, command_scaling, held, smoothed, step_function
+from .common import Window, blocks, buffer_of, command_scaling, held, smoothed, step_function
 from .problem import BoundOptions
 
 __all__ = ["CHUNK", "SINGLE_TOLERANCE", "forward", "solve_window", "sweep", "sweep_functions"]
@@ -33,7 +33,7 @@ CHUNK = 500
 
 
 def sweep_functions(loop, rows, smoothing: float, substeps: int | None, compile: bool, integrator: str | None = None,
-                    parameters=None):
+                    plant=None):
     """The single-shooting sweep's two functions over a chunk of :data:`CHUNK` samples (both
     mapped over it, in C with ``compile``, kept in the on-disk cache of :mod:`mrcontrol.compiled`):
 
@@ -46,9 +46,8 @@ def sweep_functions(loop, rows, smoothing: float, substeps: int | None, compile:
       each command (each sample's reverse mode on its own step: no sweep is run twice).
 
     The step is the evaluator's (``substeps`` sub-steps, default the loop's; RK4, or the exponential
-    integrator for the plant of ``parameters``: :func:`~mrcontrol.bound.common.step_function`),
+    integrator for the plant of parameters ``plant``: :func:`~mrcontrol.bound.common.step_function`),
     :func:`smoothed` by ``smoothing``."""
-    values = parameters
     rates, signals = loop.equations()
     n, m = rates.size1_in(0), rates.size1_in(1)
     state, command = ca.SX.sym("state", n), ca.SX.sym("command", m)
@@ -57,8 +56,8 @@ def sweep_functions(loop, rows, smoothing: float, substeps: int | None, compile:
     adjoint = ca.SX.sym("adjoint", n)
     recorded = smoothed(signals, smoothing)(state, command, now, parameters)
     cost = sum(weights[i] * recorded[row] ** 2 for i, (row, _) in enumerate(rows))
-    step = smoothed(step_function(loop, substeps, integrator, values), smoothing)(state, command, now, after,
-                                                                                parameters)
+    step = smoothed(step_function(loop, substeps, integrator, plant), smoothing)(state, command, now, after,
+                                                                               parameters)
     stage = ca.Function("bound_stage", [state, command, now, after, parameters, weights], [step, cost], {"cse": True})
     lagrangian = cost + ca.dot(adjoint, step)
     stage_adjoint = ca.Function("bound_stage_adjoint", [adjoint, state, command, now, after, parameters, weights],
@@ -101,13 +100,6 @@ def _view(block: np.ndarray):
     return block.ravel(order="F").data
 
 
-def _buffer(function: ca.Function):
-    """``function``'s buffer and its call, made once per function (a millisecond each)."""
-    if not hasattr(function, "_sweep_buffer"):
-        function._sweep_buffer = function.buffer()
-    return function._sweep_buffer
-
-
 def forward(functions, start_state, commands, table, parameters, weights) -> tuple[float, np.ndarray]:
     """The cost of ``commands`` ``(m, steps)`` from ``start_state`` (:func:`sweep_functions`' forward sweep)
     and the states at each sample (``n, steps + 1``, the padding after)."""
@@ -116,7 +108,7 @@ def forward(functions, start_state, commands, table, parameters, weights) -> tup
 
 
 def _forward(function, chunks, padded, start_state, parameters) -> tuple[float, np.ndarray]:
-    buffer, evaluate = _buffer(function)
+    buffer, evaluate = buffer_of(function)
     states = np.empty((len(start_state), chunks * CHUNK + 1), order="F")
     states[:, 0] = start_state
     values = np.ascontiguousarray(np.ravel(parameters), dtype=float)
@@ -150,7 +142,7 @@ def sweep(functions, start_state, commands, table, parameters, weights) -> tuple
     gradient = np.empty((commands.shape[0], chunks * CHUNK), order="F")   # in reverse sample order
     adjoints = [np.zeros(len(start_state)), np.zeros(len(start_state))]
     values = np.ascontiguousarray(np.ravel(parameters), dtype=float)
-    buffer, evaluate = _buffer(functions[1])
+    buffer, evaluate = buffer_of(functions[1])
     for j in range(chunks):
         part = slice(j * CHUNK, (j + 1) * CHUNK)
         buffer.set_arg(0, adjoints[j % 2].data)
