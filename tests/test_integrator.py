@@ -183,8 +183,8 @@ def test_the_damping_diagonal_lets_one_sub_step_hold_the_stiff_bouc_wen_damper()
     # Seed 001's rigid half car, MR-LQG on the paved road (the Lai & Liao dampers: their Bouc-Wen variable's
     # rate reaches 7e4 1/s at the road's 3 m/s strokes, so RK4 takes 10 sub-steps of 20 us a 200-us sample).
     # The exponential integrator takes the variable's damping diagonal exactly (ETDRK4 with it frozen over the
-    # sub-step): one sub-step a sample, against RK4 at 10 (converged: within 1e-7 of RK4 at 40 on the whole
-    # 10 s, benchmarks/integrator_accuracy.py). Measured on these 0.4 s: 1.6e-6 (7.7e-6 on the 10 s, the
+    # sub-step): one sub-step a sample, against RK4 at 10 (converged: within 5.5e-7 of RK4 at 40 on the whole
+    # 10 s, docs/closedloop.md's table of stutz2011). Measured on these 0.4 s: 1.6e-6 (7.7e-6 on the 10 s, the
     # flexible car's smooth law within 1.3e-5, docs/closedloop.md); tolerance 1e-4, 50 times the error and
     # 50 times under the issue's 0.5 %.
     study = load_study(ROOT / "designs/stutz2011.toml").with_overrides(duration=0.4)

@@ -9,7 +9,6 @@ solves a window and returns ``(commands, states or None, stats)``.
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 
 import casadi as ca
@@ -153,10 +152,8 @@ def exponential_step_function(loop: ClosedLoop, substeps: int, parameters) -> ca
     """
     from ..closedloop.exponential import exponential_data, sample_integration
 
-    own = copy.copy(loop)   # the loop as the exponential integrator sees it, in the vehicle's coordinates
-    own.__dict__.update(integrator="exponential", _modal=False, _layouts={})
-    integrate = sample_integration(own, substeps)
-    data = ca.DM(exponential_data(own, np.ravel(np.asarray(parameters, float)), substeps))
+    integrate = sample_integration(loop, substeps, modal=False)   # the evaluator's coordinates
+    data = ca.DM(exponential_data(loop, np.ravel(np.asarray(parameters, float)), substeps, modal=False))
     rates, _ = loop.equations()
     state = ca.SX.sym("state", rates.size1_in(0))
     command = ca.SX.sym("command", rates.size1_in(1))

@@ -49,7 +49,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import UserError
-from .common import evaluate_in_place, Window, blocks, command_scaling, held, smoothed, step_function
+from .common import Window, blocks, command_scaling, evaluate_in_place, held, smoothed, step_function
 from .problem import BoundOptions
 
 __all__ = ["CHUNK", "DDP_TOLERANCE", "MAX_COMMANDS", "MU_MAX", "MU_MIN", "box_qp", "ddp_functions", "solve_window"]

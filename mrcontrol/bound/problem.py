@@ -185,7 +185,7 @@ class BoundOptions:
                                 f"{self.solver_integrator!r}")
             if self.shooting == "multiple" and self.solver_integrator != "rk4":
                 raise UserError(f"clairvoyant: solver_integrator {self.solver_integrator!r} is single shooting's and "
-                                f"iLQR's; shooting = 'multiple' integrates by RK4")
+                                f"iLQR's; shooting = 'multiple' takes the design's own step")
         object.__setattr__(self, "smoothing", float(self.smoothing))
         object.__setattr__(self, "command_hold", int(self.command_hold))
         if self.solver_substeps is not None:

@@ -20,7 +20,8 @@ from ..errors import UserError
 from .common import Window, blocks, buffer_of, command_scaling, held, smoothed, step_function
 from .problem import BoundOptions
 
-__all__ = ["CHUNK", "SINGLE_TOLERANCE", "forward", "solve_window", "sweep", "sweep_functions"]
+__all__ = ["CHUNK", "SINGLE_TOLERANCE", "forward", "kept_sweep_functions", "solve_window", "sweep",
+           "sweep_functions"]
 
 #: single shooting stops where an iteration improves the objective by less than this fraction of it
 #: (L-BFGS-B's ``ftol``): on the rigid half car's paved road, about 100 iterations, within 1e-6 of the
@@ -79,6 +80,17 @@ def sweep_functions(loop, rows, smoothing: float, substeps: int | None, compile:
 
         forward, backward = compiled(forward), compiled(backward)
     return forward, backward
+
+
+def kept_sweep_functions(stages: dict, loop, rows, smoothing: float, substeps: int | None, compile: bool,
+                         integrator: str | None = None, plant=None):
+    """:func:`sweep_functions`, built once per ``stages`` (a solve's dict of built functions) for each
+    smoothing, sub-steps and integrator (``None``: the loop's own): the solve's windows and its final
+    objectives (:func:`mrcontrol.bound.solve.objectives`) share them."""
+    key = ("sweep", smoothing, substeps or loop.substeps, integrator or loop.integrator)
+    if key not in stages:
+        stages[key] = sweep_functions(loop, rows, smoothing, substeps, compile, integrator, plant)
+    return stages[key]
 
 
 def _padded(commands, table, weights):
@@ -168,17 +180,15 @@ def solve_window(window: Window, options: BoundOptions, compile: bool = False, s
     n_blocks = int(block[-1]) + 1
     warm = held(window.commands, hold)
     offset, span, v_low, v_high = command_scaling(window.commands, window.limits)
-    stages = {} if stages is None else stages
-    if "sweep" not in stages:
-        stages["sweep"] = sweep_functions(window.loop, window.rows, options.smoothing, options.solver_substeps,
-                                          compile, options.solver_integrator, window.parameters)
+    functions = kept_sweep_functions({} if stages is None else stages, window.loop, window.rows, options.smoothing,
+                                     options.solver_substeps, compile, options.solver_integrator, window.parameters)
     weights = np.array([weight for _, weight in window.rows]) / window.total_steps
 
     def commands_of(v):
         return offset[:, None] + span[:, None] * np.reshape(v, (n_act, n_blocks), order="F")[:, block]
 
     def cost(v):
-        value, gradient = sweep(stages["sweep"], window.start_state, commands_of(v), window.table, window.parameters,
+        value, gradient = sweep(functions, window.start_state, commands_of(v), window.table, window.parameters,
                                 weights)
         if not (math.isfinite(value) and np.all(np.isfinite(gradient))):
             raise UserError(f"clairvoyant bound: the run diverged on a command sequence within range ({steps} "

@@ -80,9 +80,10 @@ def _checked(options: BoundOptions, periodic: bool) -> None:
         raise UserError(f"clairvoyant bound: hessian {options.hessian!r}: expected one of {', '.join(HESSIANS)}")
 
 
-def _windows(whole: Window, options: BoundOptions, compile: bool) -> tuple[np.ndarray, np.ndarray | None, int, str]:
-    """Solve ``whole`` at once or in the options' windows: ``(commands, states of the last window,
-    iterations, status)``."""
+def _windows(whole: Window, options: BoundOptions, compile: bool,
+             stages: dict) -> tuple[np.ndarray, np.ndarray | None, int, str]:
+    """Solve ``whole`` at once or in the options' windows (their functions built once, kept in ``stages``):
+    ``(commands, states of the last window, iterations, status)``."""
     loop, steps = whole.loop, whole.steps
     length = steps if options.window is None else max(1, int(round(options.window / loop.sample_time)))
     keep = steps if options.window is None else max(1, length - int(round(options.overlap / loop.sample_time)))
@@ -92,7 +93,6 @@ def _windows(whole: Window, options: BoundOptions, compile: bool) -> tuple[np.nd
     true_start = smoothed(advance, options.smoothing) is not advance or options.solver_substeps not in (
         None, loop.substeps) or (options.solver_integrator or loop.integrator) != loop.integrator
     state, states = whole.start_state, None
-    stages: dict = {}
     count = 1 + -(-max(0, steps - length) // keep)   # the windows: each moves on by keep, the last reaches the end
     number = 0
     while start < steps:
@@ -163,21 +163,25 @@ def solve_bound(loop: ClosedLoop, time, disturbances: dict, objective: dict, war
     warm = warm_start(warm_commands, low, high, steps)
     rows = objective_rows(loop.signal_names, set(loop.sites), objective)
     whole = Window(loop, loop.initial_state()[:n_state], warm, table, parameters, rows, (low, high), steps, periodic)
-    commands, states, iterations, status = _windows(whole, options, compile)
-    costs = objectives(whole, commands, states, options.smoothing, compile)
+    stages: dict = {}
+    commands, states, iterations, status = _windows(whole, options, compile, stages)
+    costs = objectives(whole, commands, states, options.smoothing, compile, stages)
     return BoundSolution(commands, costs[0], status, iterations, clock.perf_counter() - started, costs[-1])
 
 
-def objectives(whole: Window, commands: np.ndarray, states, smoothing: float, compile: bool = False) -> list[float]:
+def objectives(whole: Window, commands: np.ndarray, states, smoothing: float, compile: bool = False,
+               stages: dict | None = None) -> list[float]:
     """The objective of ``commands`` on the true model, and on the NLP's smoothed one where it differs: the
     forward sweep of single shooting (:func:`mrcontrol.bound.single.forward`) on the loop's own step, compiled
-    with ``compile`` (one library per loop, in the cache folder)."""
+    with ``compile`` (one library per loop, in the cache folder; those single shooting built for the solve
+    are taken from ``stages``)."""
     loop, steps = whole.loop, whole.steps
     advance = step_function(loop, parameters=whole.parameters)
     start = states[:, 0] if whole.periodic else whole.start_state
     weights = np.array([weight for _, weight in whole.rows]) / steps
     costs = []
     for level in ((0.0, smoothing) if smoothed(advance, smoothing) is not advance else (0.0,)):
-        functions = single.sweep_functions(loop, whole.rows, level, None, compile, None, whole.parameters)
+        functions = single.kept_sweep_functions({} if stages is None else stages, loop, whole.rows, level, None,
+                                                compile, None, whole.parameters)
         costs.append(single.forward(functions, start, commands, whole.table, whole.parameters, weights)[0])
     return costs

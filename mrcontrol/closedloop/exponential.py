@@ -189,6 +189,10 @@ class Layout:
         The loop (its nominal plant sets the structure: modal or not, the outputs' sparsity).
     substeps : int
         Sub-steps a sample.
+    modal : bool, optional
+        Whether the vehicle is advanced in modal coordinates; default the loop's own
+        (:attr:`~mrcontrol.closedloop.ClosedLoop.modal`). ``False`` keeps the vehicle's coordinates
+        (the bound's step, whose state is the evaluator's).
 
     Attributes
     ----------
@@ -208,12 +212,12 @@ class Layout:
         The length of the data input.
     """
 
-    def __init__(self, loop: ClosedLoop, substeps: int):
+    def __init__(self, loop: ClosedLoop, substeps: int, modal: bool | None = None):
         n = loop.plant.nstates
         m, p = len(loop.sites), len(loop.disturbances)
         q = 2 * m
         self.substeps = substeps
-        self.modal = loop.modal
+        self.modal = loop.modal if modal is None else modal
         stroke_rows, velocity_rows = site_output_rows(loop)
         c = np.asarray(loop.plant.C, float)[stroke_rows + velocity_rows]
         dense = ca.Sparsity.dense
@@ -258,9 +262,9 @@ class Layout:
         return np.concatenate(parts) if parts else np.zeros(0)
 
 
-def exponential_data(loop: ClosedLoop, values: np.ndarray, substeps: int) -> np.ndarray:
+def exponential_data(loop: ClosedLoop, values: np.ndarray, substeps: int, modal: bool | None = None) -> np.ndarray:
     """The matrices of the exponential step for the plant of parameters ``values``
-    (:meth:`~mrcontrol.closedloop.ClosedLoop.parameters`), laid out by :class:`Layout`.
+    (:meth:`~mrcontrol.closedloop.ClosedLoop.parameters`), laid out by :class:`Layout` (``modal`` as there).
 
     Raises
     ------
@@ -268,7 +272,7 @@ def exponential_data(loop: ClosedLoop, values: np.ndarray, substeps: int) -> np.
         Where the loop is advanced in modal coordinates and this plant's modal basis is
         ill-conditioned (a perturbed vehicle near a defective eigenvalue).
     """
-    layout = loop.exponential_layout(substeps)
+    layout = loop.exponential_layout(substeps, modal)
     a, b, c, _ = plant_matrices(loop, values)
     n, p = a.shape[0], len(loop.disturbances)
     inputs = list(loop.plant.input_labels)
@@ -419,8 +423,9 @@ def modal_states(loop: ClosedLoop) -> int:
     return loop.plant.nstates if loop.integrator == "exponential" and loop.modal else 0
 
 
-def sample_integration(loop: ClosedLoop, substeps: int) -> ca.Function:
-    """The vehicle's and the dampers' states one sample later by the exponential integrator.
+def sample_integration(loop: ClosedLoop, substeps: int, modal: bool | None = None) -> ca.Function:
+    """The vehicle's and the dampers' states one sample later by the exponential integrator, the
+    vehicle advanced in modal coordinates where ``modal`` (default the loop's own, as :class:`Layout`).
 
     Returns
     -------
@@ -432,11 +437,11 @@ def sample_integration(loop: ClosedLoop, substeps: int) -> ca.Function:
         SX, written out, up to :data:`UNROLLED_EXPONENTIAL_SUBSTEPS` sub-steps, else an MX chain of
         calls of one sub-step (the data handed by reference, not copied a sub-step).
     """
-    layout = loop.exponential_layout(substeps)
+    layout = loop.exponential_layout(substeps, modal)
     substep = _substep(loop, layout)
     n, p, q = loop.plant.nstates, len(loop.disturbances), 2 * len(loop.sites)
     n_dampers = substep.size1_in(0) - n - q
-    n_modal = modal_states(loop)
+    n_modal = n if layout.modal else 0
     kind = ca.SX if substeps <= UNROLLED_EXPONENTIAL_SUBSTEPS else ca.MX
     state = kind.sym("state", n + n_dampers + n_modal)
     command = kind.sym("command", substep.size1_in(1))

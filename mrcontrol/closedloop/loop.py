@@ -342,12 +342,14 @@ class ClosedLoop:
             self._modal = modal_basis(np.asarray(self.plant.A, float)) is not None
         return self._modal
 
-    def exponential_layout(self, substeps: int) -> Layout:
-        """Where the exponential step's matrices sit in its data input, at ``substeps`` (built once)."""
+    def exponential_layout(self, substeps: int, modal: bool | None = None) -> Layout:
+        """Where the exponential step's matrices sit in its data input, at ``substeps``, modal or not
+        (default :attr:`modal`; built once each)."""
+        key = (substeps, self.modal if modal is None else modal)
         layouts = self.__dict__.setdefault("_layouts", {})
-        if substeps not in layouts:
-            layouts[substeps] = Layout(self, substeps)
-        return layouts[substeps]
+        if key not in layouts:
+            layouts[key] = Layout(self, *key)
+        return layouts[key]
 
     def exponential_data(self, parameters: np.ndarray | None = None, substeps: int | None = None) -> np.ndarray:
         """The exponential step's data input for the plant of ``parameters`` (default :meth:`parameters`)

@@ -104,11 +104,8 @@ def rate_checks(loop: ClosedLoop) -> list[tuple[str, ca.Function, ca.Function, l
         if model is None or not model.state_names:
             continue
         state, stroke, velocity, command = model.argument_symbols()
-        derivative, _ = model.equations(state, stroke, velocity, command)
         arguments = ca.vertcat(state, stroke, velocity, command)
-        matrix = ca.jacobian(ca.vec(derivative), state)
-        if loop.integrator == "exponential":   # the damping diagonal is advanced exactly: the rest is explicit
-            matrix = matrix - ca.diag(ca.fmin(ca.diag(matrix), 0))
+        matrix = model.state_jacobian(state, stroke, velocity, command, explicit=loop.integrator == "exponential")
         jacobian = ca.Function("jacobian", [arguments], [ca.vec(matrix)])
         bound = ca.Function("rate_bound", [arguments], [ca.mmax(ca.sum2(ca.fabs(matrix)))])
         _, stroke_name, velocity_name = loop.sites[site]

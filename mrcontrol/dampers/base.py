@@ -322,6 +322,23 @@ class Damper(abc.ABC):
         """
         return [(-max_stroke, max_stroke)] * len(self.state_names)
 
+    def state_jacobian(self, state, stroke, velocity, command, explicit: bool = False):
+        """``d(state_derivative)/d(state)`` at the symbols of :meth:`argument_symbols`; ``explicit``: less
+        its damping diagonal (``min(diag, 0)``), the part the exponential integrator's sub-step treats
+        explicitly (:mod:`mrcontrol.closedloop.exponential` advances that diagonal exactly).
+
+        Examples
+        --------
+        >>> from mrcontrol.dampers import load_damper
+        >>> damper = load_damper("models/dampers/shen2005.toml")
+        >>> matrix = damper.state_jacobian(*damper.argument_symbols(), explicit=True)
+        >>> matrix.shape == (len(damper.state_names),) * 2
+        True
+        """
+        derivative, _ = self.equations(state, stroke, velocity, command)
+        matrix = casadi.jacobian(casadi.vec(derivative), state)
+        return matrix - casadi.diag(casadi.fmin(casadi.diag(matrix), 0)) if explicit else matrix
+
     def fastest_rate(self, max_stroke: float = 0.1, max_velocity: float = 1.0, points: int = 5,
                      explicit: bool = False) -> float:
         """Estimate of the fastest internal dynamics (1/s), for choosing an RK4 sub-step.
@@ -343,10 +360,7 @@ class Damper(abc.ABC):
         if count == 0:
             return 0.0
         state, stroke, velocity, command = self.argument_symbols()
-        derivative, _ = self.equations(state, stroke, velocity, command)
-        matrix = casadi.jacobian(casadi.vec(derivative), state)
-        if explicit:
-            matrix = matrix - casadi.diag(casadi.fmin(casadi.diag(matrix), 0))
+        matrix = self.state_jacobian(state, stroke, velocity, command, explicit)
         jacobian = casadi.Function("jacobian", [state, stroke, velocity, command], [matrix])
         axes = [np.linspace(-max_stroke, max_stroke, points),
                 np.linspace(-max_velocity, max_velocity, points),

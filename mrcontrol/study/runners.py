@@ -41,8 +41,8 @@ A clairvoyant design table reads::
     # shooting = "single"            # "multiple" (default: IPOPT on states and commands), "single"
     #                                # (the commands alone, L-BFGS-B on the adjoint gradient) or "ddp"
     #                                # (the commands alone, box-constrained iLQR)
-    # solver_integrator = "exponential"  # single shooting: the NLP's step on the exponential integrator
-    #                                # (default RK4, the evaluator's); scored and replayed on the evaluator's
+    # solver_integrator = "exponential"  # single shooting and iLQR: the NLP's step on the exponential
+    #                                # integrator (default the evaluator's); scored and replayed on the evaluator's
 
 A preview design table reads::
 
