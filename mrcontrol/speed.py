@@ -21,9 +21,10 @@ throughput and how it scales; and the same batch on one road realisation per wor
 the simulation alone (a road realisation is a large FFT, bound by memory bandwidth,
 and scales worse than the simulation). It also measures the cost of 1, 10 and 100 s of
 road (realisation and simulation, on the default path) and the flexible half car of
-seed 001 (MR-VSC, 5 kHz) as its design file runs it (RK4, 10 sub-steps), on the exponential integrator
-at one sub-step and at four (docs/closedloop.md), against the quarter car per simulated second,
-measured in turn in one run (``flexible_over_quarter``, ``flexible_over_quarter_exponential``,
+seed 001 (MR-VSC, 5 kHz) as its design file runs it (the exponential integrator at four sub-steps), on
+RK4 at 10 sub-steps (its reference run) and on the exponential integrator at one and at four
+(docs/closedloop.md), against the quarter car per simulated second, measured in turn in one run
+(``flexible_over_quarter``, ``flexible_over_quarter_rk4``, ``flexible_over_quarter_exponential``,
 ``flexible_over_quarter_exponential_4``).
 Run it with ``mrcontrol bench`` (``--json`` for scripts).
 """
@@ -288,7 +289,8 @@ FLEXIBLE_REPEATS = 5
 #: the flexible half car's paths: the design file's (RK4 at the 10 sub-steps the stiff dampers take), the
 #: exponential integrator at one sub-step and at four (where the clipped sliding-mode law's peaks hold)
 FLEXIBLE_PATHS: dict[str, dict] = {
-    "file": {}, "exponential": {"designs.MR-VSC.integrator": "exponential", "designs.MR-VSC.substeps": 1},
+    "file": {}, "rk4": {"designs.MR-VSC.integrator": "rk4", "designs.MR-VSC.substeps": 10},
+    "exponential": {"designs.MR-VSC.integrator": "exponential", "designs.MR-VSC.substeps": 1},
     "exponential_4": {"designs.MR-VSC.integrator": "exponential", "designs.MR-VSC.substeps": 4}}
 
 
@@ -296,7 +298,7 @@ def _flexible_per_second(compile: bool, quarter, quarter_inputs) -> dict:
     """The flexible half car of seed 001 (MR-VSC on the paved road, 5 kHz) on each of :data:`FLEXIBLE_PATHS`
     against the quarter car, ms per simulated second: a 2-s flexible run on each and the benchmark's 10-s
     quarter-car run, in turn (a slow moment of a shared machine falls on all), medians; the largest index
-    difference of the two exponential paths from the file's."""
+    difference of the two exponential paths from RK4's (the reference run)."""
     from mrcontrol.study import RunOptions, load_study, road_inputs
 
     loops, runs = {}, {}
@@ -325,10 +327,10 @@ def _flexible_per_second(compile: bool, quarter, quarter_inputs) -> dict:
 
     found = {path: signal_indices({n: response[n] for n in names}, dt) for path, response in runs.items()}
     return {"quarter_car": per_second["quarter_car"], "flexible_half_car": per_second["file"],
-            "flexible_half_car_exponential": per_second["exponential"],
+            "flexible_half_car_rk4": per_second["rk4"], "flexible_half_car_exponential": per_second["exponential"],
             "flexible_half_car_exponential_4": per_second["exponential_4"],
-            "difference": _worst_difference(found["exponential"], found["file"]),
-            "difference_4": _worst_difference(found["exponential_4"], found["file"])}
+            "difference": _worst_difference(found["exponential"], found["rk4"]),
+            "difference_4": _worst_difference(found["exponential_4"], found["rk4"])}
 
 
 def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compile: bool | None = None,
@@ -388,13 +390,15 @@ def run(repeats: int = 20, batch_runs: int = 1000, reference: bool = True, compi
     result["horizons"] = _per_horizon(fast, study, default, repeats)
     flexible = _flexible_per_second(default, fast, (time_grid, inputs))
     result["ms_per_simulated_second"] = {name: flexible[name] for name in
-                                         ("quarter_car", "flexible_half_car", "flexible_half_car_exponential",
-                                          "flexible_half_car_exponential_4")}
+                                         ("quarter_car", "flexible_half_car", "flexible_half_car_rk4",
+                                          "flexible_half_car_exponential", "flexible_half_car_exponential_4")}
     result["flexible_over_quarter"] = flexible["flexible_half_car"] / flexible["quarter_car"]
+    result["flexible_over_quarter_rk4"] = flexible["flexible_half_car_rk4"] / flexible["quarter_car"]
     result["flexible_over_quarter_exponential"] = flexible["flexible_half_car_exponential"] / flexible["quarter_car"]
     result["flexible_over_quarter_exponential_4"] = (flexible["flexible_half_car_exponential_4"]
                                                      / flexible["quarter_car"])
-    result["flexible_exponential_speedup"] = flexible["flexible_half_car"] / flexible["flexible_half_car_exponential"]
+    result["flexible_exponential_speedup"] = (flexible["flexible_half_car_rk4"]
+                                              / flexible["flexible_half_car_exponential"])
     result["flexible_exponential_difference"] = flexible["difference"]
     result["flexible_exponential_4_difference"] = flexible["difference_4"]
 
@@ -453,7 +457,8 @@ def format_result(result: dict) -> str:
         ("c_ms_per_run", "per 10-s run, hand-written C (-O2)", "ms"),
         ("default_over_c", "default path / hand-written C", "x"),
         ("road_realisation_ms", "road realisation (per run)", "ms"),
-        ("flexible_over_quarter", "flexible half car (its file: RK4, 10 sub-steps) / quarter car per s", "x"),
+        ("flexible_over_quarter", "flexible half car (its file: exponential, 4 sub-steps) / quarter car per s", "x"),
+        ("flexible_over_quarter_rk4", "the same, flexible car on RK4 at 10 (the reference run)", "x"),
         ("flexible_over_quarter_exponential", "the same, flexible car on the exponential integrator at 1", "x"),
         ("flexible_over_quarter_exponential_4", "the same, the exponential integrator at 4", "x"),
         ("flexible_exponential_speedup", "flexible half car, RK4 at 10 / exponential at 1", "x"),

@@ -181,11 +181,14 @@ def test_a_divergence_at_a_set_sub_step_names_design_and_scenario():
 
 
 def test_seed_001_without_its_substeps_key_gives_the_same_indices():
-    """designs/stutz2011.toml sets substeps = 10 on its MR designs; without the key the sub-step
-    follows the run and the indices agree within 0.5 % (issue 11), here over 0.6 s of each road."""
+    """designs/stutz2011.toml's MR designs have their reference run on RK4 at 10 sub-steps (reference_substeps;
+    they run on the exponential integrator); on RK4 without the key the sub-step follows the run and the indices
+    agree within 0.5 % (issue 11), here over 0.6 s of each road."""
     from dataclasses import replace
 
-    study = load_study(ROOT / "designs/stutz2011.toml").with_overrides(duration=0.6)
+    on_rk4 = {f"designs.{design}.{key}": value for design in ("MR-LQG", "MR-VSC")
+              for key, value in (("integrator", "rk4"), ("substeps", 10))}
+    study = load_study(ROOT / "designs/stutz2011.toml", overrides=on_rk4).with_overrides(duration=0.6)
     free = replace(study, designs={k: replace(d, substeps=None) for k, d in study.designs.items()})
     for name in ("paved_rigid", "bump_rigid"):
         scenario = study.scenarios[name]

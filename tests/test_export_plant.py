@@ -4,7 +4,8 @@ The plant FMU must be the evaluator's plant: its sub-step the evaluator's RK4 su
 outputs the loop's signals; fed the evaluator's commands it must give the evaluator's signals, and co-simulated
 with the controller FMU (``--fmu``) at the controller's sample time, by a master of FMPy's ``FMU2Slave``, it must
 give the indices of ``mrcontrol simulate`` within 1 % (the acceptance of issue 22) for the skyhook of
-designs/controllers_quarter.toml and MR-LQG of designs/stutz2011.toml (its rigid paved road), over 2 s. The
+designs/controllers_quarter.toml and MR-LQG of designs/stutz2011.toml (its rigid paved road), over 2 s. A design
+on the exponential integrator (MR-LQG) is checked against its reference run on RK4 (its ``reference_substeps``). The
 reference indices are the evaluator's own (``Study.evaluate`` on CasADi's virtual machine, what ``mrcontrol
 simulate --duration 2 --no-compile --json`` prints), computed here, not copied. The tests that build FMUs skip,
 with the reason, where no C compiler or no FMPy is found; the C is built at -O0.
@@ -181,6 +182,28 @@ def test_fed_the_evaluators_commands_the_plant_gives_its_signals(tmp_path):
     assert held["largest"] > 1e-3 and not held["passed"]
 
 
+def test_a_design_on_the_exponential_integrator_is_checked_against_its_rk4_reference_run():
+    """MR-LQG of designs/stutz2011.toml runs on the exponential integrator at one sub-step, its reference run on RK4
+    at its ``reference_substeps`` (10): the run the exported plant (RK4's) is checked against is that one, sample
+    for sample the evaluator's run of the design put on RK4 at 10 by overrides; the design's own run differs from
+    it by the integrators' difference (1e-5 here, docs/closedloop.md); another key, another reference run."""
+    study = load_study(STUTZ)
+    law = exported_law(study, "MR-LQG")
+    assert (law.loop.integrator, law.loop.substeps) == ("exponential", 1)
+    run = evaluator_run(law, 0.1)
+    rk4 = load_study(STUTZ, overrides={"designs.MR-LQG.integrator": "rk4", "designs.MR-LQG.substeps": 10})
+    rk4, study = rk4.with_overrides(duration=0.1), study.with_overrides(duration=0.1)
+    scenario = rk4.scenarios[law.scenario.name]
+    expected = rk4.run(scenario, "MR-LQG", options=RunOptions(compile=False))
+    own = study.run(scenario, "MR-LQG", options=RunOptions(compile=False))
+    assert run.response.substeps == 10
+    for name in ("front_damper_h", "body_acceleration", "front_command"):
+        np.testing.assert_array_equal(run.response[name], expected[name])
+    assert not np.array_equal(own["front_damper_h"], expected["front_damper_h"])
+    finer = exported_law(load_study(STUTZ, overrides={"designs.MR-LQG.reference_substeps": 20}), "MR-LQG")
+    assert evaluator_run(finer, 0.1).response.substeps == 20
+
+
 @needs_fmpy
 @needs_compiler
 def test_fmpys_own_master_runs_the_plant_as_ours_does(tmp_path):
@@ -291,7 +314,9 @@ def _master(plant_path: Path, controller_path: Path, road: dict) -> dict:
 def test_the_two_fmus_cosimulated_give_the_evaluators_indices(tmp_path, path, design):
     """The acceptance of issue 22, item 5: co-simulated at the controller's sample time over the first 2 s of the
     design's first scenario, the plant FMU and the controller FMU give every index of ``mrcontrol simulate``
-    (rms, max, d_rms of each scored signal, the comfort figures) within 1 % (measured: 0, to the bit)."""
+    (rms, max, d_rms of each scored signal, the comfort figures) within 1 % (measured: 0, to the bit, for the
+    skyhook; 5.4e-7 for MR-LQG, which runs on the exponential integrator while its plant and reference run are
+    RK4's)."""
     study = load_study(path)
     result = export(study, design, tmp_path / "out", duration=2.0, check=True)
     agreement = result["plant"]["fmpy"]["cosimulation"]

@@ -163,15 +163,16 @@ def test_the_loop_function_computes_its_data_from_the_parameters():
 
 def test_a_sub_step_costs_fewer_operations_than_rk4s_on_the_flexible_car():
     # What the exponential step saves, counted (not timed: the machine is shared): one sample of seed 001's
-    # MR-VSC on the flexible car, the integration alone. At the design's 10 sub-steps: measured 23 042
+    # MR-VSC on the flexible car, the integration alone. At its reference run's 10 sub-steps: measured 23 042
     # operations against RK4's 31 230 (0.74; 18 118 before the dampers' damping diagonal was taken in: its
     # Jacobian and phi functions cost about 500 operations a sub-step); at one sub-step, which the damping
     # diagonal allows on the stiff Lai & Liao dampers (tests below; RK4 takes ten), 5 252: 0.17 of RK4's ten
     # (the time, mrcontrol bench: docs/closedloop.md).
-    study = load_study(ROOT / "designs/stutz2011.toml")
+    study = load_study(ROOT / "designs/stutz2011.toml", overrides={"designs.MR-VSC.integrator": "rk4",
+                                                                   "designs.MR-VSC.substeps": 10})
     scenario = study.scenarios["paved_flexible"]
     rk4 = study.closed_loop("MR-VSC", scenario.model, options=RunOptions(compile=False))
-    exponential = load_study(ROOT / "designs/stutz2011.toml", overrides={"integrator": "exponential"}).closed_loop(
+    exponential = load_study(ROOT / "designs/stutz2011.toml", overrides={"designs.MR-VSC.substeps": 10}).closed_loop(
         "MR-VSC", scenario.model, options=RunOptions(compile=False))
     assert exponential.integrator == "exponential" and exponential.substeps == rk4.substeps == 10
     theirs = 10 * rk4.substep(10).n_instructions()
@@ -197,11 +198,12 @@ def test_the_damping_diagonal_lets_one_sub_step_hold_the_stiff_bouc_wen_damper()
                  "rear_suspension_deflection", "front_tyre_deflection", "rear_tyre_deflection", "front_damper_force")
         return response, signal_indices({name: response[name] for name in names}, response.time[1] - response.time[0])
 
-    exponential, found = scored({"designs.MR-LQG.integrator": "exponential", "designs.MR-LQG.substeps": 1})
-    _, reference = scored({})
-    assert exponential.substeps == 1
+    exponential, found = scored({})   # the file's: the exponential integrator at one sub-step a sample
+    rk4, reference = scored({"designs.MR-LQG.integrator": "rk4", "designs.MR-LQG.substeps": 10})
+    assert exponential.substeps == 1 and rk4.substeps == 10
     assert largest_relative_difference(found, reference) < 1e-4
-    assert study.closed_loop("MR-LQG", scenario.model, options=RunOptions(compile=False)).substeps == 10
+    loop = study.closed_loop("MR-LQG", scenario.model, options=RunOptions(compile=False))
+    assert (loop.integrator, loop.substeps, study.designs["MR-LQG"].reference_substeps) == ("exponential", 1, 10)
 
 
 def test_the_design_key_at_file_level_and_per_design():
@@ -221,6 +223,15 @@ def test_a_bad_integrator_is_refused_in_one_line_naming_file_and_key(key, value)
     message = str(error.value)
     assert "\n" not in message
     assert "benchmark_quarter_skyhook.toml" in message and f"'{key}'" in message
+
+
+@pytest.mark.parametrize("value", [0, 2.5, "ten"])
+def test_a_bad_reference_substeps_is_refused_in_one_line_naming_file_and_key(value):
+    key = "designs.MR-LQG.reference_substeps"
+    with pytest.raises(ParameterError) as error:
+        load_study(ROOT / "designs/stutz2011.toml", overrides={key: value})
+    message = str(error.value)
+    assert "\n" not in message and "stutz2011.toml" in message and f"'{key}'" in message
 
 
 def test_a_bad_integrator_is_refused_by_the_loop():

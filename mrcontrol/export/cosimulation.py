@@ -23,7 +23,7 @@ import contextlib
 import os
 import shutil
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -254,8 +254,15 @@ class EvaluatorRun:
 def evaluator_run(law: ExportedLaw, duration: float, store: dict | None = None) -> EvaluatorRun:
     """The evaluator's run (``Study.run``, on CasADi's virtual machine) of ``law``'s design over the first
     ``duration`` seconds of its scenario, with its inputs: the road on its time grid, the measurement noise,
-    the loop's parameters."""
+    the loop's parameters. The run is on RK4, the integrator the exported plant integrates by
+    (:mod:`mrcontrol.export.plant`): a design on another integrator is run on RK4 for it, at its
+    ``reference_substeps`` (:class:`~mrcontrol.study.schema.Design`), with no ``store`` (its loop is not the
+    design's)."""
     study = law.study.with_overrides(duration=duration)
+    design = study.designs[law.design]
+    if design.integrator != "rk4":
+        reference = replace(design, integrator="rk4", substeps=design.reference_substeps, reference_substeps=None)
+        study, store = study.with_design(reference), None
     scenario = study.scenarios[law.scenario.name]
     options, roads = RunOptions(compile=False), dict[tuple, dict]()
     response = study.run(scenario, law.design, store, roads, options)

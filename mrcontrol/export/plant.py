@@ -235,7 +235,8 @@ def exported_plant(law: ExportedLaw, substeps: int | None = None, parameters: np
     ports = tuple(Port(name, signal_unit(loop, name, units), "the loop's signal of that name at the current time")
                   for name in names)
     notes = () if loop.integrator == "rk4" else (
-        f"the design integrates with '{loop.integrator}'; the plant with RK4 (the reference integrator)",)
+        f"the design integrates with '{loop.integrator}'; the plant with RK4 (the reference integrator), at the "
+        f"{substeps} sub-steps of its reference run",)
     return ExportedPlant(law.design, f"{law.identifier}_plant", loop, loop.sample_time, substeps, inputs, ports,
                          _state_names(loop), np.asarray(loop.initial_state()[: rates.size1_in(0)], float).copy(),
                          values, _substep_function(loop), outputs, np.where(np.isfinite(low), low, 0.0),

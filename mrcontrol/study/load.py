@@ -136,13 +136,14 @@ def _design(name: str, table: Section, folder: Path, defaults: dict, has_dampers
                                           "the passive ones)", keep_passive)
     substeps = table.integer("substeps") if "substeps" in table else defaults["substeps"]
     integrator = table.string("integrator", defaults["integrator"], choices=INTEGRATORS)
+    reference_substeps = table.integer("reference_substeps") if "reference_substeps" in table else None
     runs_on = table.strings("scenarios") if "scenarios" in table else None
     redesign = table.boolean("redesign", False)
     sil = folder / table.string("sil") if "sil" in table else None   # checked when it runs (study.sil)
     if sil is not None and not kind.runner.is_law:
         raise table.error("sil", "no key of a bound or a preview law (it has no export to run)", str(sil))
     design = Design(name, kind.read(table), actuation, force_map, 1.0 / rate, design_model, keep_passive, substeps,
-                    runs_on, kind.runner, redesign, sil, integrator=integrator)
+                    runs_on, kind.runner, redesign, sil, integrator=integrator, reference_substeps=reference_substeps)
     table.done()
     return design
 

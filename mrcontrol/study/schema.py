@@ -6,7 +6,7 @@ A design file (``designs/*.toml``) reads::
     sample_rate = 1000.0                            # Hz, every design's default
     # substeps = 20                                 # RK4 sub-steps per sample (default: from the
     #                                               # fastest element, ClosedLoop; a design may set its own)
-    # integrator = "exponential"                    # the vehicle exactly, the dampers by RK4 (default "rk4";
+    # integrator = "exponential"                    # the vehicle exactly, the dampers by ETDRK4 (default "rk4";
     #                                               # a design may set its own; docs/closedloop.md)
     # compile = false                               # run on CasADi's virtual machine (default: compiled
     #                                               # where a C compiler is found, mrcontrol.compiled)
@@ -120,6 +120,11 @@ class Design:
     integrator : str
         How its loop integrates a sample (:data:`mrcontrol.closedloop.INTEGRATORS`): ``rk4`` (the
         default) or ``exponential``; the design's own ``integrator`` key, else the file's.
+    reference_substeps : int, optional
+        Where it integrates otherwise than by RK4: the RK4 sub-steps per sample of its reference run, the
+        one its exported plant (RK4's, :mod:`mrcontrol.export.plant`) is checked against (its own
+        ``reference_substeps`` key; None: RK4's default and what its run's checks ask; unused on RK4, where
+        the design's run is its reference).
     """
 
     name: str
@@ -135,6 +140,7 @@ class Design:
     redesign: bool = False
     sil: Path | None = None
     integrator: str = "rk4"
+    reference_substeps: int | None = None
 
     def __post_init__(self):
         if not self.runner.accepts(self.controller):
