@@ -28,6 +28,8 @@ A design file (``designs/*.toml``) reads::
     # scenarios = ["iso_c"]: the scenarios this design runs on (default: every one; not the baseline)
     # redesign = true: designed again on each sampled car of [uncertainty] (default: on the nominal car)
     # sil = "exports/skyhook": run the C that mrcontrol export wrote there in place of the CasADi law
+    # integrator = "exponential", substeps = 1: its own integrator; reference_substeps = 10: the RK4 sub-steps
+    #   of its reference run, which an exported plant (RK4's) is checked against (docs/closedloop.md)
 
     [scenarios.iso_c]
     road = { kind = "iso8608", class = "C" }        # see mrcontrol.roads.road_from_section
