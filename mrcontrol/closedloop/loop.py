@@ -531,7 +531,7 @@ class ClosedLoop:
                 f"the simulation diverged at t = {time[column]:.4f} s ({self.signal_names[row]} is not finite) "
                 f"with {substeps} RK4 sub-step(s) of {self.sample_time / substeps:.3g} s: "
                 "the parameters, the gains or the sub-step are out of the range this loop can integrate")
-        recorded = np.ascontiguousarray(recorded)  # each signal's samples side by side in memory
+        # each signal a row of the run's array (a view, not copied: most signals are never read)
         signals = {name: recorded[i] for i, name in enumerate(self.signal_names)}
         return Response(time[:-1].copy(), signals, self._derivatives, substeps, tuple(notes))
 
