@@ -5,6 +5,9 @@ system's C compiler into a shared library and loads it back (``casadi.external``
 The library is kept in the cache folder under a digest of the generated code, the
 CasADi version and the compiler command with its flags, so the same loop built again,
 in this process or another, in this run or the next, loads in milliseconds.
+:func:`compiled_keyed` names the entry by a key the caller gives instead (a closed loop's: the step
+it maps, :mod:`mrcontrol.closedloop.chunks`), so that finding it needs neither the function built nor
+its code generated (0.3 s a loop of the flexible half car, in each worker of each run).
 
 The cache folder is ``$MRCONTROL_CACHE_DIR`` where that is set, else the user's cache
 folder (``platformdirs.user_cache_dir("mrcontrol")``: ``~/.cache/mrcontrol`` on
@@ -47,6 +50,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
@@ -55,7 +59,8 @@ from .errors import UserError
 from .execution import say_doing
 
 __all__ = ["CACHE_ENV", "COMPILERS", "COMPILE_ENV", "FLAGS", "cache_contents", "cache_entries", "cache_folder",
-           "cache_info", "cached_library", "clear_cache", "compiled", "compiler_command", "default_compile", "say"]
+           "cache_info", "cached_library", "clear_cache", "compiled", "compiled_keyed", "compiler_command",
+           "default_compile", "say"]
 
 #: Environment variable naming the cache folder.
 CACHE_ENV = "MRCONTROL_CACHE_DIR"
@@ -195,10 +200,10 @@ def _entry(folder: Path, name: str, code: str, command: list[str]) -> Path:
     return folder / f"{name}-{_digest(code, command)}.so"
 
 
-def _cached(folder: Path, name: str, code: str, command: list[str]) -> Path:
-    """The library of ``code`` from the cache, compiled first (under a lock) where it is not there or is not
-    whole; raises what the compiler or the folder raise."""
-    library = _entry(folder, name, code, command)
+def _cached(folder: Path, name: str, code: str, command: list[str], library: Path | None = None) -> Path:
+    """The library of ``code`` from the cache (``library``, default :func:`_entry`'s), compiled first (under a
+    lock) where it is not there or is not whole; raises what the compiler or the folder raise."""
+    library = _entry(folder, name, code, command) if library is None else library
     sidecar = library.with_suffix(".json")
     folder.mkdir(parents=True, exist_ok=True)
     if not _valid(library, sidecar):
@@ -236,12 +241,13 @@ def cached_library(name: str, code: str) -> Path:
         raise UserError(f"cannot use the cache folder {folder} ({error.strerror or error})") from None
 
 
-def compiled(function: ca.Function) -> ca.Function:
+def compiled(function: ca.Function, library: Path | None = None) -> ca.Function:
     """``function`` compiled to C and loaded from the cache (compiled first where it is not there).
 
     Falls back to ``function`` itself (the virtual machine), with one line on standard
     error, where no compiler is found, the cache folder cannot be written or the
-    compiler fails.
+    compiler fails. ``library``: the cache entry to keep it in (:func:`compiled_keyed`'s), default
+    the one its generated code names.
     """
     command = compiler_command()
     if command is None:
@@ -252,9 +258,9 @@ def compiled(function: ca.Function) -> ca.Function:
     generator.add(function)
     code = generator.dump()
     folder = cache_folder()
-    library = _entry(folder, name, code, command)
+    library = _entry(folder, name, code, command) if library is None else library
     try:
-        _cached(folder, name, code, command)
+        _cached(folder, name, code, command, library)
         return ca.external(name, str(library))
     except subprocess.CalledProcessError as error:
         say(f"{_compiler_failure(name, folder, error)}: running on the CasADi virtual machine")
@@ -265,6 +271,41 @@ def compiled(function: ca.Function) -> ca.Function:
     except RuntimeError as error:  # casadi.external could not load the library
         say(f"cannot load {library} ({str(error).strip().splitlines()[-1]}): running on the CasADi virtual machine")
     return function
+
+
+def compiled_keyed(name: str, key: str, build: Callable[[], ca.Function]) -> ca.Function:
+    """:func:`compiled` of the function ``build()`` gives, its cache entry named by ``key`` (a text that
+    determines the function's code: a digest of what it is built from) instead of by its generated code, so that
+    finding it in the cache costs neither building the function nor generating its C; ``build`` is called only
+    where the entry is not there (or cannot be loaded). The caller answers for ``key``: two functions of one key
+    must be one function. ``name`` is the function's.
+
+    Examples
+    --------
+    >>> import casadi
+    >>> x = casadi.SX.sym("x")
+    >>> built = []
+    >>> def build():
+    ...     built.append(1)
+    ...     return casadi.Function("tripled", [x], [3 * x])
+    >>> first = compiled_keyed("tripled", "3 x, once", build)
+    >>> again = compiled_keyed("tripled", "3 x, once", build)
+    >>> float(again(2.0)), len(built) == (2 if compiler_command() is None else 1)
+    (6.0, True)
+    """
+    command = compiler_command()
+    if command is None:
+        return compiled(build())   # which says so
+    folder = cache_folder()
+    digest = _digest("keyed by\n" + key, command)
+    library = folder / f"{name}-{digest}.so"
+    if _valid(library, library.with_suffix(".json")):
+        with contextlib.suppress(RuntimeError):   # not loadable: built and compiled again below
+            return ca.external(name, str(library))
+    function = build()
+    if function.name() != name:
+        raise ValueError(f"compiled_keyed: the function built is {function.name()!r}, not {name!r}")
+    return compiled(function, library)
 
 
 #: the names the cache writes: a compiled library, its sidecar and its lock (``NAME-DIGEST``), a bound's

@@ -62,6 +62,50 @@ def test_a_corrupt_entry_is_rebuilt_and_said(cache, capsys):
     assert library.stat().st_size > 100
 
 
+@needs_compiler
+def test_a_keyed_entry_is_built_once_and_rebuilt_when_corrupt(cache, capsys):
+    built = []
+
+    def build():
+        built.append(1)
+        return _doubling("keyed")
+
+    x = np.array([1.0, 2.0, 3.0])
+    for _ in range(2):
+        assert np.allclose(compiled.compiled_keyed("keyed", "first", build)(x).full().ravel(), 2 * x + 1)
+    assert len(built) == 1                                 # found by its key: not built again
+    compiled.compiled_keyed("keyed", "second", build)      # another key, another entry
+    assert len(built) == 2 and len(list(cache.glob("keyed-*.so"))) == 2
+    for library in cache.glob("keyed-*.so"):
+        library.write_bytes(library.read_bytes()[:100])     # truncated, as by a crash mid-copy
+    capsys.readouterr()
+    assert np.allclose(compiled.compiled_keyed("keyed", "first", build)(x).full().ravel(), 2 * x + 1)
+    assert len(built) == 3 and "corrupt or incomplete: rebuilding it" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="'keyed', not 'other'"):
+        compiled.compiled_keyed("other", "third", build)
+
+
+@needs_compiler
+def test_a_compiled_loop_is_found_by_the_step_it_maps(cache, monkeypatch):
+    """The compiled loop's cache entry is keyed by the step it maps (compiled_keyed): the same design's loop built
+    again finds its library without mapping the step over the chunk or generating the C; another design (another
+    step) is another entry; the runs are the same to the bit."""
+    from mrcontrol.closedloop import chunks
+
+    mapped = []
+    original = chunks._mapped
+    monkeypatch.setattr(chunks, "_mapped", lambda *args: mapped.append(args[1]) or original(*args))
+    study = load_study(BENCHMARK).with_overrides(duration=0.5)
+    scenario = study.scenarios["iso_c_20"]
+    first = study.run(scenario, "skyhook")
+    again = load_study(BENCHMARK).with_overrides(duration=0.5).run(scenario, "skyhook")
+    assert mapped == [chunks.CHUNK]
+    for name in first.signals:
+        np.testing.assert_array_equal(first[name], again[name])
+    study.run(scenario, "passive")
+    assert len(mapped) == 2 and len(list(cache.glob("closed_loop-*.so"))) == 2
+
+
 def _fill(folder: str) -> list[float]:
     return compiled.compiled(_doubling("shared"))(np.ones(3)).full().ravel().tolist()
 

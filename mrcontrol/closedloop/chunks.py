@@ -23,6 +23,9 @@ Examples
 
 from __future__ import annotations
 
+import hashlib
+import json
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import casadi as ca
@@ -93,6 +96,31 @@ def _chained(step: ca.Function, steps: int) -> ca.Function:
                        [step.name_in(i) for i in range(7)], ["states", "signals"])
 
 
+def _mapped(step: ca.Function, steps: int, exponential: bool) -> ca.Function:
+    """``step`` over ``steps`` samples (:meth:`ChunkRunner.function`): chained in blocks (the exponential
+    step, :func:`_chained`) or mapped with ``mapaccum``, the parameters handed over once."""
+    if exponential:
+        return _chained(step, steps)
+    mapped = step.mapaccum("closed_loop_samples", steps)
+    arguments = [ca.MX.sym(step.name_in(i), step.size1_in(i), 1 if i in (0, 5) else steps) for i in range(6)]
+    # the parameters are the same at every sample: repeated inside, not handed over per sample
+    return ca.Function("closed_loop", arguments, mapped(*arguments[:5], ca.repmat(arguments[5], 1, steps)),
+                       [step.name_in(i) for i in range(6)], ["states", "signals"])
+
+
+#: this module's source: how a step is mapped over a chunk (:func:`_mapped`) is part of every library's key
+_SOURCE_DIGEST = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+
+
+def _library_key(step: ca.Function, steps: int, exponential: bool) -> str:
+    """What determines the compiled loop of ``step`` over ``steps`` samples (:func:`mrcontrol.compiled.compiled_keyed`):
+    the step's serialisation (its whole arithmetic), the samples, the way it is mapped, this module's source."""
+    serialised = step.serialize()
+    return json.dumps({"step": hashlib.sha256(serialised.encode() if isinstance(serialised, str) else serialised)
+                       .hexdigest(), "steps": steps, "exponential": exponential, "block": BLOCK,
+                       "module": _SOURCE_DIGEST})
+
+
 class ChunkRunner:
     """The built loops of one closed loop, their function buffers, and its runs chunk by chunk.
 
@@ -126,17 +154,11 @@ class ChunkRunner:
             if substeps not in self._steps:
                 self._steps[substeps] = (exponential_step if exponential else closed_loop_step)(self.loop, substeps)
             step = self._steps[substeps]
-            if exponential:
-                loop = _chained(step, steps)
+            if self.loop.compile:   # found in the cache by the step it maps: the mapped loop built only to compile
+                self._built[(substeps, steps)] = compiled.compiled_keyed(
+                    "closed_loop", _library_key(step, steps, exponential), lambda: _mapped(step, steps, exponential))
             else:
-                mapped = step.mapaccum("closed_loop_samples", steps)
-                arguments = [ca.MX.sym(step.name_in(i), step.size1_in(i), 1 if i in (0, 5) else steps)
-                             for i in range(6)]
-                # the parameters are the same at every sample: repeated inside, not handed over per sample
-                loop = ca.Function("closed_loop", arguments,
-                                   mapped(*arguments[:5], ca.repmat(arguments[5], 1, steps)),
-                                   [step.name_in(i) for i in range(6)], ["states", "signals"])
-            self._built[(substeps, steps)] = compiled.compiled(loop) if self.loop.compile else loop
+                self._built[(substeps, steps)] = _mapped(step, steps, exponential)
         return self._built[(substeps, steps)]
 
     def data(self, values: np.ndarray, substeps: int) -> np.ndarray:
