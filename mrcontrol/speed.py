@@ -297,21 +297,29 @@ FLEXIBLE_PATHS: dict[str, dict] = {
 def _flexible_per_second(compile: bool, quarter, quarter_inputs) -> dict:
     """The flexible half car of seed 001 (MR-VSC on the paved road, 5 kHz) on each of :data:`FLEXIBLE_PATHS`
     against the quarter car, ms per simulated second: a 2-s flexible run on each and the benchmark's 10-s
-    quarter-car run, in turn (a slow moment of a shared machine falls on all), medians; the largest index
-    difference of the two exponential paths from RK4's (the reference run)."""
+    quarter-car run, in turn (a slow moment of a shared machine falls on all), medians, a path whose loop is
+    another's (the same integrator and sub-steps) timed once; the largest index difference of the two
+    exponential paths from RK4's (the reference run)."""
     from mrcontrol.study import RunOptions, load_study, road_inputs
 
-    loops, runs = {}, {}
+    loops: dict[str, tuple] = {}
+    runs: dict = {}
+    twins: dict[str, str] = {}
     for path, overrides in FLEXIBLE_PATHS.items():
         study = load_study(FLEXIBLE, overrides=overrides).with_overrides(duration=2.0)
         scenario = study.scenarios["paved_flexible"]
         loop = study.closed_loop("MR-VSC", scenario.model, options=RunOptions(compile=compile))
+        twin = next((other for other, (built, *_) in loops.items()
+                     if (built.integrator, built.substeps) == (loop.integrator, loop.substeps)), None)
+        if twin is not None:   # another path's loop (the file's path is one of the others): timed once
+            twins[path] = twin
+            continue
         time_grid = loop.time_grid(scenario.duration)
         inputs = road_inputs(loop.vehicle, scenario.road, time_grid, scenario.speed, scenario.seed)
         runs[path] = loop.simulate(time_grid, inputs)   # built (or loaded) and run once
         loops[path] = (loop, time_grid, inputs, scenario.duration)
     quarter_time, quarter_road = quarter_inputs
-    times: dict[str, list[float]] = {"quarter_car": [], **{path: [] for path in FLEXIBLE_PATHS}}
+    times: dict[str, list[float]] = {"quarter_car": [], **{path: [] for path in loops}}
     for _ in range(FLEXIBLE_REPEATS):
         start = time.perf_counter()
         quarter.simulate(quarter_time, quarter_road)
@@ -320,6 +328,8 @@ def _flexible_per_second(compile: bool, quarter, quarter_inputs) -> dict:
             start = time.perf_counter()
             loop.simulate(time_grid, inputs)
             times[path].append((time.perf_counter() - start) / duration)
+    for path, twin in twins.items():
+        times[path], runs[path] = times[twin], runs[twin]
     per_second = {name: 1e3 * statistics.median(values) for name, values in times.items()}
     dt = loops["file"][0].sample_time
     names = ("driver_acceleration", "seat_base_acceleration", "front_suspension_deflection", "front_tyre_deflection")

@@ -115,10 +115,8 @@ _SOURCE_DIGEST = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
 def _library_key(step: ca.Function, steps: int, exponential: bool) -> str:
     """What determines the compiled loop of ``step`` over ``steps`` samples (:func:`mrcontrol.compiled.compiled_keyed`):
     the step's serialisation (its whole arithmetic), the samples, the way it is mapped, this module's source."""
-    serialised = step.serialize()
-    return json.dumps({"step": hashlib.sha256(serialised.encode() if isinstance(serialised, str) else serialised)
-                       .hexdigest(), "steps": steps, "exponential": exponential, "block": BLOCK,
-                       "module": _SOURCE_DIGEST})
+    return json.dumps({"step": hashlib.sha256(step.serialize().encode()).hexdigest(), "steps": steps,
+                       "exponential": exponential, "block": BLOCK, "module": _SOURCE_DIGEST})
 
 
 class ChunkRunner:
