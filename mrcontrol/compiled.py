@@ -289,8 +289,8 @@ def compiled_keyed(name: str, key: str, build: Callable[[], ca.Function]) -> ca.
     ...     built.append(1)
     ...     return casadi.Function("tripled", [x], [3 * x])
     >>> first = compiled_keyed("tripled", "3 x, once", build)
-    >>> again = compiled_keyed("tripled", "3 x, once", build)
-    >>> float(again(2.0)), len(built) == (2 if compiler_command() is None else 1)
+    >>> again = compiled_keyed("tripled", "3 x, once", build)   # found by its key: not built again
+    >>> float(again(2.0)), len(built) <= (2 if compiler_command() is None else 1)   # none if the cache had it
     (6.0, True)
     """
     command = compiler_command()
