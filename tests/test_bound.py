@@ -251,7 +251,25 @@ def test_simulate_json_gives_each_designs_achieved_fraction(capsys):
     assert j["skyhook"] == pytest.approx(rms ** 2, rel=1e-9)
 
 
+def test_a_fraction_baseline_is_the_fractions_zero():
+    """``fraction_baseline``: the design named is the fraction's zero in place of the file's baseline, by the same
+    definition; the file's baseline then has a fraction of its own."""
+    study = load_study(SAVARESI, {"designs.clairvoyant.fraction_baseline": "passive_soft"}).with_overrides(duration=1.0)
+    assert study.designs["clairvoyant"].requires == ("skyhook", "passive_soft")
+    designs = {d.name: d for d in study.evaluate(None).scenarios[0].designs}
+    j = {name: design.bound.objective for name, design in designs.items()}
+    assert designs["passive_soft"].achieved_fraction == 0.0 and designs["clairvoyant"].achieved_fraction == 1.0
+    for name in ("passive_hard", "skyhook", "groundhook"):
+        expected = (j["passive_soft"] - j[name]) / (j["passive_soft"] - j["clairvoyant"])
+        assert designs[name].achieved_fraction == pytest.approx(expected, rel=1e-12)
+    assert designs["passive_hard"].achieved_fraction != 0.0   # the file's baseline, no longer the zero
+
+
 @pytest.mark.parametrize("old, new, words", [
+    ('warm_start = "skyhook"', 'warm_start = "skyhook"\nfraction_baseline = "stiff"',
+     "key 'designs.clairvoyant.fraction_baseline': expected a causal design of this file"),
+    ('warm_start = "skyhook"', 'warm_start = "skyhook"\nfraction_baseline = "clairvoyant"',
+     "key 'designs.clairvoyant.fraction_baseline': expected a causal design of this file"),
     ("objective = { body_acceleration = 1.0 }", "objective = { body_jerk = 1.0 }",
      "key 'designs.clairvoyant.objective.body_jerk': expected a signal name"),
     ('warm_start = "skyhook"', 'warm_start = "clairvoyant"', "key 'designs.clairvoyant.warm_start'"),

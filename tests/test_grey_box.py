@@ -185,7 +185,8 @@ def test_the_shipped_grey_box_runs_compiled_in_the_closed_loop_and_its_inverse()
     runs = {}
     for name, damper in (("grey", "../models/dampers/dyke_grey_box.toml"),
                          ("physical", "../models/dampers/dyke_identified.toml")):
-        study = load_study(ROOT / "designs/identified_quarter.toml", overrides={"dampers.wheel": damper})
+        study = load_study(ROOT / "designs/identified_quarter.toml", overrides={"dampers.wheel": damper}).only(
+            ["skyhook"])   # the grey box in the loop: its bound is the physical model's business
         for compile_ in (True, False):
             result = study.with_overrides(duration=0.5).evaluate(None, options=RunOptions(compile=compile_))
             runs[name, compile_] = result.to_json()["scenarios"][0]["designs"][1]["indices"]["body_acceleration"]

@@ -305,7 +305,10 @@ def test_the_identified_damper_drives_the_quarter_car_design(capsys):
     assert main(["simulate", str(design), "--duration", "0.3", "--json"]) == 0
     results = json.loads(capsys.readouterr().out)
     designs = results["scenarios"][0]["designs"]
-    assert [item["name"] for item in designs] == ["passive", "skyhook", "mpc_mr"]
+    assert [item["name"] for item in designs] == ["passive", "skyhook", "mpc_mr", "mr_off", "bound_mr"]
+    # every MR design has an achieved fraction, its zero the damper at 0 V (bound_mr's fraction_baseline)
+    assert all(item["bound"] == "bound_mr" and item["achieved_fraction"] is not None for item in designs)
+    assert designs[3]["achieved_fraction"] == 0.0 and designs[4]["achieved_fraction"] == 1.0
     # the MR designs move: their scores differ from the passive car's
     passive, skyhook = (item["indices"]["body_acceleration"]["rms"] for item in designs[:2])
     assert np.isfinite(skyhook) and abs(skyhook / passive - 1) > 1e-3

@@ -209,6 +209,13 @@ def _scoring(top: Section, designs: dict[str, Design], scenarios: dict[str, Scen
         if unknown or design.scenarios == ():
             raise ParameterError(f"{path}: key 'designs.{name}.scenarios': expected a list of scenarios of this file "
                                  f"({', '.join(scenarios)}), got {list(design.scenarios or ())!r}")
+        zero = getattr(design.controller, "fraction_baseline", None)
+        if zero is not None and (zero not in designs or designs[zero].runner.is_bound
+                                 or not set(design.scenarios or scenarios) <= set(designs[zero].scenarios
+                                                                                 or scenarios)):
+            causal = [n for n, d in designs.items() if not d.runner.is_bound]
+            raise ParameterError(f"{path}: key 'designs.{name}.fraction_baseline': expected a causal design of this "
+                                 f"file that runs on every scenario of the bound ({', '.join(causal)}), got {zero!r}")
     scoring = top.section("scoring")
     signals = scoring.strings("signals")
     baseline = scoring.string("baseline", choices=tuple(designs))

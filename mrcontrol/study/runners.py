@@ -154,11 +154,16 @@ class Clairvoyant:
     warm_start : str, optional
         The causal design of the same actuation, ``keep_passive`` and sample rate whose commands
         start the solver (default: the lowest commands, or no force).
+    fraction_baseline : str, optional
+        The causal design whose run is the achieved fraction's zero (its ``fraction_baseline`` key; default
+        the file's baseline): a damper that cannot beat the car's own passive damper, whatever its command,
+        leaves no fraction against it, but has one against its own lowest command.
     """
 
     problem: BoundProblem
     options: BoundOptions = field(default_factory=BoundOptions)
     warm_start: str | None = None
+    fraction_baseline: str | None = None
     #: its kind's name in a design file
     name: ClassVar[str] = "clairvoyant"
 
@@ -167,7 +172,8 @@ class Clairvoyant:
         """Read a design table (module docstring)."""
         problem = BoundProblem.from_section(section)
         warm_start = section.string("warm_start") if "warm_start" in section else None
-        return cls(problem, BoundOptions.from_section(section), warm_start)
+        zero = section.string("fraction_baseline") if "fraction_baseline" in section else None
+        return cls(problem, BoundOptions.from_section(section), warm_start, zero)
 
 
 class BoundRunner:
@@ -180,8 +186,8 @@ class BoundRunner:
         return isinstance(controller, Clairvoyant)
 
     def requires(self, design: Design) -> tuple[str, ...]:
-        warm_start = design.controller.warm_start
-        return () if warm_start is None else (warm_start,)
+        named = (design.controller.warm_start, design.controller.fraction_baseline)
+        return tuple(dict.fromkeys(name for name in named if name is not None))
 
     @staticmethod
     def loop(study: Study, design: str, model=None, controller: Controller | None = None) -> ClosedLoop:

@@ -102,17 +102,18 @@ def achieved_fractions(study: Study, responses: dict[str, Response]) -> dict[str
     study with a bound (else empty).
 
     ``achieved_fraction = (J_baseline - J_design) / (J_baseline - J_bound)``, each ``J`` the bound's
-    objective on that design's run: 0 for the baseline, 1 for the bound; ``None`` when the bound
-    does no better than the baseline.
+    objective on that design's run: 0 for the baseline (the bound's ``fraction_baseline``, default the
+    study's), 1 for the bound; ``None`` when the bound does no better than the baseline.
     """
     result = {}
     for design, response in responses.items():
         bound = bound_of(study, design, responses)
         if bound is None:
             continue
-        objective = study.designs[bound].controller.problem.objective
+        controller = study.designs[bound].controller
+        objective = controller.problem.objective
         value = objective_value(response, objective)
-        baseline = objective_value(responses[study.baseline], objective)
+        baseline = objective_value(responses[controller.fraction_baseline or study.baseline], objective)
         best = objective_value(responses[bound], objective)
         fraction = (baseline - value) / (baseline - best) if baseline - best > 1e-12 * abs(baseline) else None
         result[design] = BoundFigures(bound, value, fraction)
