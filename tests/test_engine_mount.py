@@ -202,9 +202,12 @@ def test_design_file_runs():
     scenarios = json.loads(result.stdout)["scenarios"]
     assert [s["name"] for s in scenarios] == ["impulse", "road_engine_100hz_mass"]
     for scenario in scenarios:
-        assert [d["name"] for d in scenario["designs"]] == ["passive_mount", "mr_3a", "dsmc", "smc"]
+        assert [d["name"] for d in scenario["designs"]] == ["passive_mount", "mr_3a", "dsmc", "smc", "bound_mr"]
         for design in scenario["designs"]:
             assert np.isfinite(design["indices"]["body_acceleration"]["rms"])
+            assert design["bound"] == "bound_mr" and np.isfinite(design["achieved_fraction"])   # every MR design
+        fractions = {d["name"]: d["achieved_fraction"] for d in scenario["designs"]}
+        assert fractions["passive_mount"] == 0.0 and fractions["bound_mr"] == 1.0
 
 
 # -- bad input ---------------------------------------------------------------------------------------
