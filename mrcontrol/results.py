@@ -155,8 +155,9 @@ class BoundFigures:
     objective : float
         The bound's objective on this design's run.
     achieved_fraction : float or None
-        ``(J_baseline - J) / (J_baseline - J_bound)``: 0 for the baseline, 1 for the bound;
-        ``None`` where the bound does no better than the baseline.
+        ``(J_baseline - J) / (J_baseline - J_bound)``: 0 for the baseline (the bound's
+        ``fraction_baseline``, default the study's), 1 for the bound; ``None`` where the bound does no
+        better than the baseline.
     """
 
     bound: str

@@ -28,7 +28,12 @@ def test_simulate_json_has_every_design_and_comfort_key(capsys):
     assert [s["name"] for s in data["scenarios"]] == ["highway_80", "gravel_80", "suburban_80"]
     bands = {name for name, _, _ in COMFORT_BANDS}
     for scenario in data["scenarios"]:
-        assert {d["name"] for d in scenario["designs"]} == DESIGNS
+        assert {d["name"] for d in scenario["designs"]} == DESIGNS | {"bound_mr"}
+        # the variable damper's designs are scored against its clairvoyant bound: 0 passive, 1 the bound
+        fractions = {d["name"]: d.get("achieved_fraction") for d in scenario["designs"]}
+        assert fractions["passive"] == 0.0 and fractions["bound_mr"] == 1.0
+        assert 0.0 < fractions["on_off"] < fractions["semi_active"] < 1.0
+        assert fractions["skyhook"] is None   # an ideal actuator: the file bounds the damper only
         for design in scenario["designs"]:
             assert list(design["comfort"]) == COMFORT
             for figures in design["comfort"].values():
@@ -38,7 +43,7 @@ def test_simulate_json_has_every_design_and_comfort_key(capsys):
 
 
 def _seat_a_w(c_sky: float, duration: float = 4.0, scenario: str = "highway_80") -> float:
-    study = load_study(AJAYI, {"designs.skyhook.c_sky": c_sky}).with_overrides(duration=duration)
+    study = load_study(AJAYI, {"designs.skyhook.c_sky": c_sky}).with_overrides(duration=duration).only(["skyhook"])
     (result,) = study.evaluate([scenario]).scenarios
     return {d.name: d.comfort["seat_acceleration"].a_w for d in result.designs}
 
@@ -60,7 +65,7 @@ def test_every_design_scales_with_the_square_root_of_the_roughness():
     # positively homogeneous (the sign rule and c = c_sh xdot_s / (xdot_s - xdot_u) do not change when
     # every state is scaled), so every response scales by that factor. This is why the paper's one
     # value (0.22 m/s^2 on all three roads) cannot come from its model.
-    study = load_study(AJAYI).with_overrides(duration=1.0)
+    study = load_study(AJAYI).with_overrides(duration=1.0).only(sorted(DESIGNS))
     results = study.evaluate(["highway_80", "gravel_80"])
     ratio = math.sqrt(4.4e-6 / 4.8e-7)
     for design in DESIGNS:

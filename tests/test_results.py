@@ -55,6 +55,7 @@ def dict_evaluation(study, scenarios, responses) -> dict:
                                              ("ajayi", ["highway_80", "gravel_80"])])
 def test_to_json_is_the_dict_evaluation_key_for_key(file, scenarios):
     study = load_study(ROOT / "designs" / f"{file}.toml").with_overrides(duration=0.5)
+    study = study.only([name for name, design in study.designs.items() if not design.runner.is_bound])  # as then
     responses = {}
     evaluation = study.evaluate(scenarios, responses=responses, options=RunOptions(compile=False))
     assert isinstance(evaluation, Evaluation)
@@ -66,7 +67,8 @@ def test_to_json_is_the_dict_evaluation_key_for_key(file, scenarios):
 
 def test_typed_access_and_the_tidy_frame():
     pandas = pytest.importorskip("pandas")
-    study = load_study(ROOT / "designs" / "ajayi.toml").with_overrides(duration=0.5)
+    study = load_study(ROOT / "designs" / "ajayi.toml").with_overrides(duration=0.5).only(
+        ["skyhook", "skyhook_20000", "semi_active", "on_off"])   # not its bound, on the virtual machine
     evaluation = study.evaluate(["highway_80"], options=RunOptions(compile=False))
     scenario = evaluation.scenario("highway_80")
     skyhook, passive = scenario.design("skyhook"), scenario.design(study.baseline)

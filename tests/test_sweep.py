@@ -50,7 +50,7 @@ def test_serial_and_parallel_sweeps_agree_to_the_bit(tmp_path, capsys):
     assert [(r["designs.skyhook.c_sky"], r["scenarios.highway_80.speed"], r["design"]) for r in rows] == [
         (c, v, d) for c in ("5000", "10000") for v in ("10", "20") for d in ("passive", "skyhook")]
     study = load_study(AJAYI, {"designs.skyhook.c_sky": 10000, "scenarios.highway_80.speed": 20})
-    study = study.with_overrides(duration=0.5)
+    study = study.with_overrides(duration=0.5).only(["skyhook"])
     expected = study.evaluate(["highway_80"]).scenarios[0].designs[1]
     assert expected.name == "skyhook"
     row = rows[-1]
@@ -106,7 +106,7 @@ def test_comfort_columns_and_units_and_wildcards(tmp_path, capsys):
     for signal in load_study(AJAYI).comfort:
         assert all(f"{signal}.{index}" in rows[0] for index in COMFORT_INDEX_NAMES)
     # 72 km/h is 20 m/s: the km/h value reached the scenario
-    study = load_study(AJAYI, {"scenarios.gravel_80.speed": 20.0}).with_overrides(duration=0.5)
+    study = load_study(AJAYI, {"scenarios.gravel_80.speed": 20.0}).with_overrides(duration=0.5).only(["skyhook"])
     skyhook = study.evaluate(["gravel_80"]).scenario("gravel_80").design("skyhook")
     assert float(rows[-1]["seat_acceleration.a_w"]) == skyhook.comfort["seat_acceleration"].a_w
 
@@ -119,7 +119,7 @@ def test_a_damper_key_sweep_builds_each_loop_from_its_damper():
     for c_max, row in on_off.items():
         study = load_study(AJAYI, {"dampers.corners.command_max": c_max}).with_overrides(duration=0.5)
         assert study.closed_loop("on_off").dampers["front"].command_range == (0.0, c_max)
-        direct = study.evaluate(["highway_80"]).scenario("highway_80").design("on_off")
+        direct = study.only(["on_off"]).evaluate(["highway_80"]).scenario("highway_80").design("on_off")
         assert row["body_acceleration.rms"] == direct.signals["body_acceleration"].indices.rms
     assert on_off[5000]["body_acceleration.rms"] != on_off[20000]["body_acceleration.rms"]
 

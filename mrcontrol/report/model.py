@@ -293,9 +293,14 @@ class Report:
                                     number(scored.bound.achieved_fraction)) for scored in bounded
                                    if scored.bound is not None)
                 blocks.append(Table(("design", "bound", "objective J", "achieved fraction"), bound_rows))
+                zeros = dict.fromkeys(study.designs[scored.bound.bound].controller.fraction_baseline or study.baseline
+                                      for scored in bounded if scored.bound is not None)
+                zero = next(iter(zeros))
+                fraction = (f"(J_{zero} - J) / (J_{zero} - J_bound): 0 for {zero}" if len(zeros) == 1 else
+                            f"(J_0 - J) / (J_0 - J_bound), J_0 that of each bound's zero ({', '.join(zeros)}): 0 "
+                            f"for it")
                 blocks.append(Paragraph(f"J is the bound's objective (weighted mean squares) on each design's run; "
-                                        f"the achieved fraction is (J_{study.baseline} - J) / (J_{study.baseline} "
-                                        f"- J_bound): 0 for the baseline, 1 for the bound."))
+                                        f"the achieved fraction is {fraction}, 1 for the bound."))
         return blocks
 
     def _published_blocks(self) -> list:
