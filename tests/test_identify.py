@@ -299,7 +299,7 @@ def test_simulate_agrees_with_the_cycle_integrator():
     assert np.max(np.abs(force[last][:-1] - reference[:-1])) <= 1e-4 * np.max(np.abs(reference))
 
 
-def test_the_identified_damper_drives_the_quarter_car_design(capsys):
+def test_the_identified_damper_drives_the_quarter_car_design(capsys, tmp_path):
     """designs/identified_quarter.toml: the file identify wrote, on seed 002's quarter car, through simulate."""
     design = ROOT / "designs/identified_quarter.toml"
     assert main(["simulate", str(design), "--duration", "0.3", "--json"]) == 0
@@ -309,6 +309,10 @@ def test_the_identified_damper_drives_the_quarter_car_design(capsys):
     # every MR design has an achieved fraction, its zero the damper at 0 V (bound_mr's fraction_baseline)
     assert all(item["bound"] == "bound_mr" and item["achieved_fraction"] is not None for item in designs)
     assert designs[3]["achieved_fraction"] == 0.0 and designs[4]["achieved_fraction"] == 1.0
+    # and the report says which design is the fractions' zero
+    assert main(["report", str(design), "--duration", "0.3", "--out", str(tmp_path / "report")]) == 0
+    text = (tmp_path / "report" / "report.md").read_text()
+    assert "the achieved fraction is (J_mr_off - J) / (J_mr_off - J_bound): 0 for mr_off" in text
     # the MR designs move: their scores differ from the passive car's
     passive, skyhook = (item["indices"]["body_acceleration"]["rms"] for item in designs[:2])
     assert np.isfinite(skyhook) and abs(skyhook / passive - 1) > 1e-3
