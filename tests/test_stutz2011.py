@@ -214,18 +214,23 @@ def test_bad_inputs_are_user_errors(rigid):
         load_study(DESIGN, {"designs.LQG.estimator": "magic"})
 
 
-def test_design_file_runs_with_its_five_designs_and_the_bound():
+def test_design_file_runs_with_its_five_designs_and_the_bounds():
     result = subprocess.run([sys.executable, "-m", "mrcontrol", "simulate", str(DESIGN), "--scenario", "bump_rigid",
                              "--duration", "2", "--json"], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     scenario = json.loads(result.stdout)["scenarios"][0]
     assert scenario["name"] == "bump_rigid"
     names = [design["name"] for design in scenario["designs"]]
-    assert names == ["passive", "LQG", "VSC", "MR-LQG", "MR-VSC", "bound"]   # the bound on the rigid scenarios
+    # the bounds on the rigid scenarios: the MR dampers' and the ideal actuators'
+    assert names == ["passive", "LQG", "VSC", "MR-LQG", "MR-VSC", "bound", "bound_active"]
     fractions = {design["name"]: design.get("achieved_fraction") for design in scenario["designs"]}
-    assert fractions["passive"] == 0.0 and fractions["bound"] == 1.0
-    assert all(fractions[name] < 1.0 for name in ("MR-LQG", "MR-VSC"))   # no MR design beats its bound
-    assert fractions["LQG"] is None and fractions["VSC"] is None          # the file bounds no ideal actuator
+    bounds = {design["name"]: design.get("bound") for design in scenario["designs"]}
+    assert fractions["passive"] == 0.0 and fractions["bound"] == 1.0 and fractions["bound_active"] == 1.0
+    assert bounds == {"passive": "bound", "LQG": "bound_active", "VSC": "bound_active", "MR-LQG": "bound",
+                      "MR-VSC": "bound", "bound": "bound", "bound_active": "bound_active"}
+    assert all(fractions[name] < 1.0 for name in ("MR-LQG", "MR-VSC", "LQG", "VSC"))   # none beats its bound
+    objectives = {design["name"]: design["objective"] for design in scenario["designs"]}
+    assert objectives["bound_active"] < objectives["bound"]   # the ideal actuators can do what the dampers can
     for design in scenario["designs"]:
         for signal, ratios in design["relative"].items():
             assert all(np.isfinite(list(ratios.values()))), (design["name"], signal)
