@@ -255,22 +255,30 @@ def test_the_cache_key_is_the_optimums_not_the_warm_starts():
 
 
 def test_a_study_reads_its_bound_back_whatever_the_warm_start(monkeypatch, tmp_path, solve_counter):
-    # the design-file path: the same bound asked with another warm-start design is read back, not solved
-    monkeypatch.setenv("MRCONTROL_CACHE_DIR", str(tmp_path))
+    # the design-file path: the same bound asked with another warm-start design is read back, not solved, and
+    # its warm-start design is not run (a warm start is needed only by a solve)
+    from mrcontrol.study.runners import BoundRunner
 
+    monkeypatch.setenv("MRCONTROL_CACHE_DIR", str(tmp_path))
+    warm_runs = []
+    original = BoundRunner.warm_commands
+    monkeypatch.setattr(BoundRunner, "warm_commands", lambda self, *args: warm_runs.append(args[2]) or
+                        original(self, *args))
     vm = RunOptions(compile=False)
     study = load_study(ROOT / "designs/savaresi2010.toml").with_overrides(duration=0.1)
     study = study.with_values({"designs.clairvoyant.shooting": "ddp"})
     scenario = study.scenarios["iso_c_20"]
     first = study.run(scenario, "clairvoyant", options=vm)
-    assert len(solve_counter) == 1
+    assert len(solve_counter) == 1 and warm_runs == ["clairvoyant"]
     other = study.with_values({"designs.clairvoyant.warm_start": "passive_soft"})
     assert other.designs["clairvoyant"].controller.warm_start == "passive_soft"
     again = other.run(scenario, "clairvoyant", options=vm)
-    assert len(solve_counter) == 1
+    assert len(solve_counter) == 1 and len(warm_runs) == 1
     assert np.array_equal(first["command"], again["command"])
     other.run(dataclasses.replace(scenario, seed=scenario.seed + 1), "clairvoyant", options=vm)
-    assert len(solve_counter) == 2
+    assert len(solve_counter) == 2 and len(warm_runs) == 2
+    with pytest.raises(UserError, match="designs.clairvoyant.warm_start"):   # a bad warm start, found at once
+        study.with_values({"designs.clairvoyant.warm_start": "clairvoyant"}).run(scenario, "clairvoyant", options=vm)
 
 
 @pytest.mark.parametrize("keys, words", [

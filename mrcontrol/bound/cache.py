@@ -98,14 +98,18 @@ def _write(path: Path, solution) -> None:
 
 def solve_cached(loop: ClosedLoop, time, disturbances, objective: dict, warm, parameters, limits,
                  options: BoundOptions, compile: bool = False) -> BoundSolution:
-    """:func:`~mrcontrol.bound.solve_bound`, its solution kept in the cache folder (module docstring)."""
+    """:func:`~mrcontrol.bound.solve_bound`, its solution kept in the cache folder (module docstring). ``warm``:
+    the warm start's commands, or a function that gives them, called only where no solution is kept (a warm start
+    is a run of another design)."""
     from ..compiled import cache_folder
 
-    key = solution_key(loop, time, disturbances, objective, warm, parameters, limits, options, compile)
+    key = solution_key(loop, time, disturbances, objective, None, parameters, limits, options, compile)
     path = cache_folder() / f"bound-{key}.npz"
     found = _read(path, BoundSolution)
     if isinstance(found, BoundSolution):
         return found
+    if callable(warm):
+        warm = warm()
     solution = solve_bound(loop, time, disturbances, objective, warm, parameters, limits, options, compile=compile)
     _write(path, solution)
     return solution

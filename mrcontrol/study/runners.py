@@ -63,6 +63,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import TYPE_CHECKING, ClassVar, Protocol
 
 import numpy as np
@@ -206,9 +207,10 @@ class BoundRunner:
             raise UserError(f"{study.file}: key 'designs.{design}.force_max': only with actuation = 'active'")
         return spec.controller.problem.limits(loop.command_limits())
 
-    def warm_commands(self, study: Study, scenario: Scenario, design: str, loop: ClosedLoop, options: RunOptions,
-                      store: LoopStore | None, roads: dict | None) -> np.ndarray | None:
-        """The commands of the design's ``warm_start`` on the scenario (``None`` without one)."""
+    @staticmethod
+    def warm_design(study: Study, design: str) -> str | None:
+        """The design's ``warm_start``, checked (a causal design of the bound's actuation, ``keep_passive`` and
+        sample rate), or ``None``."""
         spec = study.designs[design]
         name = spec.controller.warm_start
         if name is None:
@@ -221,6 +223,14 @@ class BoundRunner:
         if ((other.actuation, other.keep_passive, other.sample_time)
                 != (spec.actuation, spec.keep_passive, spec.sample_time)):
             raise UserError(f"{where}: design '{name}' must have the bound's actuation, keep_passive and sample rate")
+        return name
+
+    def warm_commands(self, study: Study, scenario: Scenario, design: str, loop: ClosedLoop, options: RunOptions,
+                      store: LoopStore | None, roads: dict | None) -> np.ndarray | None:
+        """The commands of the design's ``warm_start`` on the scenario (``None`` without one)."""
+        name = self.warm_design(study, design)
+        if name is None:
+            return None
         response = study.run(scenario, name, store, roads, options)
         return np.vstack([response[loop.vehicle.signal(site, "command")] for site in loop.sites])
 
@@ -234,7 +244,8 @@ class BoundRunner:
         time, disturbances, parameters = study.inputs(scenario, loop, roads)
         objective_rows(loop.signal_names, set(loop.sites), bound.problem.objective, str(study.file),
                        f"designs.{design}.objective.")
-        warm = self.warm_commands(study, scenario, design, loop, options, store, roads)
+        self.warm_design(study, design)   # checked now; run only where the solution is not kept
+        warm = partial(self.warm_commands, study, scenario, design, loop, options, store, roads)
         limits, compiles = self.limits(study, design, loop), options.compiles(study.compile)
         note = self.longer_record(study, scenario, design, loop, limits, compiles)
         if note:
