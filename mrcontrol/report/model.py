@@ -19,6 +19,7 @@ from .. import params
 from ..results import Evaluation
 from ..study import Study
 from ..study.published import SIGNAL_INDICES, Published, PublishedFigure, PublishedFrequencies
+from ..study.scoring import fraction_zero
 from ..vehicles import Mode
 from .compare import COMFORT_RATIOS, Comparison, Spread
 from .document import Heading, Image, Items, Paragraph, Table
@@ -293,8 +294,8 @@ class Report:
                                     number(scored.bound.achieved_fraction)) for scored in bounded
                                    if scored.bound is not None)
                 blocks.append(Table(("design", "bound", "objective J", "achieved fraction"), bound_rows))
-                zeros = dict.fromkeys(study.designs[scored.bound.bound].controller.fraction_baseline or study.baseline
-                                      for scored in bounded if scored.bound is not None)
+                zeros = dict.fromkeys(fraction_zero(study, scored.bound.bound) for scored in bounded
+                                      if scored.bound is not None)
                 zero = next(iter(zeros))
                 fraction = (f"(J_{zero} - J) / (J_{zero} - J_bound): 0 for {zero}" if len(zeros) == 1 else
                             f"(J_0 - J) / (J_0 - J_bound), J_0 that of each bound's zero ({', '.join(zeros)}): 0 "

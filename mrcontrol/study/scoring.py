@@ -29,7 +29,7 @@ if TYPE_CHECKING:  # pragma: no cover - types only
     from .schema import Scenario
     from .study import Study
 
-__all__ = ["achieved_fractions", "bound_of", "check_baseline", "design_figures", "evaluate"]
+__all__ = ["achieved_fractions", "bound_of", "check_baseline", "design_figures", "evaluate", "fraction_zero"]
 
 
 def design_figures(study: Study, design: str, scenario: str,
@@ -97,6 +97,12 @@ def bound_of(study: Study, design: str, present=None) -> str | None:
     return found[0] if found else None
 
 
+def fraction_zero(study: Study, bound: str) -> str:
+    """The design whose run is the zero of ``bound``'s achieved fractions: its ``fraction_baseline``, else the
+    study's baseline."""
+    return study.designs[bound].controller.fraction_baseline or study.baseline
+
+
 def achieved_fractions(study: Study, responses: dict[str, Response]) -> dict[str, BoundFigures]:
     """``design -> BoundFigures`` over one scenario's ``responses`` (design -> Response), for a
     study with a bound (else empty).
@@ -110,10 +116,9 @@ def achieved_fractions(study: Study, responses: dict[str, Response]) -> dict[str
         bound = bound_of(study, design, responses)
         if bound is None:
             continue
-        controller = study.designs[bound].controller
-        objective = controller.problem.objective
+        objective = study.designs[bound].controller.problem.objective
         value = objective_value(response, objective)
-        baseline = objective_value(responses[controller.fraction_baseline or study.baseline], objective)
+        baseline = objective_value(responses[fraction_zero(study, bound)], objective)
         best = objective_value(responses[bound], objective)
         fraction = (baseline - value) / (baseline - best) if baseline - best > 1e-12 * abs(baseline) else None
         result[design] = BoundFigures(bound, value, fraction)
